@@ -1,0 +1,418 @@
+"""The one config schema of warp_dvm.
+
+Every number of the model is a field here. The sections follow the paper:
+
+- ``swarm``: how many swimmers and how their downward speeds are drawn;
+- ``domain``: the water column ``[0, lx) x [0, ly) x [0, lz]``, z positive downward;
+- ``motility``: self-propulsion ``u0``, Peclet number ``Pe = u0 / (D_R sigma)``,
+  asymmetry ``W = w_down / w_up``, gyrotactic time ``tau_G``;
+- ``light``: the day-night light field ``I(z, t) = I0 exp(-k_d z) tau(t)`` (paper Eq. 1);
+- ``strategy``: the photokinetic swimming strategy (paper Eqs. 2-3);
+- ``interaction``: WCA excluded volume;
+- ``run``: time step, duration, seed, device;
+- ``output``: what is recorded and how often;
+- ``performance``: engine knobs that never change results (only speed).
+
+Units: length sigma (swimmer diameter) = 1, time tau_G = 1.
+
+The dataclasses are plain Python so that :class:`warp_dvm.Simulation` runs without Hydra;
+the Hydra app registers the same classes as its structured schema.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+#: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
+#: Euler-Maruyama orientation update is no longer a small rotation (MODEL.md).
+MAX_ROTATIONAL_STEP = 0.1
+#: Bound on the deterministic displacement per step, in sigma: the WCA force is stiff and an
+#: explicit step that moves a swimmer a good part of its cutoff is not resolved.
+MAX_DISPLACEMENT_STEP = 0.05
+#: Diameter of the swimmers: the unit of length.
+SIGMA = 1.0
+#: WCA cutoff 2^(1/6) sigma.
+WCA_CUTOFF = 2.0 ** (1.0 / 6.0) * SIGMA
+
+
+class ConfigError(ValueError):
+    """A config value that cannot run. ``str()`` is one line that starts with the key."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}")
+
+
+@dataclass
+class SwarmConfig:
+    #: Number of swimmers N (per replica in a batched run).
+    n: int = 10_000
+    #: ``poisson``: w_down,i = u0 k_i with k_i ~ Poisson(w_down / u0), drawn once per swimmer
+    #: (paper, Methods); ``none``: every swimmer swims down at the mean w_down.
+    phenotype: str = "poisson"
+    #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (MODEL.md);
+    #: ``uniform`` = uniform over the column (used by the scaling benchmark).
+    initial: str = "layer"
+    #: Standard deviation of the initial layer, as a fraction of H.
+    layer_width: float = 0.1
+
+
+@dataclass
+class DomainConfig:
+    #: Periodic horizontal sizes [sigma].
+    lx: float = 40.0
+    ly: float = 40.0
+    #: Column depth [sigma]: surface at z = 0, open bottom at z = lz.
+    lz: float = 4000.0
+
+
+@dataclass
+class MotilityConfig:
+    #: Self-propulsion speed u0 [sigma / tau_G].
+    u0: float = 1.0
+    #: Peclet number Pe = u0 / (D_R sigma); sets the rotational diffusion D_R.
+    pe: float = 10.0
+    #: Vertical swimming asymmetry W = w_down / w_up (mean over phenotypes).
+    w: float = 0.8
+    #: Upward strategy speed w_up [sigma / tau_G]; ``null`` = 2 u0 (paper).
+    w_up: Optional[float] = None
+    #: Gyrotactic reorientation time tau_G [tau_G]; ``null`` = no gyrotactic torque.
+    tau_g: Optional[float] = 1.0
+    #: Translational diffusion D_T [sigma^2 / tau_G]; the paper has none.
+    d_t: float = 0.0
+
+
+@dataclass
+class LightConfig:
+    #: ``false`` = permanent night: z_* = H and dI/dt = 0.
+    enabled: bool = True
+    #: Length of one day-night cycle [tau_G].
+    tau_day: float = 2000.0
+    #: Isolume intensity I_* / I0 that the swimmers seek.
+    i_star: float = 0.85
+    #: Attenuation coefficient k_d [1 / sigma]; ``null`` = ln(20) / lz (5% reaches the bottom).
+    k_d: Optional[float] = None
+    #: Phase phi of tau(t) = tau0 [1 - sin(2 pi t / tau_day - phi)]^b; pi = midday at tau_day / 4.
+    phase: float = math.pi
+    #: Surface intensity I0.
+    i0: float = 1.0
+    #: tau0 and exponent b of the day cycle (paper: 1/16 and 4, so that max tau = 1).
+    tau0: float = 1.0 / 16.0
+    b: float = 4.0
+
+
+@dataclass
+class StrategyConfig:
+    #: ``false`` = no photokinetic velocity (w = 0).
+    enabled: bool = True
+    #: Nocturnal niche depth H [sigma].
+    h: float = 400.0
+    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G].
+    l: float = 0.005  # noqa: E741  (the paper's name)
+    #: Rheobase R [1 / tau_G].
+    r: float = 0.0
+
+
+@dataclass
+class InteractionConfig:
+    #: ``false`` = ideal swimmers (no WCA).
+    enabled: bool = True
+    #: WCA strength epsilon [energy]; the friction gamma_T = 1.
+    epsilon: float = 1.0
+    #: Translational friction gamma_T.
+    gamma_t: float = 1.0
+
+
+@dataclass
+class RunConfig:
+    #: Time step [tau_G].
+    dt: float = 0.002
+    #: Number of steps; overrides ``days`` when set.
+    steps: Optional[int] = None
+    #: Duration in day-night cycles (used when ``steps`` is null).
+    days: float = 4.0
+    #: Seed of the counter-based random streams (seed, step, swimmer).
+    seed: int = 0
+    #: ``auto`` (CUDA when there is one), ``cpu``, ``cuda`` or ``cuda:K``.
+    device: str = "auto"
+    #: Size preset chosen by the app: ``auto``, ``paper`` or ``small`` (see conf/scale).
+    scale: str = "auto"
+    #: Continue from the last checkpoint of the store in the run folder.
+    resume: bool = False
+    #: Replace an existing complete store.
+    overwrite: bool = False
+
+
+@dataclass
+class OutputConfig:
+    #: Steps between outputs (C_h, z_*, n_active, p_up_mean, tracks).
+    every: int = 1000
+    #: Number of depth bins of C_h over [0, lz].
+    bins: int = 400
+    #: Number of tracked swimmers (per replica).
+    tracks: int = 16
+    #: Steps between checkpoints of the full state; 0 = only at the end.
+    checkpoint_every: int = 0
+    #: Make the figures at the end of the run.
+    figures: bool = True
+    #: Also make a side-view video of the swarm (tracked swimmers and C_h).
+    video: bool = False
+    #: Analysis window [start, end) in days; null = the whole run.
+    window_start: Optional[float] = None
+    window_end: Optional[float] = None
+
+
+@dataclass
+class PerformanceConfig:
+    """Engine settings. None of them changes a single bit of the results."""
+
+    #: Verlet skin [sigma]: neighbour lists hold pairs within cutoff + skin and are rebuilt
+    #: only when a swimmer has moved more than skin / 2 since the last build.
+    skin: float = 0.3
+    #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
+    neighbours: int = 32
+    #: Re-sort the swimmer data into cell order at each neighbour-list rebuild.
+    sort: bool = True
+    #: Steps per captured graph (CUDA graph on GPU, Warp's CPU graph on CPU); 0 = no capture.
+    graph_steps: int = 100
+    #: Output frames kept on the device before they are copied to the host.
+    frames_on_device: int = 64
+
+
+@dataclass
+class Config:
+    swarm: SwarmConfig = field(default_factory=SwarmConfig)
+    domain: DomainConfig = field(default_factory=DomainConfig)
+    motility: MotilityConfig = field(default_factory=MotilityConfig)
+    light: LightConfig = field(default_factory=LightConfig)
+    strategy: StrategyConfig = field(default_factory=StrategyConfig)
+    interaction: InteractionConfig = field(default_factory=InteractionConfig)
+    run: RunConfig = field(default_factory=RunConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    performance: PerformanceConfig = field(default_factory=PerformanceConfig)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_dict(cls, data: dict | None = None) -> "Config":
+        """Build a config from nested mappings, checking every key and type.
+
+        Unknown keys and wrong types raise :class:`ConfigError` naming the key.
+        """
+        return _from_mapping(cls, data or {}, "")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def replace(self, **dotted: Any) -> "Config":
+        """A copy with dotted keys replaced: ``cfg.replace(**{"swarm.n": 10})``."""
+        data = self.to_dict()
+        for key, value in dotted.items():
+            node = data
+            *parents, leaf = key.split(".")
+            for p in parents:
+                if p not in node or not isinstance(node[p], dict):
+                    raise ConfigError(key, "unknown key")
+                node = node[p]
+            if leaf not in node:
+                raise ConfigError(key, "unknown key")
+            node[leaf] = value
+        return Config.from_dict(data)
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def rotational_diffusion(self) -> float:
+        """D_R = u0 / (Pe sigma) [1 / tau_G]."""
+        return self.motility.u0 / (self.motility.pe * SIGMA)
+
+    @property
+    def w_up(self) -> float:
+        """Upward strategy speed w_up (2 u0 unless set)."""
+        m = self.motility
+        return 2.0 * m.u0 if m.w_up is None else m.w_up
+
+    @property
+    def w_down(self) -> float:
+        """Mean downward strategy speed w_down = W w_up."""
+        return self.motility.w * self.w_up
+
+    @property
+    def k_d(self) -> float:
+        """Light attenuation k_d: ln(20) / lz unless set."""
+        return math.log(20.0) / self.domain.lz if self.light.k_d is None else self.light.k_d
+
+    @property
+    def n_steps(self) -> int:
+        """Steps of the run: ``run.steps``, else ``run.days`` day-night cycles."""
+        if self.run.steps is not None:
+            return int(self.run.steps)
+        return int(round(self.run.days * self.light.tau_day / self.run.dt))
+
+    @property
+    def n_frames(self) -> int:
+        """Output frames, the initial state included (frame k is step k * output.every)."""
+        return self.n_steps // self.output.every + 1
+
+    # ------------------------------------------------------------------ validation
+    def validate(self) -> "Config":
+        """Check every value; raise :class:`ConfigError` naming the first bad key."""
+        s, d, m, li, st, it, r, o, pf = (
+            self.swarm, self.domain, self.motility, self.light, self.strategy,
+            self.interaction, self.run, self.output, self.performance,
+        )
+        _positive("swarm.n", s.n)
+        _choice("swarm.phenotype", s.phenotype, ("poisson", "none"))
+        _choice("swarm.initial", s.initial, ("layer", "uniform"))
+        _positive("swarm.layer_width", s.layer_width)
+        for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
+            _finite(key, value)
+            if value < 2.0 * (WCA_CUTOFF + pf.skin):
+                raise ConfigError(key, f"must be at least 2 (cutoff + skin) = "
+                                       f"{2 * (WCA_CUTOFF + pf.skin):.3g} sigma, got {value}")
+        _positive("domain.lz", d.lz)
+        _positive("motility.u0", m.u0)
+        _positive("motility.pe", m.pe)
+        _non_negative("motility.w", m.w)
+        if m.w_up is not None:
+            _positive("motility.w_up", m.w_up)
+        if m.tau_g is not None:
+            _positive("motility.tau_g", m.tau_g)
+        _non_negative("motility.d_t", m.d_t)
+        _positive("light.tau_day", li.tau_day)
+        _positive("light.i_star", li.i_star)
+        if li.k_d is not None:
+            _positive("light.k_d", li.k_d)
+        _finite("light.phase", li.phase)
+        _positive("light.i0", li.i0)
+        _positive("light.tau0", li.tau0)
+        _positive("light.b", li.b)
+        _non_negative("strategy.h", st.h)
+        if st.h > d.lz:
+            raise ConfigError("strategy.h", f"the niche H = {st.h} lies below the bottom lz = {d.lz}")
+        _positive("strategy.l", st.l)
+        _finite("strategy.r", st.r)
+        _non_negative("interaction.epsilon", it.epsilon)
+        _positive("interaction.gamma_t", it.gamma_t)
+        _positive("run.dt", r.dt)
+        rot = 2.0 * self.rotational_diffusion * r.dt
+        if rot > MAX_ROTATIONAL_STEP:
+            raise ConfigError("run.dt", f"too large for stability: 2 D_R dt = {rot:.3g} > "
+                                        f"{MAX_ROTATIONAL_STEP} (D_R = {self.rotational_diffusion:.3g}); "
+                                        f"use run.dt <= {MAX_ROTATIONAL_STEP / (2 * self.rotational_diffusion):.3g}")
+        speed = m.u0 + self.w_up + 1.5 * self.w_down  # fastest strategy speed, mean phenotype
+        if speed * r.dt > MAX_DISPLACEMENT_STEP:
+            raise ConfigError("run.dt", f"too large for stability: a swimmer moves up to "
+                                        f"{speed * r.dt:.3g} sigma per step (> {MAX_DISPLACEMENT_STEP})")
+        if r.steps is not None:
+            _non_negative("run.steps", r.steps)
+        _positive("run.days", r.days)
+        if not 0 <= r.seed < 2**32:
+            raise ConfigError("run.seed", f"must lie in [0, 2^32), got {r.seed}")
+        if not (r.device in ("auto", "cpu", "cuda") or _is_cuda_ordinal(r.device)):
+            raise ConfigError("run.device", f"unknown device {r.device!r}: use auto, cpu, cuda or cuda:K")
+        _choice("run.scale", r.scale, ("auto", "paper", "small"))
+        _positive("output.every", o.every)
+        _positive("output.bins", o.bins)
+        _non_negative("output.tracks", o.tracks)
+        if o.tracks > s.n:
+            raise ConfigError("output.tracks", f"cannot track {o.tracks} of {s.n} swimmers")
+        _non_negative("output.checkpoint_every", o.checkpoint_every)
+        if o.checkpoint_every and o.checkpoint_every % o.every:
+            raise ConfigError("output.checkpoint_every", f"must be a multiple of output.every = {o.every}")
+        for key, value in (("output.window_start", o.window_start), ("output.window_end", o.window_end)):
+            if value is not None:
+                _non_negative(key, value)
+        if o.window_start is not None and o.window_end is not None and o.window_end <= o.window_start:
+            raise ConfigError("output.window_end", "must be later than output.window_start")
+        _non_negative("performance.skin", pf.skin)
+        _positive("performance.neighbours", pf.neighbours)
+        _non_negative("performance.graph_steps", pf.graph_steps)
+        _positive("performance.frames_on_device", pf.frames_on_device)
+        if self.n_steps >= 2**31 - 1:
+            raise ConfigError("run.steps", f"{self.n_steps} steps exceed the 32-bit step counter")
+        return self
+
+
+# ---------------------------------------------------------------------- helpers
+def _is_cuda_ordinal(device: str) -> bool:
+    head, _, tail = device.partition(":")
+    return head == "cuda" and tail.isdigit()
+
+
+def _finite(key: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ConfigError(key, f"must be finite, got {value}")
+
+
+def _positive(key: str, value: float) -> None:
+    _finite(key, value)
+    if value <= 0:
+        raise ConfigError(key, f"must be > 0, got {value}")
+
+
+def _non_negative(key: str, value: float) -> None:
+    _finite(key, value)
+    if value < 0:
+        raise ConfigError(key, f"must be >= 0, got {value}")
+
+
+def _choice(key: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
+
+
+def _coerce(key: str, annotation: Any, value: Any) -> Any:
+    """Check ``value`` against a field annotation (bool, int, float, str, Optional[...])."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(key, args[0], value)
+    if value is None:
+        raise ConfigError(key, "must not be null")
+    if annotation is bool:
+        if isinstance(value, bool):
+            return value
+        raise ConfigError(key, f"must be true or false, got {value!r}")
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+                isinstance(value, float) and not value.is_integer()):
+            raise ConfigError(key, f"must be an integer, got {value!r}")
+        return int(value)
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(key, f"must be a number, got {value!r}")
+        return float(value)
+    if annotation is str:
+        if not isinstance(value, str):
+            raise ConfigError(key, f"must be a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported annotation {annotation} for {key}")
+
+
+def _from_mapping(cls: type, data: Any, prefix: str) -> Any:
+    if dataclasses.is_dataclass(data):
+        data = dataclasses.asdict(data)
+    if not hasattr(data, "keys"):
+        raise ConfigError(prefix.rstrip(".") or "config", f"must be a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data.keys():
+        if key not in names:
+            raise ConfigError(f"{prefix}{key}", "unknown key")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        key = f"{prefix}{f.name}"
+        hint = hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            kwargs[f.name] = _from_mapping(hint, data[f.name], key + ".")
+        else:
+            kwargs[f.name] = _coerce(key, hint, data[f.name])
+    return cls(**kwargs)

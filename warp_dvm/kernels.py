@@ -1,0 +1,417 @@
+"""Warp kernels: the one step kernel, the neighbour-list build, the initial state and the
+on-device observers. The physics lives in the small functions of ``light``, ``strategy``,
+``motion`` and ``interaction``; the kernels only wire them together.
+
+Memory layout: swimmer data live in *slots*. At each neighbour-list rebuild the slots may be
+re-sorted into cell order (for memory locality), so a slot holds any swimmer; ``swimmer``
+maps a slot to its global id ``replica * n + local``. Random streams, phenotypes and tracks
+are keyed by the id, never by the slot.
+"""
+
+import warp as wp
+
+from .interaction import dequantize_force, grid_point, minimum_image, quantize_force, vec3l, wca_force
+from .light import day_cycle, day_cycle_rate, day_phase, light_intensity_rate, target_depth
+from .motion import UP, gyrotactic_torque, rotational_diffusion_step, swimming_velocity
+from .random import STREAM_MOTION, STREAM_PHENOTYPE, STREAM_PLACEMENT, rayleigh, stream_state
+from .strategy import vertical_swimming_velocity
+
+#: Flags set on the device and read by the host between graph launches.
+FLAG_REBUILD = 0  # some swimmer moved more than skin / 2: rebuild before the next step
+FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
+FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
+N_FLAGS = 3
+#: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
+UP_SCALE = wp.constant(1073741824.0)
+
+
+@wp.struct
+class ModelParams:
+    """Every scalar of the model and the engine, in simulation units (sigma, tau_G)."""
+
+    lx: float
+    ly: float
+    lz: float
+    park_depth: float  # where exited swimmers are parked, below the bottom and beyond any cutoff
+    dt: float
+    u0: float
+    w_up: float
+    gamma_t: float
+    gyrotactic_rate: float  # 1 / tau_G, 0 without gyrotaxis
+    translational_amplitude: float  # sqrt(2 D_T dt)
+    light_on: int
+    i0: float
+    k_d: float
+    tau_day: float
+    phase: float
+    tau0: float
+    b: float
+    i_star: float
+    strategy_on: int
+    h: float
+    sensitivity: float  # L
+    rheobase: float  # R
+    interaction_on: int
+    epsilon: float
+    cutoff2: float  # (2^(1/6) sigma)^2
+    list_radius2: float  # (cutoff + skin)^2
+    half_skin2: float  # (skin / 2)^2
+    grid_width: float  # cell width in grid coordinates
+    grid_scale_x: float
+    grid_scale_y: float
+    neighbour_capacity: int
+    n_per_replica: int
+    fault_distance: float  # a step longer than this is a numerical fault [sigma]
+
+
+@wp.struct
+class Swarm:
+    """Per-slot swimmer data (positions are double-buffered and passed apart)."""
+
+    orientation: wp.array(dtype=wp.vec3)
+    image: wp.array(dtype=wp.vec2i)  # periodic images crossed in x and y, for unwrapped positions
+    w_down: wp.array(dtype=float)  # phenotype w_down,i
+    swimmer: wp.array(dtype=int)  # global id of the swimmer in this slot
+    replica: wp.array(dtype=int)  # its replica (the hash-grid group)
+    position_at_build: wp.array(dtype=wp.vec3)
+    neighbour_count: wp.array(dtype=int)
+    neighbours: wp.array2d(dtype=int)  # [capacity, slots], column-major for coalesced reads
+
+
+@wp.struct
+class Replicas:
+    """Per-replica parameters: only Pe (through D_R) and the seed differ; W enters through w_down,i."""
+
+    seed: wp.array(dtype=wp.uint32)
+    rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
+
+
+# ---------------------------------------------------------------------------- physics glue
+@wp.func
+def strategy_velocity(z: float, step: int, w_down: float, params: ModelParams) -> float:
+    """The photokinetic velocity w of a swimmer at depth z and step ``step`` (Eqs. 1-3)."""
+    z_star = params.h
+    light_rate = 0.0
+    if params.light_on != 0:
+        theta = day_phase(step, params.dt, params.tau_day, params.phase)
+        tau_t = day_cycle(theta, params.tau0, params.b)
+        z_star = target_depth(tau_t, params.i0, params.i_star, params.k_d, params.h)
+        light_rate = light_intensity_rate(z, day_cycle_rate(theta, params.tau0, params.b, params.tau_day),
+                                          params.i0, params.k_d)
+    return vertical_swimming_velocity(z, z_star, light_rate, params.k_d, params.w_up, w_down,
+                                      params.sensitivity, params.rheobase)
+
+
+@wp.func
+def pair_force(p: wp.vec3, q: wp.vec3, params: ModelParams) -> vec3l:
+    """WCA force on a swimmer at p from one at q, in fixed point (zero beyond the cutoff)."""
+    d = minimum_image(p - q, params.lx, params.ly)
+    r2 = wp.dot(d, d)
+    if r2 < params.cutoff2:
+        return quantize_force(wca_force(d, r2, params.epsilon))
+    return vec3l()
+
+
+@wp.func
+def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+                    grid: wp.uint64, params: ModelParams) -> wp.vec3:
+    """F_i = -sum_j grad U_WCA(r_ij) over the neighbour list, or over the hash grid when the
+    list overflowed at its last build. Both visit every pair within the cutoff."""
+    total = vec3l()
+    count = swarm.neighbour_count[i]
+    if count <= params.neighbour_capacity:
+        for k in range(count):
+            total += pair_force(p, positions[swarm.neighbours[k, i]], params)
+    else:
+        query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
+                                   params.grid_width, swarm.replica[i])
+        j = int(0)
+        while wp.hash_grid_query_next(query, j):
+            if j != i:
+                total += pair_force(p, positions[j], params)
+    return dequantize_force(total)
+
+
+# ---------------------------------------------------------------------------- the step
+@wp.kernel
+def step_kernel(
+    params: ModelParams,
+    swarm: Swarm,
+    replicas: Replicas,
+    grid: wp.uint64,
+    step_counter: wp.array(dtype=int),
+    step_offset: int,
+    positions: wp.array(dtype=wp.vec3),
+    new_positions: wp.array(dtype=wp.vec3),
+    flags: wp.array(dtype=int),
+    fault: wp.array(dtype=wp.int64),
+):
+    """One Euler-Maruyama step of every swimmer: forces, strategy, self-propulsion,
+    rotational noise, gyrotaxis, the surface and the open bottom."""
+    i = wp.tid()
+    p = positions[i]
+    if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
+        new_positions[i] = p
+        return
+    step = step_counter[0] + step_offset
+    r = swarm.replica[i]
+    swimmer = swarm.swimmer[i]
+
+    force = wp.vec3()
+    if params.interaction_on != 0:
+        force = wca_total_force(i, p, positions, swarm, grid, params)
+    w = float(0.0)
+    if params.strategy_on != 0:
+        w = strategy_velocity(p[2], step, swarm.w_down[i], params)
+
+    e = swarm.orientation[i]
+    q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
+
+    state = stream_state(replicas.seed[r], STREAM_MOTION, step, swimmer - r * params.n_per_replica)
+    radius = rayleigh(wp.randf(state))
+    angle = 2.0 * wp.pi * wp.randf(state)
+    turned = rotational_diffusion_step(e, replicas.rotational_amplitude[r], radius, angle)
+    e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
+    if params.translational_amplitude > 0.0:
+        r1 = rayleigh(wp.randf(state))
+        a1 = 2.0 * wp.pi * wp.randf(state)
+        r2 = rayleigh(wp.randf(state))
+        a2 = 2.0 * wp.pi * wp.randf(state)
+        q += params.translational_amplitude * wp.vec3(r1 * wp.cos(a1), r1 * wp.sin(a1), r2 * wp.cos(a2))
+
+    q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: w(z = 0) = 0
+    moved = q - p
+    if not (wp.isfinite(q) and wp.isfinite(e_new)) or wp.dot(moved, moved) > params.fault_distance * params.fault_distance:
+        flags[FLAG_FAULT] = 1
+        wp.atomic_min(fault, 0, wp.int64(step) * wp.int64(4294967296) + wp.int64(swimmer))
+
+    if q[2] > params.lz:  # left the column through the open bottom
+        q = wp.vec3(q[0], q[1], params.park_depth)
+
+    img = wp.vec2i(0, 0)
+    wrapped = False
+    if q[0] >= params.lx:
+        q = wp.vec3(q[0] - params.lx, q[1], q[2])
+        img = wp.vec2i(1, 0)
+        wrapped = True
+    elif q[0] < 0.0:
+        q = wp.vec3(q[0] + params.lx, q[1], q[2])
+        img = wp.vec2i(-1, 0)
+        wrapped = True
+    if q[1] >= params.ly:
+        q = wp.vec3(q[0], q[1] - params.ly, q[2])
+        img = img + wp.vec2i(0, 1)
+        wrapped = True
+    elif q[1] < 0.0:
+        q = wp.vec3(q[0], q[1] + params.ly, q[2])
+        img = img + wp.vec2i(0, -1)
+        wrapped = True
+    if wrapped:
+        swarm.image[i] = swarm.image[i] + img
+
+    new_positions[i] = q
+    swarm.orientation[i] = e_new
+
+    if params.interaction_on != 0:
+        since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
+        if wp.dot(since_build, since_build) > params.half_skin2:
+            flags[FLAG_REBUILD] = 1
+
+
+@wp.kernel
+def advance_step_counter(step_counter: wp.array(dtype=int), steps: int):
+    step_counter[0] = step_counter[0] + steps
+
+
+# ---------------------------------------------------------------------------- neighbours
+@wp.kernel
+def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), points: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    points[i] = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y)
+
+
+@wp.kernel
+def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
+                         positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
+    """Pairs within cutoff + skin, from the hash grid; also records the positions at build."""
+    i = wp.tid()
+    p = positions[i]
+    swarm.position_at_build[i] = p
+    if i == 0:
+        flags[FLAG_REBUILD] = 0
+    count = int(0)
+    if p[2] <= params.lz:
+        query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
+                                   params.grid_width, swarm.replica[i])
+        j = int(0)
+        while wp.hash_grid_query_next(query, j):
+            if j != i:
+                q = positions[j]
+                d = minimum_image(p - q, params.lx, params.ly)
+                if q[2] <= params.lz and wp.dot(d, d) < params.list_radius2:
+                    if count < params.neighbour_capacity:
+                        swarm.neighbours[count, i] = j
+                    count += 1
+    if count > params.neighbour_capacity:
+        flags[FLAG_OVERFLOW] = 1
+    swarm.neighbour_count[i] = count
+
+
+@wp.kernel
+def gather_swarm(grid: wp.uint64, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+                 sorted_positions: wp.array(dtype=wp.vec3), sorted_swarm: Swarm):
+    """Slot k of the sorted copy takes the swimmer that the hash grid puts k-th (cell order)."""
+    k = wp.tid()
+    src = wp.hash_grid_point_id(grid, k)
+    sorted_positions[k] = positions[src]
+    sorted_swarm.orientation[k] = swarm.orientation[src]
+    sorted_swarm.image[k] = swarm.image[src]
+    sorted_swarm.w_down[k] = swarm.w_down[src]
+    sorted_swarm.swimmer[k] = swarm.swimmer[src]
+    sorted_swarm.replica[k] = swarm.replica[src]
+
+
+@wp.kernel
+def copy_swarm(positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+               to_positions: wp.array(dtype=wp.vec3), to_swarm: Swarm):
+    k = wp.tid()
+    to_positions[k] = positions[k]
+    to_swarm.orientation[k] = swarm.orientation[k]
+    to_swarm.image[k] = swarm.image[k]
+    to_swarm.w_down[k] = swarm.w_down[k]
+    to_swarm.swimmer[k] = swarm.swimmer[k]
+    to_swarm.replica[k] = swarm.replica[k]
+
+
+# ---------------------------------------------------------------------------- initial state
+@wp.kernel
+def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtype=float),
+                    u0: float, poisson: int, n_per_replica: int):
+    """w_down,i = u0 k_i, k_i ~ Poisson(w_down / u0), or the mean for every swimmer."""
+    i = wp.tid()
+    r = swarm.replica[i]
+    if poisson != 0:
+        state = stream_state(replicas.seed[r], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
+        swarm.w_down[i] = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
+    else:
+        swarm.w_down[i] = mean_w_down[r]
+
+
+@wp.kernel
+def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, positions: wp.array(dtype=wp.vec3),
+                    redraw: wp.array(dtype=int), attempt: int, layer: int, layer_sd: float):
+    """Initial position and orientation of every swimmer marked in ``redraw``.
+
+    x, y uniform; z ~ Normal(H, layer_sd) clipped to [0, lz] (``layer``) or uniform; p uniform
+    on the sphere.
+    """
+    i = wp.tid()
+    if redraw[i] == 0:
+        return
+    r = swarm.replica[i]
+    state = stream_state(replicas.seed[r], STREAM_PLACEMENT, attempt, swarm.swimmer[i] - r * params.n_per_replica)
+    x = params.lx * wp.randf(state)
+    y = params.ly * wp.randf(state)
+    z = params.lz * wp.randf(state)
+    if layer != 0:
+        rad = rayleigh(wp.randf(state))
+        z = wp.clamp(params.h + layer_sd * rad * wp.cos(2.0 * wp.pi * wp.randf(state)), 0.0, params.lz)
+    positions[i] = wp.vec3(wp.min(x, params.lx * 0.99999994), wp.min(y, params.ly * 0.99999994), z)
+    cz = 2.0 * wp.randf(state) - 1.0
+    phi = 2.0 * wp.pi * wp.randf(state)
+    sz = wp.sqrt(wp.max(1.0 - cz * cz, 0.0))
+    swarm.orientation[i] = wp.vec3(sz * wp.cos(phi), sz * wp.sin(phi), cz)
+    swarm.image[i] = wp.vec2i(0, 0)
+
+
+@wp.kernel
+def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
+                  redraw: wp.array(dtype=int), n_redraw: wp.array(dtype=int)):
+    """Mark a swimmer for redraw when it lies closer than sigma to a lower-id one of its replica."""
+    i = wp.tid()
+    p = positions[i]
+    me = swarm.swimmer[i]
+    query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
+                               params.grid_width, swarm.replica[i])
+    j = int(0)
+    hit = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if swarm.swimmer[j] < me:
+            d = minimum_image(p - positions[j], params.lx, params.ly)
+            if wp.dot(d, d) < 1.0:
+                hit = 1
+    redraw[i] = hit
+    if hit != 0:
+        wp.atomic_add(n_redraw, 0, 1)
+
+
+# ---------------------------------------------------------------------------- observers
+@wp.kernel
+def observe(
+    params: ModelParams,
+    swarm: Swarm,
+    positions: wp.array(dtype=wp.vec3),
+    frame: int,
+    step: int,
+    inv_bin_width: float,
+    n_tracks: int,
+    histogram: wp.array3d(dtype=int),  # [frame, replica, bin]
+    active: wp.array2d(dtype=int),  # [frame, replica]
+    up_sum: wp.array2d(dtype=wp.int64),  # [frame, replica], fixed point
+    track_position: wp.array3d(dtype=wp.vec3),  # [frame, replica, track]
+    track_orientation: wp.array3d(dtype=wp.vec3),
+    z_star: wp.array(dtype=float),  # [frame]
+):
+    """Depth histogram, active count, summed up.p and tracks of one output frame."""
+    i = wp.tid()
+    if i == 0:
+        zs = params.h
+        if params.light_on != 0:
+            theta = day_phase(step, params.dt, params.tau_day, params.phase)
+            zs = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d, params.h)
+        z_star[frame] = zs
+    p = positions[i]
+    r = swarm.replica[i]
+    e = swarm.orientation[i]
+    local = swarm.swimmer[i] - r * params.n_per_replica
+    inside = p[2] <= params.lz
+    if inside:
+        bins = histogram.shape[2]
+        b = wp.min(int(p[2] * inv_bin_width), bins - 1)
+        wp.atomic_add(histogram, frame, r, b, 1)
+        wp.atomic_add(active, frame, r, 1)
+        wp.atomic_add(up_sum, frame, r, wp.int64(wp.dot(UP, e) * UP_SCALE))
+    if local < n_tracks:
+        if inside:
+            img = swarm.image[i]
+            track_position[frame, r, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
+                                                      p[1] + float(img[1]) * params.ly, p[2])
+        else:
+            nan = wp.nan
+            track_position[frame, r, local] = wp.vec3(nan, nan, nan)
+        track_orientation[frame, r, local] = e
+
+
+@wp.kernel
+def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec3), lx: float, ly: float,
+                      unwrapped: wp.array(dtype=wp.vec3), orientation: wp.array(dtype=wp.vec3),
+                      w_down: wp.array(dtype=float)):
+    """Swimmer-ordered copies of the state (unwrapped positions), for the host."""
+    i = wp.tid()
+    s = swarm.swimmer[i]
+    p = positions[i]
+    img = swarm.image[i]
+    unwrapped[s] = wp.vec3(p[0] + float(img[0]) * lx, p[1] + float(img[1]) * ly, p[2])
+    orientation[s] = swarm.orientation[i]
+    w_down[s] = swarm.w_down[i]
+
+
+@wp.kernel
+def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
+                      forces: wp.array(dtype=wp.vec3)):
+    """The WCA force on every swimmer as the step kernel computes it (for checks)."""
+    i = wp.tid()
+    f = wp.vec3()
+    if positions[i][2] <= params.lz:
+        f = wca_total_force(i, positions[i], positions, swarm, grid, params)
+    forces[swarm.swimmer[i]] = f

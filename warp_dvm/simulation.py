@@ -1,0 +1,502 @@
+"""``Simulation``: the swarm on one device, advanced by one fused step kernel per step.
+
+No Hydra, no files, no progress bars here: a plain :class:`~warp_dvm.config.Config` in,
+NumPy arrays out.
+
+    sim = Simulation(Config.from_dict({"swarm": {"n": 1000}}))
+    sim.advance(10_000)
+    z = sim.positions()[:, 2]
+
+A Simulation holds one or more independent *replicas* (same box, same N, each with its own
+Pe, W and seed). They share every Warp array and one grouped ``wp.HashGrid``, so a whole
+parameter sweep advances with one kernel launch per step. Replica r draws the random numbers
+of its solo run, and forces are summed in fixed point, so it reproduces that run bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import warp as wp
+
+from . import kernels as K
+from .config import SIGMA, WCA_CUTOFF, Config, ConfigError
+from .interaction import grid_cells
+
+wp.config.quiet = True
+
+#: Rounds of redraws allowed before a swarm is declared too dense to place.
+MAX_PLACEMENT_ROUNDS = 200
+
+
+@dataclass(frozen=True)
+class Replica:
+    """One member of a batch: its Peclet number, asymmetry W and seed."""
+
+    pe: float
+    w: float
+    seed: int
+
+
+class NumericalFault(RuntimeError):
+    """The state held a NaN or an inf, or a swimmer moved more than the fault distance in a step."""
+
+    def __init__(self, step: int, swimmer: int, replica: int):
+        self.step, self.swimmer, self.replica = step, swimmer, replica
+        where = f"swimmer {swimmer}" + (f" of replica {replica}" if replica else "")
+        super().__init__(f"numerical fault at step {step}, {where}: non-finite state or a step "
+                         f"longer than the fault distance (reduce run.dt)")
+
+
+@dataclass
+class Frames:
+    """Output frames recorded on the device, copied to the host. Leading axis: replica."""
+
+    step: np.ndarray  # (frame,)
+    z_star: np.ndarray  # (frame,)
+    counts: np.ndarray  # (replica, frame, bin) swimmers per depth bin
+    n_active: np.ndarray  # (replica, frame)
+    p_up_mean: np.ndarray  # (replica, frame)
+    track_position: np.ndarray  # (replica, frame, track, 3), x and y unwrapped, NaN once exited
+    track_orientation: np.ndarray  # (replica, frame, track, 3)
+
+    def __len__(self) -> int:
+        return len(self.step)
+
+    @staticmethod
+    def concatenate(parts: Sequence["Frames"]) -> "Frames":
+        fields = [f.name for f in dataclasses.fields(Frames)]
+        axis = {"step": 0, "z_star": 0}
+        return Frames(**{name: np.concatenate([getattr(p, name) for p in parts], axis=axis.get(name, 1))
+                         for name in fields})
+
+
+def resolve_device(device: str) -> str:
+    if device == "auto":
+        return "cuda" if wp.is_cuda_available() else "cpu"
+    if device.startswith("cuda") and not wp.is_cuda_available():
+        raise ConfigError("run.device", f"{device!r} requested but no CUDA device is available")
+    return device
+
+
+class Simulation:
+    """The swarm, its neighbour structures and its on-device observers.
+
+    Args:
+        config: the model and run parameters (validated here).
+        replicas: the batch; ``None`` = one replica with the config's Pe, W and seed.
+        state: a state from :meth:`state` to start from (resume) instead of the initial draw.
+        keep_last_good: copy the state on the device at the start of each :meth:`advance`, so
+            that after a :class:`NumericalFault` :meth:`last_good_state` returns a good state.
+    """
+
+    def __init__(self, config: Config, replicas: Sequence[Replica] | None = None, *,
+                 state: dict | None = None, keep_last_good: bool = False):
+        config.validate()
+        self.config = config
+        self.replicas = tuple(replicas) if replicas else (Replica(config.motility.pe, config.motility.w,
+                                                                  config.run.seed),)
+        for r, rep in enumerate(self.replicas):
+            try:
+                config.replace(**{"motility.pe": rep.pe, "motility.w": rep.w, "run.seed": rep.seed}).validate()
+            except ConfigError as err:
+                raise ConfigError(f"replicas[{r}].{err.key}", err.message) from None
+        self.device = resolve_device(config.run.device)
+        self.n = config.swarm.n
+        self.n_replicas = len(self.replicas)
+        self.n_slots = self.n * self.n_replicas
+        self.step = 0
+        self._keep_last_good = keep_last_good
+        self._graphs: dict = {}
+        with wp.ScopedDevice(self.device):
+            self._allocate()
+            if state is None:
+                self._draw_initial_state()
+            else:
+                self._load_state(state)
+            self._frame_parts: list[Frames] = []
+            if self._interacting:
+                self._rebuild(self._current)
+            self._observe()
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def time(self) -> float:
+        """Simulated time t = step dt [tau_G]."""
+        return self.step * self.config.run.dt
+
+    def advance(self, steps: int) -> "Simulation":
+        """Advance ``steps`` steps, recording an output frame every ``output.every`` steps."""
+        if steps < 0:
+            raise ValueError("steps must be >= 0")
+        every = self.config.output.every
+        chunk = self.config.performance.graph_steps
+        target = self.step + steps
+        with wp.ScopedDevice(self.device):
+            if self._keep_last_good:
+                self._save_last_good()
+            while self.step < target:
+                k = min(target, (self.step // every + 1) * every) - self.step
+                if chunk > 0:
+                    k = min(k, chunk)
+                    self._launch_graph(k)
+                else:
+                    self._launch_steps(k, self._current)
+                self._current ^= k & 1
+                self.step += k
+                if self.step % every == 0:
+                    self._observe()
+            self._check_flags()
+        return self
+
+    def frames(self) -> Frames:
+        """The output frames recorded since the last call (the initial state is frame 0)."""
+        with wp.ScopedDevice(self.device):
+            self._download_frames()
+        parts, self._frame_parts = self._frame_parts, []
+        if not parts:
+            return self._empty_frames()
+        return Frames.concatenate(parts)
+
+    def positions(self, unwrapped: bool = False) -> np.ndarray:
+        """Positions by swimmer, (n, 3), or (replica, n, 3) for a batch; x, y unwrapped on request."""
+        pos = self._by_swimmer()["unwrapped"]
+        if not unwrapped:
+            pos[..., 0] %= self.config.domain.lx
+            pos[..., 1] %= self.config.domain.ly
+        return self._shape(pos)
+
+    def orientations(self) -> np.ndarray:
+        """Orientations p by swimmer, (n, 3) or (replica, n, 3)."""
+        return self._shape(self._by_swimmer()["orientation"])
+
+    def active(self) -> np.ndarray:
+        """True for swimmers still in the column, False for those that left through the bottom."""
+        return self._shape(self._by_swimmer()["unwrapped"][:, 2] <= self.config.domain.lz)
+
+    def w_down(self) -> np.ndarray:
+        """The phenotypes w_down,i by swimmer."""
+        return self._shape(self._by_swimmer()["w_down"])
+
+    def forces(self) -> np.ndarray:
+        """The WCA force on each swimmer at the current positions, as the step kernel sums it."""
+        with wp.ScopedDevice(self.device):
+            if self._interacting:
+                if self._flags.numpy()[K.FLAG_REBUILD]:
+                    self._rebuild(self._current)
+                out = wp.zeros(self.n_slots, dtype=wp.vec3)
+                wp.launch(K.forces_by_swimmer, self.n_slots, inputs=[
+                    self._params, self._swarm, self._grid.id, self._positions[self._current], out])
+                return self._shape(out.numpy())
+        return self._shape(np.zeros((self.n_slots, 3), np.float32))
+
+    def state(self) -> dict:
+        """The full state by swimmer, enough to continue the run bit for bit.
+
+        ``position`` is wrapped into the box and ``image`` counts the periodic images crossed,
+        so ``position + image * (lx, ly)`` is the unwrapped position.
+        """
+        with wp.ScopedDevice(self.device):
+            n = self.n_slots
+            slots = np.empty(n, np.int64)
+            slots[self._swarm.swimmer.numpy()] = np.arange(n)
+            return {
+                "step": self.step,
+                "position": self._positions[self._current].numpy()[slots],
+                "image": self._swarm.image.numpy()[slots],
+                "orientation": self._swarm.orientation.numpy()[slots],
+                "w_down": self._swarm.w_down.numpy()[slots],
+            }
+
+    def last_good_state(self) -> dict:
+        """The state at the start of the last :meth:`advance` (needs ``keep_last_good``)."""
+        if not self._keep_last_good:
+            raise RuntimeError("Simulation was made without keep_last_good=True")
+        with wp.ScopedDevice(self.device):
+            swimmer = self._good["swimmer"].numpy()
+            slots = np.empty(self.n_slots, np.int64)
+            slots[swimmer] = np.arange(self.n_slots)
+            return {"step": self._good_step,
+                    **{k: self._good[k].numpy()[slots] for k in ("position", "image", "orientation", "w_down")}}
+
+    @property
+    def neighbour_capacity(self) -> int:
+        return self._capacity
+
+    def memory_bytes(self) -> int:
+        """Device memory held by the swarm's arrays and its neighbour structures."""
+        total = sum(a.capacity for a in self._arrays())
+        if self._interacting:
+            cells = self._grid_dims[0] * self._grid_dims[1] * self._grid_dims[2]
+            total += 8 * cells + 40 * self.n_slots  # cell ranges; point cells, ids, keys, sort buffers
+        return total
+
+    # ------------------------------------------------------------------ set-up
+    def _allocate(self) -> None:
+        cfg, n = self.config, self.n_slots
+        pf = cfg.performance
+        self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
+        list_radius = WCA_CUTOFF + pf.skin
+        nx = grid_cells(cfg.domain.lx, list_radius)
+        ny = grid_cells(cfg.domain.ly, list_radius)
+        park_depth = cfg.domain.lz + 3.0 * list_radius
+        nz_full = int(math.ceil(park_depth / list_radius)) + 3
+        # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then
+        # also holds swimmers of other depths, which the distance test rejects)
+        nz = max(3, min(nz_full, max(4 * n, 1 << 22) // (nx * ny)))
+        self._grid_dims = (nx, ny, nz)
+        self._capacity = pf.neighbours
+
+        p = K.ModelParams()
+        p.lx, p.ly, p.lz = cfg.domain.lx, cfg.domain.ly, cfg.domain.lz
+        p.park_depth = park_depth
+        p.dt = cfg.run.dt
+        p.u0 = cfg.motility.u0
+        p.w_up = cfg.w_up
+        p.gamma_t = cfg.interaction.gamma_t
+        p.gyrotactic_rate = 0.0 if cfg.motility.tau_g is None else 1.0 / cfg.motility.tau_g
+        p.translational_amplitude = math.sqrt(2.0 * cfg.motility.d_t * cfg.run.dt)
+        li = cfg.light
+        p.light_on = int(li.enabled)
+        p.i0, p.k_d, p.tau_day, p.phase, p.tau0, p.b, p.i_star = (
+            li.i0, cfg.k_d, li.tau_day, li.phase, li.tau0, li.b, li.i_star)
+        st = cfg.strategy
+        p.strategy_on = int(st.enabled)
+        p.h, p.sensitivity, p.rheobase = st.h, st.l, st.r
+        p.interaction_on = int(self._interacting)
+        p.epsilon = cfg.interaction.epsilon
+        p.cutoff2 = WCA_CUTOFF**2
+        p.list_radius2 = list_radius**2
+        p.half_skin2 = (0.5 * pf.skin) ** 2
+        p.grid_width = list_radius
+        p.grid_scale_x = list_radius / (cfg.domain.lx / nx)
+        p.grid_scale_y = list_radius / (cfg.domain.ly / ny)
+        p.neighbour_capacity = self._capacity
+        p.n_per_replica = self.n
+        p.fault_distance = SIGMA
+        self._params = p
+
+        self._positions = [wp.zeros(n, dtype=wp.vec3), wp.zeros(n, dtype=wp.vec3)]
+        self._current = 0
+        self._swarm = self._new_swarm(n, with_neighbours=True)
+        self._scratch = self._new_swarm(n, with_neighbours=False) if (self._interacting and pf.sort) else None
+        reps = K.Replicas()
+        reps.seed = wp.array(np.array([r.seed for r in self.replicas], np.uint32), dtype=wp.uint32)
+        reps.rotational_amplitude = wp.array(np.array(
+            [math.sqrt(2.0 * cfg.motility.u0 / (r.pe * SIGMA) * cfg.run.dt) for r in self.replicas],
+            np.float32), dtype=float)
+        self._replicas = reps
+        self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
+        self._step_counter = wp.zeros(1, dtype=int)
+        self._flags = wp.zeros(K.N_FLAGS, dtype=int)
+        self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
+        self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
+        if self._grid is not None:
+            self._grid.reserve(n, with_groups=True)
+
+        o = cfg.output
+        f, r, t = pf.frames_on_device, self.n_replicas, max(o.tracks, 1)
+        self._n_tracks = o.tracks
+        self._inv_bin_width = o.bins / cfg.domain.lz
+        self._frame_step = np.zeros(f, np.int64)
+        self._hist = wp.zeros((f, r, o.bins), dtype=int)
+        self._active = wp.zeros((f, r), dtype=int)
+        self._up_sum = wp.zeros((f, r), dtype=wp.int64)
+        self._track_pos = wp.zeros((f, r, t), dtype=wp.vec3)
+        self._track_ori = wp.zeros((f, r, t), dtype=wp.vec3)
+        self._z_star = wp.zeros(f, dtype=float)
+        self._frame_slot = 0
+
+    def _new_swarm(self, n: int, with_neighbours: bool) -> K.Swarm:
+        s = K.Swarm()
+        s.orientation = wp.zeros(n, dtype=wp.vec3)
+        s.image = wp.zeros(n, dtype=wp.vec2i)
+        s.w_down = wp.zeros(n, dtype=float)
+        s.swimmer = wp.array(np.arange(n, dtype=np.int32), dtype=int)
+        s.replica = wp.array((np.arange(n) // self.n).astype(np.int32), dtype=int)
+        if with_neighbours:
+            s.position_at_build = wp.zeros(n, dtype=wp.vec3)
+            s.neighbour_count = wp.zeros(n, dtype=int)
+            cap = self._capacity if self._interacting else 1
+            s.neighbours = wp.zeros((cap, n) if self._interacting else (1, 1), dtype=int)
+        else:
+            s.position_at_build = s.neighbour_count = None
+            s.neighbours = None
+        return s
+
+    def _arrays(self) -> list:
+        s = self._swarm
+        arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer, s.replica,
+                  s.position_at_build, s.neighbour_count, s.neighbours]
+        if self._scratch is not None:
+            sc = self._scratch
+            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, sc.replica]
+        return arrays
+
+    def _draw_initial_state(self) -> None:
+        cfg, n = self.config, self.n_slots
+        sw = cfg.swarm
+        layer = sw.initial == "layer"
+        spread = (math.sqrt(2 * math.pi) * sw.layer_width * cfg.strategy.h) if layer else cfg.domain.lz
+        peak_density = self.n / (cfg.domain.lx * cfg.domain.ly * max(spread, SIGMA))
+        if peak_density > 1.0:  # beyond random close packing of unit spheres (~1.2 per sigma^3)
+            raise ConfigError("swarm.n", f"{self.n} swimmers are too dense to place: "
+                                         f"{peak_density:.2f} per sigma^3 at the start")
+        wp.launch(K.draw_phenotypes, n, inputs=[self._swarm, self._replicas, self._mean_w_down,
+                                                cfg.motility.u0, int(sw.phenotype == "poisson"), self.n])
+        redraw = wp.full(n, 1, dtype=int)
+        count = wp.zeros(1, dtype=int)
+        pos = self._positions[0]
+        layer_sd = sw.layer_width * cfg.strategy.h
+        points = self._positions[1]
+        for attempt in range(MAX_PLACEMENT_ROUNDS):
+            wp.launch(K.draw_placements, n, inputs=[self._params, self._swarm, self._replicas, pos, redraw,
+                                                    attempt, int(layer), layer_sd])
+            if not self._interacting:  # ideal swimmers may overlap
+                return
+            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
+            self._grid.build(points, self._params.grid_width, groups=self._swarm.replica)
+            count.zero_()
+            wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
+            if int(count.numpy()[0]) == 0:
+                return
+        raise ConfigError("swarm.n", f"{self.n} swimmers are too dense to place without overlaps "
+                                     f"in {MAX_PLACEMENT_ROUNDS} rounds (enlarge domain.lx, domain.ly)")
+
+    def _load_state(self, state: dict) -> None:
+        n = self.n_slots
+        for key in ("position", "image", "orientation", "w_down"):
+            if np.shape(state[key])[0] != n:
+                raise ValueError(f"state[{key!r}] holds {np.shape(state[key])[0]} swimmers, expected {n}")
+        self.step = int(state["step"])
+        self._positions[0].assign(np.asarray(state["position"], np.float32))
+        self._swarm.image.assign(np.asarray(state["image"], np.int32))
+        self._swarm.orientation.assign(np.asarray(state["orientation"], np.float32))
+        self._swarm.w_down.assign(np.asarray(state["w_down"], np.float32))
+        self._step_counter.assign(np.array([self.step], np.int32))
+
+    # ------------------------------------------------------------------ stepping
+    def _launch_steps(self, k: int, parity: int) -> None:
+        """Launch k steps starting on position buffer ``parity`` (also what a graph records)."""
+        p, s, reps, flags = self._params, self._swarm, self._replicas, self._flags
+        grid_id = self._grid.id if self._grid is not None else 0
+        for offset in range(k):
+            cur = parity ^ (offset & 1)
+            if self._interacting:
+                wp.capture_if(flags, on_true=self._rebuild, buffer=cur)
+            wp.launch(K.step_kernel, self.n_slots, inputs=[
+                p, s, reps, grid_id, self._step_counter, offset,
+                self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
+        wp.launch(K.advance_step_counter, 1, inputs=[self._step_counter, k])
+
+    def _launch_graph(self, k: int) -> None:
+        key = (k, self._current)
+        graph = self._graphs.get(key)
+        if graph is None:
+            with wp.ScopedCapture() as capture:
+                self._launch_steps(k, self._current)
+            graph = self._graphs[key] = capture.graph
+        wp.capture_launch(graph)
+
+    def _rebuild(self, buffer: int) -> None:
+        """Sort into cell order (optional), rebuild the hash grid and the neighbour lists."""
+        pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
+        p, n, grid = self._params, self.n_slots, self._grid
+        if self._scratch is not None:
+            wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])
+            grid.build(spare, p.grid_width, groups=self._swarm.replica)
+            wp.launch(K.gather_swarm, n, inputs=[grid.id, pos, self._swarm, spare, self._scratch])
+            wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
+        wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])
+        grid.build(spare, p.grid_width, groups=self._swarm.replica)
+        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, grid.id, pos, self._flags])
+
+    def _check_flags(self) -> None:
+        flags = self._flags.numpy()
+        if flags[K.FLAG_FAULT]:
+            key = int(self._fault.numpy()[0])
+            step, swimmer = key >> 32, key & 0xFFFFFFFF
+            raise NumericalFault(step, swimmer % self.n, swimmer // self.n)
+        if flags[K.FLAG_OVERFLOW]:
+            # forces stayed exact (grid fallback); give the lists room and rebuild them
+            counts = self._swarm.neighbour_count.numpy()
+            self._capacity = int(2 ** math.ceil(math.log2(max(int(counts.max()), 1) * 1.25)))
+            self._params.neighbour_capacity = self._capacity
+            self._swarm.neighbours = wp.zeros((self._capacity, self.n_slots), dtype=int)
+            self._flags.assign(np.zeros(K.N_FLAGS, np.int32))
+            self._graphs.clear()
+            self._rebuild(self._current)
+
+    def _save_last_good(self) -> None:
+        if not hasattr(self, "_good"):
+            n = self.n_slots
+            self._good = {"position": wp.zeros(n, dtype=wp.vec3), "image": wp.zeros(n, dtype=wp.vec2i),
+                          "orientation": wp.zeros(n, dtype=wp.vec3), "w_down": wp.zeros(n, dtype=float),
+                          "swimmer": wp.zeros(n, dtype=int)}
+        s = self._swarm
+        for key, src in (("position", self._positions[self._current]), ("image", s.image),
+                         ("orientation", s.orientation), ("w_down", s.w_down), ("swimmer", s.swimmer)):
+            wp.copy(self._good[key], src)
+        self._good_step = self.step
+
+    # ------------------------------------------------------------------ observers
+    def _observe(self) -> None:
+        slot = self._frame_slot
+        self._frame_step[slot] = self.step
+        wp.launch(K.observe, self.n_slots, inputs=[
+            self._params, self._swarm, self._positions[self._current], slot, self.step,
+            self._inv_bin_width, self._n_tracks, self._hist, self._active, self._up_sum,
+            self._track_pos, self._track_ori, self._z_star])
+        self._frame_slot += 1
+        if self._frame_slot == self.config.performance.frames_on_device:
+            self._download_frames()
+
+    def _download_frames(self) -> None:
+        f = self._frame_slot
+        if f == 0:
+            return
+        active = self._active.numpy()[:f]
+        up = self._up_sum.numpy()[:f].astype(np.float64) / float(K.UP_SCALE)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            p_up = np.where(active > 0, up / np.maximum(active, 1), np.nan)
+        t = self._n_tracks
+        self._frame_parts.append(Frames(
+            step=self._frame_step[:f].copy(),
+            z_star=self._z_star.numpy()[:f].astype(np.float64),
+            counts=np.moveaxis(self._hist.numpy()[:f], 0, 1).copy(),
+            n_active=active.T.copy(),
+            p_up_mean=p_up.T.copy(),
+            track_position=np.moveaxis(self._track_pos.numpy()[:f, :, :t], 0, 1).copy(),
+            track_orientation=np.moveaxis(self._track_ori.numpy()[:f, :, :t], 0, 1).copy(),
+        ))
+        self._hist.zero_()
+        self._active.zero_()
+        self._up_sum.zero_()
+        self._frame_slot = 0
+
+    def _empty_frames(self) -> Frames:
+        r, b, t = self.n_replicas, self.config.output.bins, self._n_tracks
+        return Frames(step=np.zeros(0, np.int64), z_star=np.zeros(0), counts=np.zeros((r, 0, b), np.int32),
+                      n_active=np.zeros((r, 0), np.int32), p_up_mean=np.zeros((r, 0)),
+                      track_position=np.zeros((r, 0, t, 3), np.float32),
+                      track_orientation=np.zeros((r, 0, t, 3), np.float32))
+
+    # ------------------------------------------------------------------ helpers
+    def _by_swimmer(self) -> dict:
+        n = self.n_slots
+        with wp.ScopedDevice(self.device):
+            out = {"unwrapped": wp.zeros(n, dtype=wp.vec3), "orientation": wp.zeros(n, dtype=wp.vec3),
+                   "w_down": wp.zeros(n, dtype=float)}
+            wp.launch(K.gather_by_swimmer, n, inputs=[self._swarm, self._positions[self._current],
+                                                      self.config.domain.lx, self.config.domain.ly,
+                                                      out["unwrapped"], out["orientation"], out["w_down"]])
+            return {k: v.numpy() for k, v in out.items()}
+
+    def _shape(self, a: np.ndarray) -> np.ndarray:
+        if self.n_replicas == 1:
+            return a
+        return a.reshape(self.n_replicas, self.n, *a.shape[1:])
