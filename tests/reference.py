@@ -1,0 +1,75 @@
+"""Independent NumPy versions of MODEL.md's formulas, written from the document, not from the
+Warp code: the references the tests hold the engine to."""
+
+import numpy as np
+
+WCA_CUTOFF = 2.0 ** (1.0 / 6.0)
+
+
+def day_cycle(t, tau_day, phase=np.pi, tau0=1 / 16, b=4.0):
+    return tau0 * (1.0 - np.sin(2 * np.pi * t / tau_day - phase)) ** b
+
+
+def day_cycle_rate(t, tau_day, phase=np.pi, tau0=1 / 16, b=4.0):
+    theta = 2 * np.pi * t / tau_day - phase
+    return -tau0 * b * (1.0 - np.sin(theta)) ** (b - 1) * np.cos(theta) * 2 * np.pi / tau_day
+
+
+def light(z, t, tau_day, k_d, i0=1.0, **kw):
+    return i0 * np.exp(-k_d * z) * day_cycle(t, tau_day, **kw)
+
+
+def light_rate(z, t, tau_day, k_d, i0=1.0, **kw):
+    return i0 * np.exp(-k_d * z) * day_cycle_rate(t, tau_day, **kw)
+
+
+def target_depth(t, tau_day, k_d, h, i_star=0.85, i0=1.0, **kw):
+    surface = i0 * day_cycle(t, tau_day, **kw)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        iso = np.log(surface / i_star) / k_d
+    return np.where(surface > i_star, np.maximum(h, iso), h)
+
+
+def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R):
+    s = dIdt + k_d
+    a1 = -(s + R) / L
+    a2 = -(s - R) / L
+    below = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w_down * (2 * np.tanh(a2) - 1)
+    return np.where(z < z_star, -w_down, below)
+
+
+def wca_forces(pos, lx, ly, epsilon=1.0):
+    """O(N^2) WCA forces with the minimum image in x and y, in float64."""
+    pos = np.asarray(pos, np.float64)
+    d = pos[:, None, :] - pos[None, :, :]
+    d[..., 0] -= lx * np.round(d[..., 0] / lx)
+    d[..., 1] -= ly * np.round(d[..., 1] / ly)
+    r2 = (d**2).sum(-1)
+    np.fill_diagonal(r2, np.inf)
+    inside = r2 < WCA_CUTOFF**2
+    r2s = np.where(inside, r2, 1.0)
+    inv6 = r2s**-3
+    mag = np.where(inside, 24 * epsilon * inv6 * (2 * inv6 - 1) / r2s, 0.0)
+    return (mag[..., None] * d).sum(1)
+
+
+def min_pair_distance(pos, lx, ly):
+    pos = np.asarray(pos, np.float64)
+    d = pos[:, None, :] - pos[None, :, :]
+    d[..., 0] -= lx * np.round(d[..., 0] / lx)
+    d[..., 1] -= ly * np.round(d[..., 1] / ly)
+    r2 = (d**2).sum(-1)
+    np.fill_diagonal(r2, np.inf)
+    return float(np.sqrt(r2.min()))
+
+
+def langevin(lam):
+    """<up.p> of the stationary gyrotactic law exp(lambda up.p): coth(lambda) - 1/lambda."""
+    return 1.0 / np.tanh(lam) - 1.0 / lam
+
+
+def abp_msd(t, u0, d_r, d_t=0.0):
+    """3-D active Brownian MSD with <p(t).p(0)> = exp(-2 D_R t): tau = 1 / (2 D_R),
+    MSD = 6 D_T t + 2 u0^2 tau [t - tau (1 - exp(-t / tau))]."""
+    tau = 1.0 / (2.0 * d_r)
+    return 6 * d_t * t + 2 * u0**2 * tau * (t - tau * (1 - np.exp(-t / tau)))

@@ -1,0 +1,115 @@
+"""Statistical physics of the step kernel against analytic results (tests/reference.py)."""
+
+import numpy as np
+import pytest
+
+import reference as ref
+from warp_dvm import Config, Simulation
+
+
+@pytest.mark.parametrize("lam", [2.0, 10.0])
+def test_gyrotaxis_reaches_langevin_alignment(ideal, lam):
+    """No light, strategy or interaction: <up.p> -> coth(lambda) - 1/lambda, lambda = 1/(D_R tau_G)."""
+    cfg = ideal(**{"swarm.n": 4000, "motility.pe": lam, "motility.tau_g": 1.0, "output.every": 250})
+    sim = Simulation(cfg).advance(2500)  # 5 tau_G: relaxation time <= 1 tau_G
+    sim.frames()
+    sim.advance(5000)  # average over 10 tau_G, ~10 independent samples of 4000 swimmers
+    measured = sim.frames().p_up_mean[0].mean()
+    # statistical error: sd(up.p) <= 0.6, over ~4e4 independent values: 0.003; the Euler bias
+    # of the drift is O(dt / tau_G) = 2e-3. Tolerance 0.012 = 4 standard errors plus bias.
+    assert measured == pytest.approx(ref.langevin(lam), abs=0.012)
+
+
+def test_free_rotation_decorrelates_as_exp_minus_2_dr_t(ideal):
+    cfg = ideal(**{"swarm.n": 10000, "motility.pe": 2.0, "motility.tau_g": None})
+    sim = Simulation(cfg)
+    p0 = sim.orientations()
+    d_r = cfg.rotational_diffusion
+    for t in (0.1, 0.25, 0.5, 1.0):
+        sim.advance(int(round(t / cfg.run.dt)) - sim.step)
+        corr = (sim.orientations() * p0).sum(1).mean()
+        # sd of p(t).p(0) <= 0.6 over 1e4 swimmers: 0.006; the exact-rotation scheme's bias in
+        # the decay rate is (2 D_R dt) / 6 ~ 1e-4 relative. Tolerance 0.025 = 4 sd.
+        assert corr == pytest.approx(np.exp(-2 * d_r * t), abs=0.025), t
+
+
+def test_free_swimmers_follow_active_brownian_msd(ideal):
+    cfg = ideal(**{"swarm.n": 8000, "motility.pe": 1.0, "motility.tau_g": None, "motility.d_t": 0.05})
+    sim = Simulation(cfg)
+    r0 = sim.positions(unwrapped=True)
+    d_r = cfg.rotational_diffusion
+    for t in (0.2, 1.0, 3.0, 8.0):
+        sim.advance(int(round(t / cfg.run.dt)) - sim.step)
+        msd = ((sim.positions(unwrapped=True) - r0) ** 2).sum(1).mean()
+        want = ref.abp_msd(t, cfg.motility.u0, d_r, cfg.motility.d_t)
+        # the squared displacement has a relative sd of about sqrt(2/3) per swimmer, so the mean
+        # over 8000 has ~1%; tolerance 4% (the swimmers start at H = 400: no surface contact)
+        assert msd == pytest.approx(want, rel=0.04), t
+
+
+def test_surface_is_never_crossed_and_counts_add_up(device):
+    """A shallow column where the strategy drives swimmers to the surface and others out of the bottom."""
+    cfg = Config.from_dict({
+        "swarm": {"n": 1500, "layer_width": 0.5}, "domain": {"lx": 20.0, "ly": 20.0, "lz": 60.0},
+        "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 20.0}, "light": {"tau_day": 20.0},
+        "run": {"dt": 0.004, "device": device}, "output": {"every": 50, "tracks": 10, "bins": 30}})
+    sim = Simulation(cfg)
+    exited_before = 0
+    n_active = []
+    pressed = 0
+    for _ in range(30):
+        sim.advance(100)
+        pos = sim.positions()
+        inside = sim.active()
+        assert pos[inside, 2].min() >= 0.0
+        exited = int((~inside).sum())
+        assert exited >= exited_before  # exited swimmers never come back
+        exited_before = exited
+        n_active.append(int(inside.sum()))
+        pressed += int((pos[inside, 2] < 0.5).sum())
+    frames = sim.frames()
+    assert np.array_equal(frames.n_active[0, 2::2], n_active)  # observer count = direct count
+    assert np.array_equal(frames.counts[0].sum(1), frames.n_active[0])  # C_h holds only the active
+    assert 0 < exited_before < cfg.swarm.n  # the check did see both populations
+    assert pressed > 30  # and swimmers pressed at the surface
+    tracks = frames.track_position[0]
+    assert np.all(np.isnan(tracks[-1]).all(1) | (tracks[-1][:, 2] >= 0))
+
+
+def test_crowded_layer_keeps_swimmers_apart(device):
+    """Strategy without light pushes everyone into the niche: no pair closer than 0.8 sigma.
+
+    Every swimmer has w_down = 2 (no phenotypes): above H it dives at w_down - u0 <up.p> = 1.1,
+    below H it rises at 1/2 (w_up - w_down) + u0 <up.p> = 0.9 (L >> k_d), so the layer packs.
+    """
+    lx = ly = 12.0
+    cfg = Config.from_dict({
+        "swarm": {"n": 1200, "layer_width": 0.05, "phenotype": "none"}, "domain": {"lx": lx, "ly": ly, "lz": 200.0},
+        "motility": {"pe": 10.0, "w": 1.0}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
+        "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
+    sim = Simulation(cfg)
+    thickness = []
+    for _ in range(10):
+        sim.advance(500)
+        pos = sim.positions()
+        assert ref.min_pair_distance(pos, lx, ly) > 0.8
+        thickness.append(pos[:, 2].std())
+    # the layer is really crowded: 1200 swimmers over 144 sigma^2 packed into a few sigma
+    assert thickness[-1] < 4.0 and 1200 / (lx * ly * 4 * thickness[-1]) > 0.4
+
+
+def test_same_seed_same_numbers_other_seed_not(device):
+    def run(seed):
+        cfg = Config.from_dict({"swarm": {"n": 800}, "domain": {"lx": 10.0, "ly": 10.0},
+                                "light": {"tau_day": 10.0}, "strategy": {"h": 400.0},
+                                "run": {"seed": seed, "device": device}, "output": {"every": 50, "tracks": 5}})
+        sim = Simulation(cfg).advance(600)
+        return sim.frames(), sim.state()
+
+    (fa, sa), (fb, sb), (fc, sc) = run(7), run(7), run(8)
+    for name in ("counts", "n_active", "p_up_mean", "track_position", "track_orientation"):
+        np.testing.assert_array_equal(getattr(fa, name), getattr(fb, name))
+    for key in ("position", "orientation", "image", "w_down"):
+        np.testing.assert_array_equal(sa[key], sb[key])
+    assert not np.array_equal(sa["position"], sc["position"])
+    assert not np.array_equal(fa.p_up_mean, fc.p_up_mean)

@@ -1,0 +1,78 @@
+"""WCA forces of the engine (neighbour lists built from wp.HashGrid, fixed-point sums) against
+an O(N^2) NumPy reference with the minimum image."""
+
+import numpy as np
+import pytest
+
+import reference as ref
+from warp_dvm import Config, Simulation
+
+
+def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
+    """Random non-overlapping-ish swimmers, half of them within a cutoff of the x and y edges
+    and a band at the surface z in [0, 1.2]."""
+    pos = []
+    while len(pos) < n:
+        p = rng.uniform([0, 0, 0], [lx, ly, depth])
+        u = rng.random()
+        if u < edge_fraction / 3:
+            p[0] = rng.choice([rng.uniform(0, 1.2), rng.uniform(lx - 1.2, lx)])
+        elif u < 2 * edge_fraction / 3:
+            p[1] = rng.choice([rng.uniform(0, 1.2), rng.uniform(ly - 1.2, ly)])
+        elif u < edge_fraction:
+            p[2] = rng.uniform(0, 1.2)
+        if pos:
+            d = np.asarray(pos) - p
+            d[:, 0] -= lx * np.round(d[:, 0] / lx)
+            d[:, 1] -= ly * np.round(d[:, 1] / ly)
+            if (d**2).sum(1).min() < min_dist**2:
+                continue
+        pos.append(p)
+    return np.asarray(pos, np.float32)
+
+
+def simulation_at(pos, device, lx, ly, **perf):
+    n = len(pos)
+    cfg = Config.from_dict({"swarm": {"n": n}, "domain": {"lx": lx, "ly": ly, "lz": 100.0}, "strategy": {"h": 50.0},
+                            "run": {"device": device}, "output": {"tracks": 0}, "performance": perf})
+    state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
+             "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)), "w_down": np.zeros(n, np.float32)}
+    return Simulation(cfg, state=state)
+
+
+@pytest.mark.parametrize("lx,ly", [(8.0, 8.0), (7.3, 11.9)])
+def test_wca_forces_match_reference(device, lx, ly):
+    rng = np.random.default_rng(3)
+    pos = random_packing(400, lx, ly, 10.0, rng)
+    sim = simulation_at(pos, device, lx, ly)
+    got = sim.forces()
+    want = ref.wca_forces(pos, lx, ly)
+    # float32 pair forces: relative 1e-6 of each term; terms reach 24*2/0.85^13 ~ 400, so an
+    # absolute 1e-3 bounds the rounding of a sum of a dozen of them; fixed point adds 2e-10 a pair
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-3)
+    # the configurations do exercise the periodic images and the surface band
+    edge = (pos[:, 0] < 1.2) | (pos[:, 0] > lx - 1.2) | (pos[:, 1] < 1.2) | (pos[:, 1] > ly - 1.2)
+    assert np.abs(want[edge]).sum(1).min() < np.inf and (np.abs(want[edge]).sum(1) > 1).sum() > 30
+    assert (np.abs(want[pos[:, 2] < 1.2]).sum(1) > 1).sum() > 10
+
+
+def test_wca_forces_when_neighbour_lists_overflow(device):
+    """With a capacity of 1 every list overflows; the grid fallback must give the same forces."""
+    lx = ly = 8.0
+    pos = random_packing(400, lx, ly, 10.0, np.random.default_rng(4))
+    full = simulation_at(pos, device, lx, ly).forces()
+    tight = simulation_at(pos, device, lx, ly, neighbours=1)
+    assert tight.neighbour_capacity == 1
+    np.testing.assert_array_equal(tight.forces(), full)  # bit for bit: same pairs, fixed-point sum
+    tight.advance(1)  # the overflow is noticed and the lists grow
+    assert tight.neighbour_capacity > 1
+
+
+def test_forces_do_not_depend_on_slot_order(device):
+    """Permuting the swimmers permutes the forces exactly (order-free fixed-point sums)."""
+    lx = ly = 8.0
+    pos = random_packing(400, lx, ly, 10.0, np.random.default_rng(5))
+    perm = np.random.default_rng(6).permutation(len(pos))
+    a = simulation_at(pos, device, lx, ly, sort=False).forces()
+    b = simulation_at(pos[perm], device, lx, ly, sort=True).forces()
+    np.testing.assert_array_equal(a[perm], b)

@@ -1,0 +1,109 @@
+"""The light field, its analytic rate, the target depth and the swimming strategy, against
+NumPy versions of MODEL.md's formulas (tests/reference.py)."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+import reference as ref
+from warp_dvm.light import day_cycle, day_cycle_rate, day_phase, light_intensity, light_intensity_rate, target_depth
+from warp_dvm.strategy import vertical_swimming_velocity
+
+TAU_DAY, DT, PHASE, K_D, H = 2000.0, 0.002, float(np.pi), float(np.log(20.0) / 4000.0), 400.0
+
+
+@wp.kernel
+def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), out: wp.array2d(dtype=float)):
+    i = wp.tid()
+    theta = day_phase(steps[i], DT, TAU_DAY, PHASE)
+    tau_t = day_cycle(theta, 1.0 / 16.0, 4.0)
+    rate = day_cycle_rate(theta, 1.0 / 16.0, 4.0, TAU_DAY)
+    out[i, 0] = light_intensity(z[i], tau_t, 1.0, K_D)
+    out[i, 1] = light_intensity_rate(z[i], rate, 1.0, K_D)
+    out[i, 2] = target_depth(tau_t, 1.0, 0.85, K_D, H)
+    out[i, 3] = tau_t
+
+
+@wp.kernel
+def evaluate_strategy(z: wp.array(dtype=float), z_star: wp.array(dtype=float), rate: wp.array(dtype=float),
+                      w_down: wp.array(dtype=float), k_d: float, w_up: float, L: float, R: float,
+                      out: wp.array(dtype=float)):
+    i = wp.tid()
+    out[i] = vertical_swimming_velocity(z[i], z_star[i], rate[i], k_d, w_up, w_down[i], L, R)
+
+
+def run_light(device, steps, z):
+    out = wp.zeros((len(steps), 4), dtype=float, device=device)
+    wp.launch(evaluate_light, len(steps), inputs=[wp.array(steps, dtype=int, device=device),
+                                                  wp.array(z, dtype=float, device=device), out], device=device)
+    return out.numpy().astype(np.float64)
+
+
+@pytest.fixture(scope="module")
+def samples():
+    rng = np.random.default_rng(1)
+    steps = rng.integers(0, int(4 * TAU_DAY / DT), 4000).astype(np.int32)
+    z = rng.uniform(0, 4000, 4000).astype(np.float32)
+    return steps, z
+
+
+def test_light_matches_model(device, samples):
+    steps, z = samples
+    t = steps.astype(np.float64) * DT
+    got = run_light(device, steps, z)
+    # float32 arithmetic: relative 1e-5 on O(1) values, plus the phase angle's float32 rounding
+    # (2 pi * 2^-24 ~ 4e-7 rad, times a slope of at most b = 4 in tau)
+    np.testing.assert_allclose(got[:, 3], ref.day_cycle(t, TAU_DAY), rtol=2e-5, atol=2e-6)
+    np.testing.assert_allclose(got[:, 0], ref.light(z, t, TAU_DAY, K_D), rtol=2e-5, atol=2e-6)
+    # dI/dt: the float32 phase angle is off by up to 2 pi 2^-23 ~ 7.5e-7 rad, and
+    # |d(dI/dt)/d theta| <= 1e-2 here, so an absolute 1e-8 on values up to 3e-3
+    np.testing.assert_allclose(got[:, 1], ref.light_rate(z, t, TAU_DAY, K_D), rtol=2e-5, atol=1e-8)
+    np.testing.assert_allclose(got[:, 2], ref.target_depth(t, TAU_DAY, K_D, H), rtol=1e-5)
+
+
+def test_light_rate_is_the_time_derivative(device):
+    """The analytic dI/dt against a central difference of the Warp I(z, t) itself."""
+    z = np.full(2000, 150.0, np.float32)
+    steps = np.linspace(1000, int(TAU_DAY / DT) - 1000, 2000).astype(np.int32)
+    h = 500  # steps = 1 tau_G: truncation error (h dt)^2 |I'''| / 6 <= 1.5e-7
+    plus, minus, mid = (run_light(device, steps + s, z) for s in (h, -h, 0))
+    finite = (plus[:, 0] - minus[:, 0]) / (2 * h * DT)
+    # plus float32 rounding of I (6e-8 each) and of the phase (|dI/d theta| 7.5e-7 rad ~ 3e-6,
+    # mostly common to both ends): 5e-7 in all, 0.05% of the largest |dI/dt| ~ 1e-3
+    np.testing.assert_allclose(mid[:, 1], finite, atol=5e-7)
+    assert np.abs(mid[:, 1]).max() > 1e-3  # the check covers the morning and the afternoon
+
+
+def test_target_depth_regimes(device):
+    """Night, and a day where the isolume lies below H (shallow attenuation)."""
+    t = np.linspace(0, TAU_DAY, 4001)
+    zs = ref.target_depth(t, TAU_DAY, K_D, H)
+    assert np.all(zs == H)  # the 85% isolume at k_d = ln 20 / 4000 never reaches below H = 400
+    zs_deep = ref.target_depth(t, TAU_DAY, K_D / 10, H)
+    assert zs_deep.max() > 2 * H and zs_deep[t > 0.6 * TAU_DAY].max() == H
+
+
+def test_strategy_matches_model(device):
+    rng = np.random.default_rng(2)
+    n = 5000
+    z = rng.uniform(0, 1000, n).astype(np.float32)
+    z_star = rng.uniform(300, 600, n).astype(np.float32)
+    rate = rng.uniform(-5e-3, 5e-3, n).astype(np.float32)
+    w_down = rng.poisson(1.6, n).astype(np.float32)
+    for L, R in ((0.005, 0.0), (0.002, 0.001), (0.05, -0.003)):
+        out = wp.zeros(n, dtype=float, device=device)
+        arrays = [wp.array(a, dtype=float, device=device) for a in (z, z_star, rate, w_down)]
+        wp.launch(evaluate_strategy, n, inputs=[*arrays, K_D, 2.0, L, R, out], device=device)
+        want = ref.strategy(z.astype(np.float64), z_star, rate.astype(np.float64), K_D, 2.0, w_down, L, R)
+        # float32 tanh of arguments up to ~3: absolute 1e-5 on speeds of O(1)
+        np.testing.assert_allclose(out.numpy(), want, atol=1e-5 * (1 + w_down.max()))
+
+
+def test_strategy_limits():
+    """Limits of Eq. 3 that MODEL.md relies on (reference itself, as a sanity check of the twin)."""
+    w_up, w_down, k_d = 2.0, 1.2, 1e-6
+    night = ref.strategy(500.0, 400.0, 0.0, k_d, w_up, w_down, L=1.0, R=0.0)
+    assert night == pytest.approx(0.5 * w_up * (1 - w_down / w_up), abs=1e-5)
+    assert ref.strategy(300.0, 400.0, 0.0, k_d, w_up, w_down, 1.0, 0.0) == -w_down
+    assert ref.strategy(500.0, 400.0, 1.0, k_d, w_up, w_down, 1e-3, 0.0) == pytest.approx(-1.5 * w_down)
+    assert ref.strategy(500.0, 400.0, -1.0, k_d, w_up, w_down, 1e-3, 0.0) == pytest.approx(w_up + 0.5 * w_down)
