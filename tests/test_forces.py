@@ -73,6 +73,6 @@ def test_forces_do_not_depend_on_slot_order(device):
     lx = ly = 8.0
     pos = random_packing(400, lx, ly, 10.0, np.random.default_rng(5))
     perm = np.random.default_rng(6).permutation(len(pos))
-    a = simulation_at(pos, device, lx, ly, sort=False).forces()
-    b = simulation_at(pos[perm], device, lx, ly, sort=True).forces()
+    a = simulation_at(pos, device, lx, ly, sort_every=0).forces()
+    b = simulation_at(pos[perm], device, lx, ly, sort_every=1).forces()
     np.testing.assert_array_equal(a[perm], b)

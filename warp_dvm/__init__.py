@@ -8,6 +8,12 @@ day-night light cycle.
 
 __version__ = "0.1.0"
 
+import warp as _wp  # noqa: E402
+
+# no banner nor module-load lines: the app logs what matters
+_wp.config.log_level = getattr(_wp, "LOG_WARNING", 30)
+_wp.config.quiet = True
+
 from .config import Config, ConfigError  # noqa: E402
 from .simulation import Frames, NumericalFault, Replica, Simulation  # noqa: E402
 

@@ -11,6 +11,7 @@ Every number of the model is a field here. The sections follow the paper:
 - ``interaction``: WCA excluded volume;
 - ``run``: time step, duration, seed, device;
 - ``output``: what is recorded and how often;
+- ``analysis``: the averaging window of n(z) and the paper's regime thresholds;
 - ``performance``: engine knobs that never change results (only speed).
 
 Units: length sigma (swimmer diameter) = 1, time tau_G = 1.
@@ -162,22 +163,41 @@ class OutputConfig:
     figures: bool = True
     #: Also make a side-view video of the swarm (tracked swimmers and C_h).
     video: bool = False
-    #: Analysis window [start, end) in days; null = the whole run.
+
+
+@dataclass
+class AnalysisConfig:
+    """n(z) = <C_h> over a window, its moments and the paper's regime thresholds."""
+
+    #: Analysis window [start, end) in days; null = from the start / to the end of the run.
     window_start: Optional[float] = None
     window_end: Optional[float] = None
+    #: mu / Lz below this: Surface Accumulation.
+    surface_mu: float = 0.1
+    #: Deep DVM: surface_mu <= mu / Lz < deep_mu with alpha < thin_layer_alpha.
+    deep_mu: float = 0.35
+    #: mu / Lz above this: Sinking.
+    sinking_mu: float = 0.5
+    #: Excess kurtosis alpha at or above this with mu near H: a trapped thin layer (Shallow DVM).
+    thin_layer_alpha: float = 3.0
+    #: alpha at or below this with mu below H (deeper): Sinking (a broad, flat n(z)).
+    flat_alpha: float = 0.0
+    #: "mu near H" means |mu - H| <= niche_tolerance * H.
+    niche_tolerance: float = 0.5
 
 
 @dataclass
 class PerformanceConfig:
     """Engine settings. None of them changes a single bit of the results."""
 
-    #: Verlet skin [sigma]: neighbour lists hold pairs within cutoff + skin and are rebuilt
-    #: only when a swimmer has moved more than skin / 2 since the last build.
-    skin: float = 0.3
+    #: Verlet skin [sigma] of a swimmer with top speed u0 + w_up: the lists hold pairs within
+    #: cutoff + b_i + b_j, with budgets b_i = skin / 2 scaled by each swimmer's top speed, and are
+    #: rebuilt when a swimmer has moved more than its budget since the last build.
+    skin: float = 0.4
     #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
     neighbours: int = 32
-    #: Re-sort the swimmer data into cell order at each neighbour-list rebuild.
-    sort: bool = True
+    #: Steps between re-sorts of the swimmer data into cell order (memory locality); 0 = never.
+    sort_every: int = 1000
     #: Steps per captured graph (CUDA graph on GPU, Warp's CPU graph on CPU); 0 = no capture.
     graph_steps: int = 100
     #: Output frames kept on the device before they are copied to the host.
@@ -194,6 +214,7 @@ class Config:
     interaction: InteractionConfig = field(default_factory=InteractionConfig)
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
     performance: PerformanceConfig = field(default_factory=PerformanceConfig)
 
     # ------------------------------------------------------------------ construction
@@ -260,9 +281,9 @@ class Config:
     # ------------------------------------------------------------------ validation
     def validate(self) -> "Config":
         """Check every value; raise :class:`ConfigError` naming the first bad key."""
-        s, d, m, li, st, it, r, o, pf = (
+        s, d, m, li, st, it, r, o, a, pf = (
             self.swarm, self.domain, self.motility, self.light, self.strategy,
-            self.interaction, self.run, self.output, self.performance,
+            self.interaction, self.run, self.output, self.analysis, self.performance,
         )
         _positive("swarm.n", s.n)
         _choice("swarm.phenotype", s.phenotype, ("poisson", "none"))
@@ -323,13 +344,18 @@ class Config:
         _non_negative("output.checkpoint_every", o.checkpoint_every)
         if o.checkpoint_every and o.checkpoint_every % o.every:
             raise ConfigError("output.checkpoint_every", f"must be a multiple of output.every = {o.every}")
-        for key, value in (("output.window_start", o.window_start), ("output.window_end", o.window_end)):
+        for key, value in (("analysis.window_start", a.window_start), ("analysis.window_end", a.window_end)):
             if value is not None:
                 _non_negative(key, value)
-        if o.window_start is not None and o.window_end is not None and o.window_end <= o.window_start:
-            raise ConfigError("output.window_end", "must be later than output.window_start")
+        if a.window_start is not None and a.window_end is not None and a.window_end <= a.window_start:
+            raise ConfigError("analysis.window_end", "must be later than analysis.window_start")
+        for key in ("surface_mu", "deep_mu", "sinking_mu", "niche_tolerance"):
+            _positive(f"analysis.{key}", getattr(a, key))
+        _finite("analysis.thin_layer_alpha", a.thin_layer_alpha)
+        _finite("analysis.flat_alpha", a.flat_alpha)
         _non_negative("performance.skin", pf.skin)
         _positive("performance.neighbours", pf.neighbours)
+        _non_negative("performance.sort_every", pf.sort_every)
         _non_negative("performance.graph_steps", pf.graph_steps)
         _positive("performance.frames_on_device", pf.frames_on_device)
         if self.n_steps >= 2**31 - 1:

@@ -53,9 +53,10 @@ class ModelParams:
     rheobase: float  # R
     interaction_on: int
     epsilon: float
-    cutoff2: float  # (2^(1/6) sigma)^2
-    list_radius2: float  # (cutoff + skin)^2
-    half_skin2: float  # (skin / 2)^2
+    cutoff: float  # 2^(1/6) sigma
+    cutoff2: float
+    budget_per_speed: float  # displacement budget per unit of a swimmer's top speed [tau_G]
+    budget_max: float  # the largest budget of any swimmer [sigma]
     grid_width: float  # cell width in grid coordinates
     grid_scale_x: float
     grid_scale_y: float
@@ -113,6 +114,21 @@ def pair_force(p: wp.vec3, q: wp.vec3, params: ModelParams) -> vec3l:
 
 
 @wp.func
+def displacement_budget(w_down: float, params: ModelParams) -> float:
+    """How far a swimmer may move before the neighbour lists are rebuilt [sigma].
+
+    Proportional to the swimmer's top speed u0 + max(1.5 w_down,i, w_up + w_down,i / 2) (Eq. 3),
+    so that the rare fast phenotypes of a Poisson swarm do not force rebuilds for everyone. A
+    pair is listed when closer than cutoff + b_i + b_j, so no pair can come within the cutoff
+    before one of the two has used up its budget.
+    """
+    speed = params.u0
+    if params.strategy_on != 0:
+        speed += wp.max(1.5 * w_down, params.w_up + 0.5 * w_down)
+    return params.budget_per_speed * speed
+
+
+@wp.func
 def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
                     grid: wp.uint64, params: ModelParams) -> wp.vec3:
     """F_i = -sum_j grad U_WCA(r_ij) over the neighbour list, or over the hash grid when the
@@ -123,8 +139,9 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
         for k in range(count):
             total += pair_force(p, positions[swarm.neighbours[k, i]], params)
     else:
+        # a neighbour within the cutoff now lay within cutoff + budget_max of p at the build
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.grid_width, swarm.replica[i])
+                                   params.cutoff + params.budget_max, swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i:
@@ -214,7 +231,8 @@ def step_kernel(
 
     if params.interaction_on != 0:
         since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
-        if wp.dot(since_build, since_build) > params.half_skin2:
+        budget = displacement_budget(swarm.w_down[i], params)
+        if wp.dot(since_build, since_build) > budget * budget:
             flags[FLAG_REBUILD] = 1
 
 
@@ -233,7 +251,8 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), p
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
-    """Pairs within cutoff + skin, from the hash grid; also records the positions at build."""
+    """Pairs closer than cutoff + b_i + b_j (the budgets), from the hash grid; also records the
+    positions at the build."""
     i = wp.tid()
     p = positions[i]
     swarm.position_at_build[i] = p
@@ -241,14 +260,16 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         flags[FLAG_REBUILD] = 0
     count = int(0)
     if p[2] <= params.lz:
+        b_i = displacement_budget(swarm.w_down[i], params)
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.grid_width, swarm.replica[i])
+                                   params.cutoff + b_i + params.budget_max, swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i:
                 q = positions[j]
                 d = minimum_image(p - q, params.lx, params.ly)
-                if q[2] <= params.lz and wp.dot(d, d) < params.list_radius2:
+                reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
+                if q[2] <= params.lz and wp.dot(d, d) < reach * reach:
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
@@ -258,11 +279,26 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
 
 
 @wp.kernel
-def gather_swarm(grid: wp.uint64, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm, nx: int, ny: int,
+                    nz: int, keys: wp.array(dtype=wp.int64), order: wp.array(dtype=int)):
+    """Sort key (replica, cell) of each slot: replicas stay contiguous, each in cell order
+    (depth slowest, so a layer is contiguous too)."""
+    i = wp.tid()
+    g = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y) / params.grid_width
+    cx = wp.clamp(int(wp.floor(g[0])), 0, nx - 1)
+    cy = wp.clamp(int(wp.floor(g[1])), 0, ny - 1)
+    cz = wp.clamp(int(wp.floor(g[2])), 0, nz - 1)
+    cell = (wp.int64(cz) * wp.int64(ny) + wp.int64(cy)) * wp.int64(nx) + wp.int64(cx)
+    keys[i] = wp.int64(swarm.replica[i]) * wp.int64(1099511627776) + cell  # replica << 40
+    order[i] = i
+
+
+@wp.kernel
+def gather_swarm(order: wp.array(dtype=int), positions: wp.array(dtype=wp.vec3), swarm: Swarm,
                  sorted_positions: wp.array(dtype=wp.vec3), sorted_swarm: Swarm):
-    """Slot k of the sorted copy takes the swimmer that the hash grid puts k-th (cell order)."""
+    """Slot k of the sorted copy takes the swimmer of slot order[k]."""
     k = wp.tid()
-    src = wp.hash_grid_point_id(grid, k)
+    src = order[k]
     sorted_positions[k] = positions[src]
     sorted_swarm.orientation[k] = swarm.orientation[src]
     sorted_swarm.image[k] = swarm.image[src]
@@ -355,41 +391,76 @@ def observe(
     step: int,
     inv_bin_width: float,
     n_tracks: int,
+    slots_per_thread: int,
     histogram: wp.array3d(dtype=int),  # [frame, replica, bin]
     active: wp.array2d(dtype=int),  # [frame, replica]
     up_sum: wp.array2d(dtype=wp.int64),  # [frame, replica], fixed point
     track_position: wp.array3d(dtype=wp.vec3),  # [frame, replica, track]
     track_orientation: wp.array3d(dtype=wp.vec3),
+    track_w: wp.array3d(dtype=float),  # strategy velocity w of the tracked swimmers
     z_star: wp.array(dtype=float),  # [frame]
 ):
-    """Depth histogram, active count, summed up.p and tracks of one output frame."""
-    i = wp.tid()
-    if i == 0:
+    """Depth histogram, active count, summed up.p and tracks of one output frame.
+
+    Each thread takes a run of consecutive slots and adds up runs of equal (replica, bin)
+    before one atomic: slots are in cell order, so a crowded layer costs few atomics.
+    """
+    t = wp.tid()
+    if t == 0:
         zs = params.h
         if params.light_on != 0:
             theta = day_phase(step, params.dt, params.tau_day, params.phase)
             zs = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d, params.h)
         z_star[frame] = zs
-    p = positions[i]
-    r = swarm.replica[i]
-    e = swarm.orientation[i]
-    local = swarm.swimmer[i] - r * params.n_per_replica
-    inside = p[2] <= params.lz
-    if inside:
-        bins = histogram.shape[2]
-        b = wp.min(int(p[2] * inv_bin_width), bins - 1)
-        wp.atomic_add(histogram, frame, r, b, 1)
-        wp.atomic_add(active, frame, r, 1)
-        wp.atomic_add(up_sum, frame, r, wp.int64(wp.dot(UP, e) * UP_SCALE))
-    if local < n_tracks:
+    bins = histogram.shape[2]
+    n = positions.shape[0]
+    run_replica = int(-1)
+    run_bin = int(-1)
+    run_count = int(0)
+    sum_replica = int(-1)
+    sum_count = int(0)
+    sum_up = wp.int64(0)
+    for i in range(t * slots_per_thread, wp.min((t + 1) * slots_per_thread, n)):
+        p = positions[i]
+        r = swarm.replica[i]
+        e = swarm.orientation[i]
+        inside = p[2] <= params.lz
         if inside:
-            img = swarm.image[i]
-            track_position[frame, r, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
-                                                      p[1] + float(img[1]) * params.ly, p[2])
-        else:
-            nan = wp.nan
-            track_position[frame, r, local] = wp.vec3(nan, nan, nan)
-        track_orientation[frame, r, local] = e
+            b = wp.min(int(p[2] * inv_bin_width), bins - 1)
+            if r != run_replica or b != run_bin:
+                if run_count > 0:
+                    wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
+                run_replica = r
+                run_bin = b
+                run_count = 0
+            run_count += 1
+            if r != sum_replica:
+                if sum_count > 0:
+                    wp.atomic_add(active, frame, sum_replica, sum_count)
+                    wp.atomic_add(up_sum, frame, sum_replica, sum_up)
+                sum_replica = r
+                sum_count = 0
+                sum_up = wp.int64(0)
+            sum_count += 1
+            sum_up += wp.int64(wp.dot(UP, e) * UP_SCALE)
+        local = swarm.swimmer[i] - r * params.n_per_replica
+        if local < n_tracks:
+            if inside:
+                img = swarm.image[i]
+                track_position[frame, r, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
+                                                          p[1] + float(img[1]) * params.ly, p[2])
+            else:
+                track_position[frame, r, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
+            track_orientation[frame, r, local] = e
+            w = float(0.0)
+            if params.strategy_on != 0 and inside:
+                w = strategy_velocity(p[2], step, swarm.w_down[i], params)
+            track_w[frame, r, local] = w
+    if run_count > 0:
+        wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
+    if sum_count > 0:
+        wp.atomic_add(active, frame, sum_replica, sum_count)
+        wp.atomic_add(up_sum, frame, sum_replica, sum_up)
 
 
 @wp.kernel

@@ -27,10 +27,10 @@ from . import kernels as K
 from .config import SIGMA, WCA_CUTOFF, Config, ConfigError
 from .interaction import grid_cells
 
-wp.config.quiet = True
-
 #: Rounds of redraws allowed before a swarm is declared too dense to place.
 MAX_PLACEMENT_ROUNDS = 200
+#: Consecutive slots one observer thread sums before its atomics.
+OBSERVE_SLOTS_PER_THREAD = 64
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,7 @@ class Frames:
     p_up_mean: np.ndarray  # (replica, frame)
     track_position: np.ndarray  # (replica, frame, track, 3), x and y unwrapped, NaN once exited
     track_orientation: np.ndarray  # (replica, frame, track, 3)
+    track_w: np.ndarray  # (replica, frame, track) strategy velocity w, positive up
 
     def __len__(self) -> int:
         return len(self.step)
@@ -120,8 +121,11 @@ class Simulation:
                 self._load_state(state)
             self._frame_parts: list[Frames] = []
             if self._interacting:
-                self._rebuild(self._current)
-            self._observe()
+                self._set_budget_max()
+                if not self._sort_if_due():
+                    self._rebuild(self._current)
+            if self.step % config.output.every == 0:
+                self._observe()
 
     # ------------------------------------------------------------------ public API
     @property
@@ -140,6 +144,8 @@ class Simulation:
             if self._keep_last_good:
                 self._save_last_good()
             while self.step < target:
+                if self._interacting:
+                    self._sort_if_due()
                 k = min(target, (self.step // every + 1) * every) - self.step
                 if chunk > 0:
                     k = min(k, chunk)
@@ -240,14 +246,14 @@ class Simulation:
         cfg, n = self.config, self.n_slots
         pf = cfg.performance
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
-        list_radius = WCA_CUTOFF + pf.skin
-        nx = grid_cells(cfg.domain.lx, list_radius)
-        ny = grid_cells(cfg.domain.ly, list_radius)
-        park_depth = cfg.domain.lz + 3.0 * list_radius
-        nz_full = int(math.ceil(park_depth / list_radius)) + 3
+        cell = WCA_CUTOFF + pf.skin  # the list radius of a pair of swimmers of the reference speed
+        nx = grid_cells(cfg.domain.lx, cell)
+        ny = grid_cells(cfg.domain.ly, cell)
+        park_depth = cfg.domain.lz + 3.0 * cell
+        self._nz_full = int(math.ceil(park_depth / cell)) + 3
         # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then
         # also holds swimmers of other depths, which the distance test rejects)
-        nz = max(3, min(nz_full, max(4 * n, 1 << 22) // (nx * ny)))
+        nz = max(3, min(self._nz_full, max(4 * n, 1 << 22) // (nx * ny)))
         self._grid_dims = (nx, ny, nz)
         self._capacity = pf.neighbours
 
@@ -269,12 +275,14 @@ class Simulation:
         p.h, p.sensitivity, p.rheobase = st.h, st.l, st.r
         p.interaction_on = int(self._interacting)
         p.epsilon = cfg.interaction.epsilon
+        p.cutoff = WCA_CUTOFF
         p.cutoff2 = WCA_CUTOFF**2
-        p.list_radius2 = list_radius**2
-        p.half_skin2 = (0.5 * pf.skin) ** 2
-        p.grid_width = list_radius
-        p.grid_scale_x = list_radius / (cfg.domain.lx / nx)
-        p.grid_scale_y = list_radius / (cfg.domain.ly / ny)
+        reference_speed = cfg.motility.u0 + (cfg.w_up if st.enabled else 0.0)
+        p.budget_per_speed = 0.5 * pf.skin / reference_speed
+        p.budget_max = 0.5 * pf.skin  # set from the phenotypes once they are drawn
+        p.grid_width = cell
+        p.grid_scale_x = cell / (cfg.domain.lx / nx)
+        p.grid_scale_y = cell / (cfg.domain.ly / ny)
         p.neighbour_capacity = self._capacity
         p.n_per_replica = self.n
         p.fault_distance = SIGMA
@@ -283,7 +291,12 @@ class Simulation:
         self._positions = [wp.zeros(n, dtype=wp.vec3), wp.zeros(n, dtype=wp.vec3)]
         self._current = 0
         self._swarm = self._new_swarm(n, with_neighbours=True)
-        self._scratch = self._new_swarm(n, with_neighbours=False) if (self._interacting and pf.sort) else None
+        self._sorting = self._interacting and pf.sort_every > 0
+        self._scratch = self._new_swarm(n, with_neighbours=False) if self._sorting else None
+        if self._sorting:
+            self._sort_keys = wp.zeros(2 * n, dtype=wp.int64)
+            self._sort_order = wp.zeros(2 * n, dtype=int)
+        self._sorted_at = None
         reps = K.Replicas()
         reps.seed = wp.array(np.array([r.seed for r in self.replicas], np.uint32), dtype=wp.uint32)
         reps.rotational_amplitude = wp.array(np.array(
@@ -308,6 +321,7 @@ class Simulation:
         self._up_sum = wp.zeros((f, r), dtype=wp.int64)
         self._track_pos = wp.zeros((f, r, t), dtype=wp.vec3)
         self._track_ori = wp.zeros((f, r, t), dtype=wp.vec3)
+        self._track_w = wp.zeros((f, r, t), dtype=float)
         self._z_star = wp.zeros(f, dtype=float)
         self._frame_slot = 0
 
@@ -403,17 +417,38 @@ class Simulation:
         wp.capture_launch(graph)
 
     def _rebuild(self, buffer: int) -> None:
-        """Sort into cell order (optional), rebuild the hash grid and the neighbour lists."""
+        """Rebuild the hash grid and the neighbour lists from position buffer ``buffer``."""
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         p, n, grid = self._params, self.n_slots, self._grid
-        if self._scratch is not None:
-            wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])
-            grid.build(spare, p.grid_width, groups=self._swarm.replica)
-            wp.launch(K.gather_swarm, n, inputs=[grid.id, pos, self._swarm, spare, self._scratch])
-            wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
-        wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])
+        wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])  # the spare buffer is free until the step
         grid.build(spare, p.grid_width, groups=self._swarm.replica)
         wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, grid.id, pos, self._flags])
+
+    def _sort_if_due(self) -> bool:
+        """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
+        (then rebuild). Results do not change: only memory locality."""
+        due = self._sorting and (self._sorted_at is None or
+                                 self.step - self._sorted_at >= self.config.performance.sort_every)
+        if due:
+            n, cur = self.n_slots, self._current
+            pos, spare = self._positions[cur], self._positions[cur ^ 1]
+            nx, ny, _ = self._grid_dims
+            wp.launch(K.cell_order_keys, n, inputs=[self._params, pos, self._swarm, nx, ny, self._nz_full,
+                                                    self._sort_keys, self._sort_order])
+            end_bit = 40 + max(1, int(self.n_replicas).bit_length())
+            wp.utils.radix_sort_pairs(self._sort_keys, self._sort_order, n, end_bit=end_bit)
+            wp.launch(K.gather_swarm, n, inputs=[self._sort_order, pos, self._swarm, spare, self._scratch])
+            wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
+            self._sorted_at = self.step
+            self._rebuild(cur)
+        return due
+
+    def _set_budget_max(self) -> None:
+        """The largest displacement budget (fastest phenotype): the reach of every list query."""
+        w = float(self._swarm.w_down.numpy().max())
+        cfg = self.config
+        speed = cfg.motility.u0 + (max(1.5 * w, cfg.w_up + 0.5 * w) if cfg.strategy.enabled else 0.0)
+        self._params.budget_max = self._params.budget_per_speed * speed
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
@@ -447,10 +482,11 @@ class Simulation:
     def _observe(self) -> None:
         slot = self._frame_slot
         self._frame_step[slot] = self.step
-        wp.launch(K.observe, self.n_slots, inputs=[
+        per_thread = OBSERVE_SLOTS_PER_THREAD
+        wp.launch(K.observe, (self.n_slots + per_thread - 1) // per_thread, inputs=[
             self._params, self._swarm, self._positions[self._current], slot, self.step,
-            self._inv_bin_width, self._n_tracks, self._hist, self._active, self._up_sum,
-            self._track_pos, self._track_ori, self._z_star])
+            self._inv_bin_width, self._n_tracks, per_thread, self._hist, self._active, self._up_sum,
+            self._track_pos, self._track_ori, self._track_w, self._z_star])
         self._frame_slot += 1
         if self._frame_slot == self.config.performance.frames_on_device:
             self._download_frames()
@@ -472,6 +508,7 @@ class Simulation:
             p_up_mean=p_up.T.copy(),
             track_position=np.moveaxis(self._track_pos.numpy()[:f, :, :t], 0, 1).copy(),
             track_orientation=np.moveaxis(self._track_ori.numpy()[:f, :, :t], 0, 1).copy(),
+            track_w=np.moveaxis(self._track_w.numpy()[:f, :, :t], 0, 1).copy(),
         ))
         self._hist.zero_()
         self._active.zero_()
@@ -483,7 +520,8 @@ class Simulation:
         return Frames(step=np.zeros(0, np.int64), z_star=np.zeros(0), counts=np.zeros((r, 0, b), np.int32),
                       n_active=np.zeros((r, 0), np.int32), p_up_mean=np.zeros((r, 0)),
                       track_position=np.zeros((r, 0, t, 3), np.float32),
-                      track_orientation=np.zeros((r, 0, t, 3), np.float32))
+                      track_orientation=np.zeros((r, 0, t, 3), np.float32),
+                      track_w=np.zeros((r, 0, t), np.float32))
 
     # ------------------------------------------------------------------ helpers
     def _by_swimmer(self) -> dict:

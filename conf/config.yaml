@@ -1,0 +1,14 @@
+# warp_dvm: every key of the model, with its default. Units: sigma = 1 (diameter), tau_G = 1.
+# Experiments in conf/experiment/ override a few of these; see README.md for their meaning.
+defaults:
+  - warp_dvm_schema
+  - _self_
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

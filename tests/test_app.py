@@ -1,0 +1,126 @@
+"""The Hydra app: experiments compose, short runs write complete stores and figures, bad
+input fails in one line naming its key and leaves nothing behind."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_module
+
+import warp_dvm.app as app
+from warp_dvm.store import RunStore
+
+EXPERIMENTS = ["surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "single_swimmer_dark",
+               "single_swimmer_light"]
+#: A tiny scale for the CLI runs: a few hundred steps of a few dozen swimmers.
+TINY = ["swarm.n=40", "domain.lx=8", "domain.ly=8", "run.steps=600", "output.every=100", "run.device=cpu"]
+
+
+def compose_config(*overrides):
+    with initialize_config_module(config_module="warp_dvm.conf", version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_experiment_composes_and_validates(name):
+    cfg = compose_config(f"+experiment={name}", "run.device=cpu")
+    config = app.config_from_hydra(cfg, [f"+experiment={name}", "run.device=cpu"])
+    assert config.run.scale == "small"  # auto on a CPU
+
+
+def test_presets_differ_only_in_pe_and_w():
+    configs = {n: app.config_from_hydra(compose_config(f"+experiment={n}", "run.device=cpu"), []).to_dict()
+               for n in EXPERIMENTS[:4]}
+    base = configs["deep_dvm"]
+    for name, cfg in configs.items():
+        diff = {f"{s}.{k}" for s in cfg for k in cfg[s] if cfg[s][k] != base[s][k]}
+        assert diff <= {"motility.pe", "motility.w"}, (name, diff)
+
+
+def test_scale_presets_keep_command_line_values():
+    cfg = compose_config("+experiment=deep_dvm", "run.scale=paper", "swarm.n=123")
+    config = app.config_from_hydra(cfg, ["+experiment=deep_dvm", "run.scale=paper", "swarm.n=123"])
+    assert config.swarm.n == 123 and config.run.scale == "paper"
+    assert config.domain.lx == app.scale_overrides("paper")["domain.lx"]
+
+
+def run_cli(tmp_path, *args, cwd=None):
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    return subprocess.run([sys.executable, "-m", "warp_dvm", *args, f"hydra.run.dir={tmp_path}"],
+                          capture_output=True, text=True, env=env, cwd=cwd or tmp_path.parent, timeout=600)
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_short_run_writes_store_and_figures(tmp_path, name):
+    xr = pytest.importorskip("xarray")
+    run_dir = tmp_path / "run"
+    extra = ["output.video=true", "output.tracks=8"] if name == "deep_dvm" else []
+    res = run_cli(run_dir, f"+experiment={name}", *(TINY if "single" not in name else TINY[3:]), *extra)
+    assert res.returncode == 0, res.stderr[-2000:]
+    store = RunStore.open(run_dir / "run.zarr")
+    assert store.status == "complete"
+    assert store.frames_written == store.attrs["n_frames"] == 7
+    assert store.verify() == []
+    ds = xr.open_zarr(run_dir / "run.zarr")
+    assert ds["C_h"].dims == ("time", "z") and ds["z_star"].dims == ("time",)
+    assert ds["n_active"].dims == ("time",) and ds["p_up_mean"].dims == ("time",)
+    assert not np.isnan(ds["C_h"].values).any()
+    tracks = xr.open_zarr(run_dir / "run.zarr", group="tracks")
+    assert tracks["position"].dims == ("time", "track", "xyz")
+    assert tracks["orientation"].dims == ("time", "track", "xyz")
+    assert ds.attrs["config"]["motility"]["pe"] == store.config.motility.pe
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["regime"] == ds.attrs["analysis"]["regime"]
+    expected = {"concentration.png", "depth_profile.png"}
+    if "single" in name:
+        expected.add("trajectory.png")
+    if name == "deep_dvm":
+        expected.add("swarm.gif")
+    assert expected <= {p.name for p in run_dir.iterdir()}
+
+
+def test_analyze_redoes_the_analysis(tmp_path):
+    run_dir = tmp_path / "run"
+    assert run_cli(run_dir, "+experiment=sinking", *TINY).returncode == 0
+    before = json.loads((run_dir / "summary.json").read_text())
+    (run_dir / "summary.json").unlink()
+    (run_dir / "concentration.png").unlink()
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((run_dir / "summary.json").read_text()) == before
+    assert (run_dir / "concentration.png").exists()
+
+
+BAD = [
+    ("swarm.n=0", "swarm.n"),
+    ("swarm.n=-5", "swarm.n"),
+    ("swarm.n=abc", "swarm.n"),
+    ("motility.pe=0", "motility.pe"),
+    ("motility.pe=-1", "motility.pe"),
+    ("motility.w=-0.1", "motility.w"),
+    ("run.dt=0", "run.dt"),
+    ("run.dt=-0.001", "run.dt"),
+    ("output.bins=0", "output.bins"),
+    ("run.device=tpu", "run.device"),
+    ("run.dt=0.05", "run.dt"),  # 2 D_R dt = 1 > 0.1 at Pe = 0.1
+    ("swarm.phenotype=gamma", "swarm.phenotype"),
+    ("swarm.nn=3", "swarm.nn"),
+    ("+experiment=no_such_experiment", "experiment"),
+]
+
+
+@pytest.mark.parametrize("override,key", BAD)
+def test_bad_input_fails_in_one_line_naming_the_key(tmp_path, override, key):
+    run_dir = tmp_path / "run"
+    base = ["+experiment=shallow_dvm"] if not override.startswith("+experiment") else []
+    res = run_cli(run_dir, *base, override)
+    assert res.returncode != 0
+    lines = [line for line in res.stderr.strip().splitlines() if line.strip()
+             and not line.startswith("Warp CUDA warning")]
+    assert len(lines) == 1, res.stderr
+    assert key in lines[0] and "Traceback" not in res.stderr
+    assert not run_dir.exists()  # nothing left behind: no store, no Hydra folder

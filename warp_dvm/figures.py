@@ -1,0 +1,184 @@
+"""Figures of a run (matplotlib, PNG): the paper's Figs. 2-4 and a side-view video."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from .analysis import depth_profile, smoothed_profile, window_mask  # noqa: E402
+from .store import RunStore  # noqa: E402
+
+REGIME_TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": "Shallow DVM",
+                 "deep_dvm": "Deep DVM", "sinking": "Sinking", "transitional": "transitional"}
+
+
+def _title(config, summary=None) -> str:
+    head = f"Pe = {config.motility.pe:g}, W = {config.motility.w:g}, N = {config.swarm.n}"
+    if summary:
+        head += (f"\nmu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
+                 f"{REGIME_TITLES.get(summary['regime'], summary['regime'])}")
+    return head
+
+
+def concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """C_h(z, t) over the whole run with z_*(t)/H dashed (paper Fig. 3)."""
+    cfg = store.config
+    written = store.frames_written
+    t_days = store.read("time")[:written] / cfg.light.tau_day
+    c = store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written]
+    h = cfg.strategy.h
+    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    c = np.asarray(c, np.float64)
+    positive = c[c > 0]
+    vmin = positive.min() if positive.size else 1e-9
+    mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap="viridis",
+                         norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
+    ax.plot(t_days, store.read("z_star")[:written] / h, "w--", lw=1.2, label="z$_*$(t)/H")
+    ax.set_ylim(cfg.domain.lz / h, 0)
+    ax.set_xlabel("t / $\\tau_{day}$")
+    ax.set_ylabel("z / H (depth)")
+    fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(_title(cfg, _summary(store, replica)), fontsize=9)
+    path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """n(z) as a histogram with its smoothed PDF, H marked (paper Fig. 4)."""
+    cfg = store.config
+    written = store.frames_written
+    c = torch.as_tensor(np.asarray(store.group["C_h"][replica, :written] if replica is not None
+                                   else store.group["C_h"][:written], np.float64))
+    t = torch.as_tensor(store.read("time")[:written])
+    a = cfg.analysis
+    n = depth_profile(c, window_mask(t, cfg.light.tau_day, a.window_start, a.window_end))
+    z = store.read("z")
+    dz = cfg.domain.lz / cfg.output.bins
+    pdf = (n / (n.sum() * dz)).numpy()
+    smooth = smoothed_profile(torch.as_tensor(pdf), dz, bandwidth=max(2 * dz, 0.01 * cfg.domain.lz)).numpy()
+    h = cfg.strategy.h
+    fig, ax = plt.subplots(figsize=(4.2, 5.2), constrained_layout=True)
+    ax.barh(z / h, pdf, height=dz / h, color="#8e6bbf", alpha=0.75, label="n(z), histogram")
+    ax.plot(smooth, z / h, color="#d62728", lw=1.5, label="smoothed PDF")
+    ax.axhline(1.0, color="#e0b000", ls="--", lw=1.2, label="H")
+    ax.set_ylim(cfg.domain.lz / h, 0)
+    ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
+    ax.set_ylabel("z / H (depth)")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(_title(cfg, _summary(store, replica)), fontsize=8)
+    path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
+    """3-D trajectory of one swimmer, start and end marked, and its |vertical speed| / u0 (Fig. 2)."""
+    cfg = store.config
+    written = store.frames_written
+    pos = np.asarray(store.group["tracks/position"][:written, track], np.float64)
+    ori = np.asarray(store.group["tracks/orientation"][:written, track], np.float64)
+    w = np.asarray(store.group["tracks/w"][:written, track], np.float64)
+    keep = ~np.isnan(pos).any(1)
+    pos, ori, w = pos[keep], ori[keep], w[keep]
+    vertical = np.abs(cfg.motility.u0 * -ori[:, 2] + w) / cfg.motility.u0  # |(u0 p + w up) . up| / u0
+    fig = plt.figure(figsize=(9, 4.2), constrained_layout=True)
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=0.6, color="#444444")
+    ax.scatter(*pos[0], color="#2ca02c", s=40, label="start")
+    ax.scatter(*pos[-1], color="#e377c2", s=40, label="end")
+    ax.invert_zaxis()
+    ax.set_xlabel("x [$\\sigma$]")
+    ax.set_ylabel("y [$\\sigma$]")
+    ax.set_zlabel("z [$\\sigma$] (depth)")
+    extent = np.ptp(pos, axis=0)
+    ax.set_title(f"vertical excursion {extent[2]:.3g} $\\sigma$", fontsize=9)
+    ax.legend(fontsize=8)
+    ax2 = fig.add_subplot(1, 2, 2)
+    ax2.hist(vertical, bins=40, density=True, color="#1f77b4", alpha=0.8)
+    ax2.set_xlabel("|vertical swimming speed| / u$_0$")
+    ax2.set_ylabel("PDF")
+    light = "day-night light" if cfg.light.enabled else "constant darkness"
+    ax2.set_title(f"Pe = {cfg.motility.pe:g}, {light}", fontsize=9)
+    path = out / "trajectory.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
+    """Side view (x, z) of the tracked swimmers over the days, over C_h (like Videos S1-S4), as a GIF."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    cfg = store.config
+    written = store.frames_written
+    frames = np.unique(np.linspace(0, written - 1, min(written, max_frames)).astype(int))
+    pos = np.asarray(store.group["tracks/position"][:written], np.float64)
+    c = np.asarray(store.group["C_h"][:written], np.float64)
+    z = store.read("z")
+    t_days = store.read("time")[:written] / cfg.light.tau_day
+    z_star = store.read("z_star")[:written]
+    fig, (ax, ax_c) = plt.subplots(1, 2, figsize=(7, 5), gridspec_kw={"width_ratios": [3, 1]}, sharey=True,
+                                   constrained_layout=True)
+    dots = ax.scatter([], [], s=4, color="#1f4e79")
+    line = ax.axhline(z_star[0], color="#d62728", ls="--", lw=1, label="z$_*$")
+    ax.axhline(cfg.strategy.h, color="#e0b000", ls=":", lw=1, label="H")
+    ax.set_xlim(0, cfg.domain.lx)
+    ax.set_ylim(cfg.domain.lz, 0)
+    ax.set_xlabel("x [$\\sigma$]")
+    ax.set_ylabel("z [$\\sigma$] (depth)")
+    ax.legend(loc="lower right", fontsize=8)
+    (profile,) = ax_c.plot(c[0], z, color="#8e6bbf")
+    ax_c.set_xlim(0, max(np.nanmax(c), 1e-12))
+    ax_c.set_xlabel("C$_h$")
+    title = ax.set_title("")
+
+    def draw(k):
+        p = pos[k]
+        ok = ~np.isnan(p).any(1)
+        dots.set_offsets(np.c_[p[ok, 0] % cfg.domain.lx, p[ok, 2]])
+        line.set_ydata([z_star[k], z_star[k]])
+        profile.set_xdata(c[k])
+        title.set_text(f"t = {t_days[k]:.2f} days")
+        return dots, line, profile, title
+
+    anim = FuncAnimation(fig, draw, frames=frames, blit=False)
+    path = out / "swarm.gif"
+    anim.save(path, writer=PillowWriter(fps=12))
+    plt.close(fig)
+    return path
+
+
+def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
+    """Every figure a run makes: Figs. 3 and 4 (per replica in a batch), Fig. 2 for single
+    swimmers, the video when ``output.video`` is set."""
+    out = Path(out)
+    cfg = store.config
+    paths = []
+    replicas = range(store.group["C_h"].shape[0]) if store.batched else [None]
+    for r in replicas:
+        paths.append(concentration_map(store, out, r))
+        paths.append(depth_profile_figure(store, out, r))
+    if cfg.swarm.n == 1 and cfg.output.tracks >= 1 and not store.batched:
+        paths.append(trajectory_figure(store, out))
+    if cfg.output.video and cfg.output.tracks >= 1 and not store.batched:
+        paths.append(side_view_video(store, out))
+    return paths
+
+
+def _summary(store: RunStore, replica: int | None):
+    analysis = store.attrs.get("analysis")
+    if not analysis:
+        return None
+    if replica is None:
+        return analysis
+    return analysis["replicas"][replica]

@@ -1,0 +1,223 @@
+"""Running an experiment into a folder: the store, checkpoints, signals, progress, analysis
+and figures. This is the edge of the package; the physics never sees any of it.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import summarize
+from .config import Config, ConfigError
+from .simulation import Frames, NumericalFault, Replica, Simulation
+from .store import FORMAT_VERSION, STORE_NAME, RunStore, StoreError
+
+log = logging.getLogger("warp_dvm")
+
+#: Seconds of simulation between two looks at signals and the progress bar.
+BLOCK_SECONDS = 0.5
+#: Seconds between two writes of buffered frames (also written when a chunk is full).
+FLUSH_SECONDS = 10.0
+#: Config keys that may differ between a run and its resumption.
+RESUME_FREE_KEYS = {("run", "resume"), ("run", "overwrite")}
+
+
+class RunInterrupted(Exception):
+    """SIGINT or SIGTERM stopped the run after a checkpoint; exit with 128 + signal."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        super().__init__(f"interrupted by {signal.Signals(signum).name}: checkpoint written, "
+                         f"continue with run.resume=true")
+
+
+@dataclass
+class RunResult:
+    store_path: Path
+    summary: dict
+    figures: list
+
+
+@contextmanager
+def _stop_on_signals():
+    """Turn SIGINT and SIGTERM into a request to stop at the next step boundary."""
+    received: list[int] = []
+
+    def handler(signum, _frame):
+        received.append(signum)
+
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[sig] = signal.signal(sig, handler)
+        except ValueError:  # not the main thread: leave signals alone
+            pass
+    try:
+        yield received
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def _progress_bar(config: Config, initial_step: int, enabled: bool):
+    from tqdm import tqdm
+
+    days = config.n_steps * config.run.dt / config.light.tau_day
+    return tqdm(total=round(days, 6), initial=round(initial_step * config.run.dt / config.light.tau_day, 6),
+                unit="day", disable=not enabled, dynamic_ncols=True, file=sys.stderr,
+                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} days [{elapsed}<{remaining}{postfix}]")
+
+
+def _check_resumable(store: RunStore, config: Config) -> None:
+    attrs = store.attrs
+    if attrs.get("format_version") != FORMAT_VERSION:
+        raise StoreError(f"{store.path}: store format {attrs.get('format_version')} cannot be resumed by "
+                         f"format {FORMAT_VERSION} (warp_dvm {attrs.get('warp_dvm_version')})")
+    stored = attrs["config"]
+    current = config.to_dict()
+    for section, values in current.items():
+        for key, value in values.items():
+            if (section, key) in RESUME_FREE_KEYS:
+                continue
+            if stored.get(section, {}).get(key) != value:
+                raise StoreError(f"{section}.{key}: the store was made with {stored.get(section, {}).get(key)!r}, "
+                                 f"not {value!r}; a changed config cannot resume (use run.overwrite=true)")
+
+
+def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStore, dict | None, int]:
+    """Make the store, or reopen it to resume. Returns (store, checkpoint state or None, frames written)."""
+    path = run_dir / STORE_NAME
+    if path.exists():
+        try:
+            old = RunStore.open(path, mode="r+")
+            status = old.status
+        except StoreError:
+            old, status = None, "unreadable"
+        if config.run.resume and old is not None and status != "complete":
+            _check_resumable(old, config)
+            checkpoint = old.read_checkpoint()
+            if checkpoint is not None:
+                state, written = checkpoint
+                old.set_attrs(status="running", frames_written=written)
+                return old, state, written
+            log.info("no checkpoint in %s: starting over", path)
+        elif config.run.resume and status == "complete":
+            raise StoreError(f"run.resume: {path} is already complete")
+        elif not config.run.overwrite:
+            raise StoreError(f"run.overwrite: {path} exists (status {status}); set run.overwrite=true to "
+                             f"replace it" + ("" if status == "complete" else " or run.resume=true to continue it"))
+    return RunStore.create(path, config, replicas=replicas, attrs={"scale": config.run.scale}), None, 0
+
+
+def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progress: bool = True) -> RunResult:
+    """Run ``config`` into ``run_dir``: ``run.zarr``, ``summary.json`` and the figures."""
+    config.validate()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    replicas = [Replica(**r) if isinstance(r, dict) else r for r in replicas] if replicas else None
+    store, state, written = prepare_store(config, run_dir, replicas)
+    try:
+        sim = Simulation(config, replicas, state=state, keep_last_good=True)
+    except ConfigError:
+        store.set_attrs(status="failed")
+        raise
+    log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
+             sim.n_replicas, sim.n, config.n_steps, config.run.dt, config.n_steps * config.run.dt / config.light.tau_day)
+    _advance_into(sim, store, config, progress)
+    store.set_attrs(status="complete")
+    summary = analyze_run(run_dir)
+    figures = []
+    if config.output.figures:
+        from .figures import make_run_figures
+
+        figures = make_run_figures(RunStore.open(run_dir / STORE_NAME), run_dir)
+    return RunResult(store.path, summary, figures)
+
+
+def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bool) -> None:
+    total = config.n_steps
+    every = config.output.every
+    ckpt = config.output.checkpoint_every
+    granule = min(every, config.performance.graph_steps or every)
+    pending: list[Frames] = [sim.frames()]
+    last_flush = time.monotonic()
+    chunk_frames = store.group["C_h"].chunks[-2]
+
+    def flush():
+        nonlocal pending, last_flush
+        if pending:
+            frames = Frames.concatenate(pending)
+            if len(frames):
+                store.write_frames(frames, config)
+        pending, last_flush = [], time.monotonic()
+
+    def checkpoint(state: dict):
+        flush()
+        store.write_checkpoint(state, store.frames_written)
+        store.consolidate()
+
+    bar = _progress_bar(config, sim.step, progress)
+    block = granule
+    with _stop_on_signals() as signals, bar:
+        while sim.step < total:
+            if signals:
+                checkpoint(sim.state())
+                store.set_attrs(status="interrupted")
+                raise RunInterrupted(signals[0])
+            steps = min(block, total - sim.step)
+            if ckpt:
+                steps = min(steps, (sim.step // ckpt + 1) * ckpt - sim.step)
+            began = time.perf_counter()
+            try:
+                sim.advance(steps)
+            except NumericalFault:
+                sim.frames()  # recorded after the last good state: dropped
+                checkpoint(sim.last_good_state())
+                store.set_attrs(status="failed")
+                raise
+            elapsed = time.perf_counter() - began
+            pending.append(sim.frames())
+            # aim each block at BLOCK_SECONDS of work, in whole granules
+            block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
+            if sum(len(f) for f in pending) >= chunk_frames or time.monotonic() - last_flush > FLUSH_SECONDS:
+                flush()
+            if ckpt and sim.step % ckpt == 0:
+                checkpoint(sim.state())
+            bar.set_postfix_str(f"{sim.n_slots * steps / max(elapsed, 1e-9):.3g} particle-steps/s", refresh=False)
+            bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
+    checkpoint(sim.state())
+
+
+def analyze_run(run_dir: str | Path) -> dict:
+    """Redo the analysis of a finished run: attributes of the store and ``summary.json``."""
+    run_dir = Path(run_dir)
+    store = RunStore.open(run_dir if (Path(run_dir) / "zarr.json").exists() else run_dir / STORE_NAME, mode="r+")
+    config = store.config
+    written = store.frames_written
+    summaries = summarize(config, store.read("time")[:written], store.read("z"),
+                          store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
+                          store.group["n_active"][..., :written])
+    if store.batched:
+        result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s.to_dict()} for pe, w, seed, s
+                               in zip(store.read("pe"), store.read("w"), store.read("seed"), summaries)]}
+    else:
+        result = {"pe": config.motility.pe, "w": config.motility.w, **summaries[0].to_dict()}
+    result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
+    store.set_attrs(analysis=result)
+    out_dir = store.path.parent
+    (out_dir / "summary.json").write_text(json.dumps(result, indent=2, default=_plain) + "\n")
+    return result
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(type(value))
