@@ -42,10 +42,14 @@ def test_presets_differ_only_in_pe_and_w():
 
 
 def test_scale_presets_keep_command_line_values():
-    cfg = compose_config("+experiment=deep_dvm", "run.scale=paper", "swarm.n=123")
-    config = app.config_from_hydra(cfg, ["+experiment=deep_dvm", "run.scale=paper", "swarm.n=123"])
-    assert config.swarm.n == 123 and config.run.scale == "paper"
-    assert config.domain.lx == app.scale_overrides("paper")["domain.lx"]
+    paper = app.config_from_hydra(compose_config("+experiment=deep_dvm", "run.scale=paper"), ["run.scale=paper"])
+    small = app.config_from_hydra(compose_config("+experiment=deep_dvm", "run.scale=small"), ["run.scale=small"])
+    assert small.swarm.n == round(paper.swarm.n * app.scale_factors("small")["swimmers"])
+    assert small.swarm.n / (small.domain.lx * small.domain.ly) == pytest.approx(
+        paper.swarm.n / (paper.domain.lx * paper.domain.ly))  # same swimmers per area
+    overrides = ["+experiment=deep_dvm", "run.scale=small", "swarm.n=123"]
+    config = app.config_from_hydra(compose_config(*overrides), overrides)
+    assert config.swarm.n == 123 and config.run.scale == "small"
 
 
 def run_cli(tmp_path, *args, cwd=None):

@@ -8,6 +8,7 @@ an experiment and the command-line overrides; this module turns the result into 
 from __future__ import annotations
 
 import logging
+import re
 import shutil
 import sys
 from dataclasses import dataclass, field
@@ -22,9 +23,13 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, ConfigError
-from .simulation import resolve_device
+from .simulation import NumericalFault, resolve_device
+from .store import StoreError
 
 log = logging.getLogger("warp_dvm")
+
+#: Failures that end a run with a one-line message rather than a traceback.
+KNOWN_ERRORS = (ConfigError, StoreError, NumericalFault)
 
 
 
@@ -40,28 +45,31 @@ class AppConfig(Config):
 ConfigStore.instance().store(name="warp_dvm_schema", node=AppConfig)
 
 
-def scale_overrides(name: str) -> dict:
-    """The dotted-key values of ``conf/scale/NAME.yaml``."""
+def scale_factors(name: str) -> dict:
+    """``conf/scale/NAME.yaml``: the factors on N (``swimmers``) and on lx, ly (``side``)."""
     text = resources.files("warp_dvm.conf.scale").joinpath(f"{name}.yaml").read_text()
-    data = OmegaConf.to_container(OmegaConf.create(text))
-    flat = {}
-    for section, values in data.items():
-        for key, value in values.items():
-            flat[f"{section}.{key}"] = value
-    return flat
+    return OmegaConf.to_container(OmegaConf.create(text))
 
 
 def resolve_scale(config: Config, overridden: set[str]) -> Config:
-    """Apply the ``run.scale`` preset (``auto``: paper on a GPU, small on a CPU) to the keys the
-    command line did not set itself."""
+    """Apply ``run.scale`` (``auto``: paper on a GPU, small on a CPU) to N, lx and ly, except
+    where the command line set them itself."""
     scale = config.run.scale
     if scale == "auto":
         scale = "paper" if resolve_device(config.run.device).startswith("cuda") else "small"
-    preset = {k: v for k, v in scale_overrides(scale).items() if k not in overridden}
-    preset["run.scale"] = scale
-    resolved = config.replace(**preset)
-    log.info("scale %s (run.scale=%s): %s", scale, config.run.scale,
-             ", ".join(f"{k}={v}" for k, v in preset.items() if k != "run.scale") or "nothing changed")
+    f = scale_factors(scale)
+    changes = {"run.scale": scale}
+    if "swarm.n" not in overridden:
+        changes["swarm.n"] = max(1, round(config.swarm.n * f["swimmers"]))
+    for key, value in (("domain.lx", config.domain.lx), ("domain.ly", config.domain.ly)):
+        if key not in overridden:
+            changes[key] = value * f["side"]
+    n = changes.get("swarm.n", config.swarm.n)
+    if config.output.tracks > n and "output.tracks" not in overridden:
+        changes["output.tracks"] = n
+    resolved = config.replace(**changes)
+    log.info("scale %s (run.scale=%s): N = %d, lx = %g, ly = %g", scale, config.run.scale, resolved.swarm.n,
+             resolved.domain.lx, resolved.domain.ly)
     return resolved
 
 
@@ -70,7 +78,7 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     data = OmegaConf.to_container(cfg, resolve=True)
     data.pop("hydra", None)
     data.pop("sweep", None)
-    config = Config.from_dict(data)
+    config = Config.from_dict(data).validate()  # the values as given are named in any error
     overridden = {o.lstrip("+~").split("=", 1)[0] for o in (overrides or [])}
     return resolve_scale(config, overridden).validate()
 
@@ -90,15 +98,32 @@ def _remove_hydra_leftovers(run_dir: Path) -> None:
 
 @hydra.main(version_base="1.3", config_path="pkg://warp_dvm.conf", config_name="config")
 def hydra_main(cfg: DictConfig):
+    """One Hydra job. Known failures end in one line: a single run exits with the code of
+    :func:`exit_code`; in a multirun the job logs the line and returns it, and the sweep goes on."""
+    from .runner import RunInterrupted
+
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
+    multirun = hc.mode == RunMode.MULTIRUN
+    try:
+        return _run_job(cfg, hc, run_dir, multirun)
+    except KNOWN_ERRORS + (RunInterrupted,) as err:
+        message = one_line(err)
+        if multirun and not isinstance(err, RunInterrupted):
+            log.error(message)
+            return {"error": message}
+        logging.shutdown()
+        print(f"warp_dvm: {'' if isinstance(err, RunInterrupted) else 'error: '}{message}", file=sys.stderr)
+        sys.exit(exit_code(err))
+
+
+def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool):
     try:
         config = config_from_hydra(cfg, list(hc.overrides.task))
     except ConfigError:
         logging.shutdown()
         _remove_hydra_leftovers(run_dir)
         raise
-    multirun = hc.mode == RunMode.MULTIRUN
     progress = sys.stderr.isatty() and not multirun
     sweep = OmegaConf.to_container(cfg.sweep, resolve=True) if "sweep" in cfg else {}
     if sweep.get("mode") == "batched":
@@ -111,3 +136,31 @@ def hydra_main(cfg: DictConfig):
     s = result.summary
     log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"], result.store_path)
     return s
+
+
+def one_line(err: BaseException) -> str:
+    """A one-line message that names the offending key where there is one."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    if isinstance(err, OmegaConfBaseException) or type(err).__module__.startswith("hydra"):
+        cause = err.__cause__ if isinstance(err.__cause__, OmegaConfBaseException) else err
+        text = str(cause).strip()
+        first = text.splitlines()[0] if text else type(err).__name__
+        key = getattr(cause, "full_key", None)
+        if not key:
+            match = re.search(r"full_key: (\S+)", text) or re.search(r"override '?([\w.+~/]+)", str(err))
+            key = match.group(1) if match else None
+        return f"{key}: {first}" if key and not first.startswith(key) else first
+    return " ".join(str(err).split())
+
+
+def exit_code(err: BaseException) -> int:
+    """128 + signal for an interruption, 3 for a numerical fault, 2 for bad input."""
+    from .runner import RunInterrupted
+    from .simulation import NumericalFault
+
+    if isinstance(err, RunInterrupted):
+        return 128 + err.signum
+    if isinstance(err, NumericalFault):
+        return 3
+    return 2

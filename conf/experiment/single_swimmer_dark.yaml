@@ -10,7 +10,6 @@ light:
   enabled: false
 run:
   days: 1
-  scale: paper  # N = 1 is already small: no scale preset applies
 output:
   every: 20
   tracks: 1

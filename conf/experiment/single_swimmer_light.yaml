@@ -10,7 +10,6 @@ light:
   enabled: true
 run:
   days: 1
-  scale: paper
 output:
   every: 20
   tracks: 1

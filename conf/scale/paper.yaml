@@ -1,6 +1,3 @@
-# The calibrated paper scale (docs/calibration.md): what a GPU runs by default.
-swarm:
-  n: 10000
-domain:
-  lx: 40.0
-  ly: 40.0
+# The calibrated paper scale (docs/calibration.md) is what conf/config.yaml holds: no change.
+swimmers: 1.0
+side: 1.0
