@@ -20,7 +20,8 @@ from .strategy import vertical_swimming_velocity
 FLAG_REBUILD = 0  # some swimmer moved more than skin / 2: rebuild before the next step
 FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
 FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
-N_FLAGS = 3
+FLAG_REBUILDS = 3  # how many neighbour-list builds there have been (a statistic)
+N_FLAGS = 4
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
 
@@ -258,6 +259,7 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
     swarm.position_at_build[i] = p
     if i == 0:
         flags[FLAG_REBUILD] = 0
+        flags[FLAG_REBUILDS] = flags[FLAG_REBUILDS] + 1
     count = int(0)
     if p[2] <= params.lz:
         b_i = displacement_budget(swarm.w_down[i], params)

@@ -233,6 +233,10 @@ class Simulation:
     def neighbour_capacity(self) -> int:
         return self._capacity
 
+    def rebuild_count(self) -> int:
+        """Neighbour-list builds so far (each has one hash-grid build)."""
+        return int(self._flags.numpy()[K.FLAG_REBUILDS])
+
     def memory_bytes(self) -> int:
         """Device memory held by the swarm's arrays and its neighbour structures."""
         total = sum(a.capacity for a in self._arrays())
@@ -459,10 +463,11 @@ class Simulation:
         if flags[K.FLAG_OVERFLOW]:
             # forces stayed exact (grid fallback); give the lists room and rebuild them
             counts = self._swarm.neighbour_count.numpy()
-            self._capacity = int(2 ** math.ceil(math.log2(max(int(counts.max()), 1) * 1.25)))
+            self._capacity = max(2 * self._capacity, int(2 ** math.ceil(math.log2(max(int(counts.max()), 1) * 1.25))))
             self._params.neighbour_capacity = self._capacity
             self._swarm.neighbours = wp.zeros((self._capacity, self.n_slots), dtype=int)
-            self._flags.assign(np.zeros(K.N_FLAGS, np.int32))
+            flags[K.FLAG_OVERFLOW] = 0
+            self._flags.assign(flags)
             self._graphs.clear()
             self._rebuild(self._current)
 

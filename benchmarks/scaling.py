@@ -1,0 +1,167 @@
+"""Throughput and memory of the full model against N, in two layouts, plus engine variants.
+
+    python benchmarks/scaling.py [--device cuda] [--sizes 1e3,1e4,...] [--variants] [--batch]
+                                 [--out DIR] [--quick]
+
+The case measured is the full model (light, strategy, gyrotaxis, rotational noise, WCA, the
+surface and the open bottom) with on-device histograms every 100 steps, in float32, at the
+deep_dvm parameters (Pe = 10, W = 0.8) and dt = 0.002. Two layouts:
+
+- ``layer``: swimmers crowded in a thin layer at H (6.25 per sigma^2, initial sd 5 sigma,
+  number density ~0.5 / sigma^3 at its centre);
+- ``spread``: the same swarm spread uniformly through the column.
+
+Timing: ``wp.synchronize()`` around the timed region, after a warm-up that compiles the
+kernels and captures the graphs. Writes ``scaling.json`` (and the variants) to --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from warp_dvm import Config, Replica, Simulation  # noqa: E402
+
+AREAL_DENSITY = 6.25  # swimmers per sigma^2, as the paper scale (10^4 on 40 x 40)
+LAYER_SD = 5.0  # sigma
+
+
+def case_config(n: int, layout: str, device: str, **perf) -> Config:
+    side = math.sqrt(n / AREAL_DENSITY)
+    side = max(side, 8.0)
+    return Config.from_dict({
+        "swarm": {"n": n, "initial": "layer" if layout == "layer" else "uniform",
+                  "layer_width": LAYER_SD / 400.0},
+        "domain": {"lx": side, "ly": side},
+        "motility": {"pe": 10.0, "w": 0.8},
+        "run": {"dt": 0.002, "device": device},
+        "output": {"every": 100, "bins": 400, "tracks": 16},
+        "performance": perf,
+    })
+
+
+def used_memory(device: str) -> int:
+    if device.startswith("cuda"):
+        wp.synchronize_device(device)
+        return int(wp.get_mempool_used_mem_current(device))
+    return 0
+
+
+def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5, min_steps: int = 200,
+            max_steps: int = 20000) -> dict:
+    gc.collect()
+    base = used_memory(device)
+    t0 = time.perf_counter()
+    sim = Simulation(cfg, replicas)
+    setup = time.perf_counter() - t0
+    graph = max(cfg.performance.graph_steps, 1)
+    sim.advance(2 * max(graph, cfg.output.every))  # compile, capture, first rebuilds
+    wp.synchronize_device(sim.device)
+    # size the timed run from a short probe
+    t = time.perf_counter()
+    sim.advance(max(graph, cfg.output.every))
+    wp.synchronize_device(sim.device)
+    probe = (time.perf_counter() - t) / max(graph, cfg.output.every)
+    steps = int(min(max_steps, max(min_steps, target_seconds / max(probe, 1e-9))))
+    steps = max(cfg.output.every, steps // cfg.output.every * cfg.output.every)
+    rebuilds0 = sim.rebuild_count()
+    wp.synchronize_device(sim.device)
+    t = time.perf_counter()
+    sim.advance(steps)
+    wp.synchronize_device(sim.device)
+    elapsed = time.perf_counter() - t
+    rebuilds = sim.rebuild_count() - rebuilds0
+    sim.frames()
+    mem = used_memory(device) - base
+    n = sim.n_slots
+    out = {"n": n, "steps": steps, "seconds": elapsed, "steps_per_s": steps / elapsed,
+           "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
+           "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
+           "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity}
+    del sim
+    gc.collect()
+    return out
+
+
+def describe_device(device: str) -> str:
+    if device.startswith("cuda"):
+        return wp.get_device(device).name
+    return platform.processor() or platform.machine()
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], text=True,
+                                       cwd=Path(__file__).parent).strip()
+    except Exception:  # noqa: BLE001 - the commit is informative only
+        return "unknown"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default="cuda" if wp.is_cuda_available() else "cpu")
+    ap.add_argument("--sizes", default="1e3,1e4,1e5,1e6,1e7,1e8")
+    ap.add_argument("--layouts", default="layer,spread")
+    ap.add_argument("--variants", action="store_true", help="engine variants at N = 1e6 and 1e4 (layer)")
+    ap.add_argument("--batch", action="store_true", help="120 replicas of 1e4 swimmers in one Simulation")
+    ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
+    ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    wp.init()
+    meta = {"device": args.device, "card": describe_device(args.device), "commit": git_commit(),
+            "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}
+    print(json.dumps(meta), flush=True)
+    results = []
+
+    def record(kind, layout, n, cfg, replicas=None, **extra):
+        try:
+            r = measure(cfg, args.device, replicas, target_seconds=args.seconds)
+        except Exception as err:  # noqa: BLE001 - a failed size is reported, the study goes on
+            r = {"n": n, "error": f"{type(err).__name__}: {err}"}
+        r.update({"kind": kind, "layout": layout, **extra})
+        results.append(r)
+        print(json.dumps(r), flush=True)
+        (args.out / "scaling.json").write_text(json.dumps({"meta": meta, "results": results}, indent=1))
+        return r
+
+    for n in [int(float(s)) for s in args.sizes.split(",") if s]:
+        for layout in args.layouts.split(","):
+            record("scaling", layout, n, case_config(n, layout, args.device))
+    if args.batch:
+        cfg = case_config(10_000, "layer", args.device)
+        reps = [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
+            (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
+        record("batch", "layer", 120 * 10_000, cfg, reps, replicas=120)
+    if args.variants:
+        variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
+                    "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
+                    "sort_200": {"sort_every": 200}}
+        for n in (10_000, 1_000_000):
+            for name, perf in variants.items():
+                record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)
+    print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in results:
+        if "error" in r:
+            print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | error: {r['error'][:60]} | | | |")
+        else:
+            print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
+                  f"{r['particle_steps_per_s']:.3g} | {r['steps_per_s']:.3g} | {r['steps_per_rebuild']:.1f} | "
+                  f"{r['memory_per_swimmer']:.0f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
