@@ -43,6 +43,9 @@ class AppConfig(Config):
 
 
 ConfigStore.instance().store(name="warp_dvm_schema", node=AppConfig)
+# a YAML list as the comma-separated values of a Hydra sweep (conf/sweep/phase_diagram.yaml)
+OmegaConf.register_new_resolver("sweep_values", lambda values: ",".join(str(v) for v in values), replace=True)
+OmegaConf.register_new_resolver("sweep_range", lambda n: f"range(0,{int(n)})", replace=True)
 
 
 def scale_factors(name: str) -> dict:
@@ -78,6 +81,9 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     data = OmegaConf.to_container(cfg, resolve=True)
     data.pop("hydra", None)
     data.pop("sweep", None)
+    replicate = data.pop("replicate", None)  # the k-th seed of a sweep point
+    if replicate is not None:
+        data.setdefault("run", {})["seed"] = int(data.get("run", {}).get("seed", 0)) + int(replicate)
     config = Config.from_dict(data).validate()  # the values as given are named in any error
     overridden = {o.lstrip("+~").split("=", 1)[0] for o in (overrides or [])}
     return resolve_scale(config, overridden).validate()

@@ -1,0 +1,107 @@
+"""The phase-diagram sweep: batched replicas equal their solo runs bit for bit, the sweep
+composes, a tiny sweep runs through submitit_local and aggregates to the per-run analysis."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_module
+
+import warp_dvm.app  # noqa: F401  (registers the schema)
+from warp_dvm import Config, Replica, Simulation
+from warp_dvm.phase_diagram import aggregate, sweep_replicas
+
+FIELDS = ("counts", "n_active", "p_up_mean", "track_position", "track_orientation", "track_w", "z_star")
+
+
+def crowded(device, **extra):
+    """Interacting swimmers in a narrow column that reaches the bottom, so that forces, the
+    surface and exits all act within a few hundred steps."""
+    base = {"swarm": {"n": 300, "layer_width": 0.2}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 120.0},
+            "strategy": {"h": 40.0}, "light": {"tau_day": 4.0}, "run": {"device": device, "dt": 0.004},
+            "output": {"every": 50, "tracks": 7}}
+    cfg = Config.from_dict(base)
+    return cfg.replace(**extra) if extra else cfg
+
+
+def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device):
+    cfg = crowded(device)
+    replicas = [Replica(0.1, 0.1, 3), Replica(10.0, 0.8, 4), Replica(10.0, 1.5, 5)]
+    batch = Simulation(cfg, replicas).advance(800)
+    frames = batch.frames()
+    state = batch.state()
+    n = cfg.swarm.n
+    assert batch.rebuild_count() > 3  # the lists were rebuilt along the way
+    for r, rep in enumerate(replicas):
+        solo_cfg = cfg.replace(**{"motility.pe": rep.pe, "motility.w": rep.w, "run.seed": rep.seed})
+        solo = Simulation(solo_cfg).advance(800)
+        f = solo.frames()
+        for name in FIELDS:
+            got = getattr(frames, name)
+            got = got if name == "z_star" else got[r:r + 1]
+            np.testing.assert_array_equal(got, getattr(f, name), err_msg=name)
+        s = solo.state()
+        for key in ("position", "orientation", "image", "w_down"):
+            np.testing.assert_array_equal(state[key][r * n:(r + 1) * n], s[key], err_msg=key)
+    # and the replicas are really different runs
+    assert not np.array_equal(frames.counts[0], frames.counts[1])
+
+
+def test_sweep_config_composes():
+    with initialize_config_module(config_module="warp_dvm.conf", version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+sweep=phase_diagram"], return_hydra_config=True)
+    assert cfg.hydra.sweeper.params["motility.pe"].count(",") == 9  # 10 values of Pe
+    assert cfg.hydra.sweeper.params["motility.w"].count(",") == 11  # 12 values of W
+    pes = [float(v) for v in cfg.hydra.sweeper.params["motility.pe"].split(",")]
+    assert pes[0] == 0.1 and pes[-1] == 100.0 and np.allclose(np.diff(np.log10(pes)), 1 / 3, atol=1e-3)
+    replicas = sweep_replicas(Config(), dict(cfg.sweep))
+    assert len(replicas) == 120
+    assert {(0.1, 0.1), (100.0, 0.1), (10.0, 0.8), (10.0, 1.2)} <= {(r.pe, r.w) for r in replicas}
+
+
+TINY = ["swarm.n=30", "domain.lx=8", "domain.ly=8", "run.steps=300", "output.every=100", "run.device=cpu",
+        "output.figures=false"]
+
+
+def test_tiny_sweep_through_submitit_local_completes_and_aggregates(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep_dir = tmp_path / "sweep"
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "-m", "+sweep=phase_diagram",
+                          "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
+                          "sweep.pe=[0.1,10]", "sweep.w=[0.8,1.2]", *TINY, f"hydra.sweep.dir={sweep_dir}"],
+                         capture_output=True, text=True, timeout=900, env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert res.returncode == 0, res.stderr[-3000:]
+    runs = sorted(sweep_dir.glob("*/summary.json"))
+    assert len(runs) == 4
+    assert any((sweep_dir / ".submitit").rglob("*_result.pkl"))  # the jobs went through submitit
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.phase_diagram", str(sweep_dir)], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (sweep_dir / "phase.zarr").exists() and (sweep_dir / "phase_diagram.png").exists()
+    assert (sweep_dir / "phase_theory.png").exists()
+    phase = {(p["pe"], p["w"]): p for p in json.loads((sweep_dir / "phase_summary.json").read_text())}
+    for path in runs:  # the aggregation equals the per-run analysis
+        s = json.loads(path.read_text())
+        p = phase[(s["pe"], s["w"])]
+        assert p["mu_over_lz"] == pytest.approx(s["mu_over_lz"], rel=1e-12)
+        assert p["alpha"] == pytest.approx(s["alpha"], rel=1e-9, abs=1e-12)
+        assert p["regime"] == s["regime"]
+
+
+def test_batched_sweep_store_aggregates_like_its_summary(tmp_path):
+    run_dir = tmp_path / "batched"
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+sweep=phase_diagram", "sweep.mode=batched",
+                          "sweep.pe=[0.1,10]", "sweep.w=[0.8,1.2]", *TINY, f"hydra.run.dir={run_dir}"],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert len(summary["replicas"]) == 4
+    phase = aggregate(run_dir)
+    for k, s in enumerate(summary["replicas"]):
+        assert (phase.pe[k], phase.w[k]) == (s["pe"], s["w"])
+        assert phase.mu[k] / 4000.0 == pytest.approx(s["mu_over_lz"], rel=1e-12)
+        assert phase.alpha[k] == pytest.approx(s["alpha"], rel=1e-9, abs=1e-12)
+    assert (run_dir / "phase.zarr").exists()

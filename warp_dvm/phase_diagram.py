@@ -1,0 +1,328 @@
+"""The phase diagram over (Pe, W): the batched sweep, the aggregation in torch and Fig. 5.
+
+    python -m warp_dvm.phase_diagram SWEEP_DIR
+
+reads every run under SWEEP_DIR (the ``run.zarr`` of each Hydra job of
+``-m +sweep=phase_diagram``, or the one store of ``sweep.mode=batched``), stacks their n(z)
+into one tensor, computes mu / Lz, alpha and the regime of every point in one pass, and
+writes ``phase.zarr`` and the panels of the paper's Fig. 5 into SWEEP_DIR.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import zarr
+
+from .analysis import REGIMES, classify, depth_profile, profile_moments, window_mask
+from .config import Config, ConfigError
+from .simulation import Replica
+from .store import STORE_NAME, RunStore, StoreError
+
+log = logging.getLogger("warp_dvm")
+
+
+def grid_values(text) -> list[float]:
+    """``"0.1,0.2"`` (the sweep's strings) or a list, as floats."""
+    if isinstance(text, str):
+        return [float(v) for v in text.split(",") if v.strip()]
+    return [float(v) for v in text]
+
+
+def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
+    """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k."""
+    try:
+        pes, ws = grid_values(sweep["pe"]), grid_values(sweep["w"])
+    except (KeyError, ValueError) as err:
+        raise ConfigError("sweep", f"needs comma-separated sweep.pe and sweep.w ({err})") from None
+    replicates = int(sweep.get("replicates", 1))
+    if replicates < 1:
+        raise ConfigError("sweep.replicates", f"must be >= 1, got {replicates}")
+    return [Replica(pe, w, config.run.seed + k) for pe in pes for w in ws for k in range(replicates)]
+
+
+def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool = True) -> dict:
+    """Every grid point as a replica of one Simulation: one store with a replica dimension."""
+    from .runner import run_experiment
+
+    replicas = sweep_replicas(config, sweep)
+    log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
+    result = run_experiment(config, run_dir, replicas=replicas, progress=progress)
+    phase = aggregate(run_dir)
+    write_phase(phase, run_dir)
+    make_phase_figures(phase, run_dir)
+    return {"replicas": len(replicas), "store": str(result.store_path)}
+
+
+# ---------------------------------------------------------------------------- aggregation
+@dataclass
+class PhaseData:
+    """Every run of a sweep, one row per run (or replica)."""
+
+    pe: np.ndarray
+    w: np.ndarray
+    seed: np.ndarray
+    n_z: torch.Tensor  # (run, z) time-averaged C_h over the analysis window
+    z: np.ndarray
+    p_up: np.ndarray  # mean up.p over the window
+    mu: np.ndarray
+    alpha: np.ndarray
+    regime: np.ndarray  # codes into REGIMES
+    config: Config
+    sources: list
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.unique(self.pe), np.unique(self.w)
+
+    def on_grid(self, values: np.ndarray) -> np.ndarray:
+        """(pe, w) array of ``values`` averaged over the replicates of each point (NaN if none)."""
+        pes, ws = self.grid()
+        out = np.full((len(pes), len(ws)), np.nan)
+        for i, pe in enumerate(pes):
+            for j, w in enumerate(ws):
+                sel = (self.pe == pe) & (self.w == w)
+                if sel.any():
+                    out[i, j] = np.nanmean(values[sel])
+        return out
+
+
+def find_stores(sweep_dir: Path) -> list[Path]:
+    sweep_dir = Path(sweep_dir)
+    if (sweep_dir / STORE_NAME / "zarr.json").exists():
+        return [sweep_dir / STORE_NAME]
+    return sorted(p.parent for p in sweep_dir.glob(f"**/{STORE_NAME}/zarr.json"))
+
+
+def aggregate(sweep_dir: str | Path) -> PhaseData:
+    """Stack the n(z) of every run under ``sweep_dir`` and analyse them in one pass."""
+    stores = find_stores(Path(sweep_dir))
+    if not stores:
+        raise StoreError(f"{sweep_dir}: no {STORE_NAME} found")
+    profiles, pes, ws, seeds, p_up, sources = [], [], [], [], [], []
+    config = None
+    for path in stores:
+        store = RunStore.open(path)
+        cfg = store.config
+        if config is None:
+            config = cfg
+        elif (cfg.domain.lz, cfg.output.bins, cfg.strategy.h) != (config.domain.lz, config.output.bins,
+                                                                   config.strategy.h):
+            raise StoreError(f"{path}: its column or bins differ from {stores[0]}")
+        written = store.frames_written
+        time = torch.as_tensor(store.read("time")[:written])
+        a = cfg.analysis
+        mask = window_mask(time, cfg.light.tau_day, a.window_start, a.window_end)
+        c = torch.as_tensor(np.asarray(store.group["C_h"][..., :written, :], np.float64))
+        up = np.asarray(store.group["p_up_mean"][..., :written], np.float64)
+        if store.batched:
+            profiles.append(depth_profile(c, mask))
+            pes += list(store.read("pe"))
+            ws += list(store.read("w"))
+            seeds += list(store.read("seed"))
+            p_up += list(np.nanmean(up[:, mask.numpy()], axis=1))
+            sources += [f"{path}#{r}" for r in range(c.shape[0])]
+        else:
+            profiles.append(depth_profile(c, mask)[None])
+            pes.append(cfg.motility.pe)
+            ws.append(cfg.motility.w)
+            seeds.append(cfg.run.seed)
+            p_up.append(float(np.nanmean(up[mask.numpy()])))
+            sources.append(str(path))
+    n_z = torch.cat(profiles)
+    z = RunStore.open(stores[0]).read("z")
+    mu, alpha = profile_moments(n_z, torch.as_tensor(z))
+    codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
+    return PhaseData(pe=np.asarray(pes, float), w=np.asarray(ws, float), seed=np.asarray(seeds, int), n_z=n_z,
+                     z=z, p_up=np.asarray(p_up, float), mu=mu.numpy(), alpha=alpha.numpy(),
+                     regime=codes.numpy(), config=config, sources=sources)
+
+
+def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
+    """``phase.zarr``: per run (pe, w, seed, mu/Lz, alpha, regime, n(z)) and the (pe, w) grid."""
+    path = Path(out_dir) / "phase.zarr"
+    g = zarr.open_group(str(path), mode="w")
+    lz = phase.config.domain.lz
+    runs = len(phase.pe)
+
+    def put(name, values, dims, group=g):
+        values = np.asarray(values)
+        group.create_array(name, shape=values.shape, dtype=values.dtype, dimension_names=dims,
+                           chunks=values.shape or None)[...] = values
+
+    put("pe", phase.pe, ["run"])
+    put("w", phase.w, ["run"])
+    put("seed", phase.seed, ["run"])
+    put("mu_over_lz", phase.mu / lz, ["run"])
+    put("alpha", phase.alpha, ["run"])
+    put("regime", phase.regime.astype(np.int32), ["run"])
+    put("p_up_mean", phase.p_up, ["run"])
+    put("n_z", phase.n_z.numpy(), ["run", "z"])
+    put("z", phase.z, ["z"])
+    pes, ws = phase.grid()
+    gg = g.require_group("grid")
+    put("pe", pes, ["pe"], gg)
+    put("w", ws, ["w"], gg)
+    put("mu_over_lz", phase.on_grid(phase.mu / lz), ["pe", "w"], gg)
+    put("alpha", phase.on_grid(phase.alpha), ["pe", "w"], gg)
+    mu_g, alpha_g = phase.on_grid(phase.mu), phase.on_grid(phase.alpha)
+    regime_g = classify(torch.as_tensor(mu_g), torch.as_tensor(alpha_g), lz, phase.config.strategy.h,
+                        phase.config.analysis).numpy()
+    put("regime", regime_g.astype(np.int32), ["pe", "w"], gg)
+    g.attrs.update({"regimes": list(REGIMES), "runs": runs, "config": phase.config.to_dict(),
+                    "sources": phase.sources})
+    zarr.consolidate_metadata(str(path))
+    return path
+
+
+# ---------------------------------------------------------------------------- theory
+def langevin(lam):
+    """<up.p> = coth(lambda) - 1/lambda of the stationary gyrotactic law (paper Fig. 5c)."""
+    lam = np.asarray(lam, float)
+    return np.where(lam > 1e-4, 1.0 / np.tanh(np.maximum(lam, 1e-4)) - 1.0 / np.maximum(lam, 1e-4), lam / 3.0)
+
+
+def floating_w(pe, tau_g: float, config: Config) -> np.ndarray:
+    """The floating line W(Pe): net night-time w + u0 <up.p> = 0 below the niche (paper Eq. 9).
+
+    At night S = k_d, so Eq. 3 gives w = 1/2 w_up (1 + tanh A1) + 1/2 W w_up (2 tanh A2 - 1);
+    with <up.p> = coth(lambda) - 1/lambda, lambda = Pe sigma / (u0 tau_G), solve for W.
+    """
+    m, st = config.motility, config.strategy
+    w_up = config.w_up
+    t1 = math.tanh(-(config.k_d + st.r) / st.l)
+    t2 = math.tanh(-(config.k_d - st.r) / st.l)
+    lam = np.asarray(pe, float) / (m.u0 * tau_g)
+    return (0.5 * w_up * (1 + t1) + m.u0 * langevin(lam)) / (0.5 * w_up * (1 - 2 * t2))
+
+
+def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
+    """Per Pe, the W midway between the last non-Sinking and the first Sinking grid point."""
+    pes, ws = phase.grid()
+    regime_g = classify(torch.as_tensor(phase.on_grid(phase.mu)), torch.as_tensor(phase.on_grid(phase.alpha)),
+                        phase.config.domain.lz, phase.config.strategy.h, phase.config.analysis).numpy()
+    xs, ys = [], []
+    for i, pe in enumerate(pes):
+        sinking = np.flatnonzero(regime_g[i] == REGIMES.index("sinking"))
+        if len(sinking):
+            j = sinking[0]
+            xs.append(pe)
+            ys.append(ws[j] if j == 0 else 0.5 * (ws[j] + ws[j - 1]))
+    return np.asarray(xs), np.asarray(ys)
+
+
+# ---------------------------------------------------------------------------- figures
+def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    out_dir = Path(out_dir)
+    cfg = phase.config
+    pes, ws = phase.grid()
+    mu_g = phase.on_grid(phase.mu / cfg.domain.lz)
+    alpha_g = phase.on_grid(phase.alpha)
+    regime_g = classify(torch.as_tensor(phase.on_grid(phase.mu)), torch.as_tensor(phase.on_grid(phase.alpha)),
+                        cfg.domain.lz, cfg.strategy.h, cfg.analysis).numpy()
+    log_pe = np.log10(pes)
+    # interpolated maps (the paper interpolates between its simulations): bilinear on a fine grid
+    smooth = len(pes) > 1 and len(ws) > 1
+    fine_x = np.linspace(log_pe.min(), log_pe.max(), 200) if smooth else log_pe
+    fine_y = np.linspace(ws.min(), ws.max(), 200) if smooth else ws
+
+    def interp(values):
+        if not smooth:
+            return values
+        filled = np.where(np.isnan(values), np.nanmean(values), values)
+        rows = np.array([np.interp(fine_y, ws, filled[i]) for i in range(len(pes))])
+        return np.array([np.interp(fine_x, log_pe, rows[:, j]) for j in range(len(fine_y))]).T
+
+    paths = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), constrained_layout=True)
+    colors = ["#1f77b4", "#e0b000", "#2ca02c", "#d62728", "#aaaaaa"]
+    for ax, values, label, cmap in ((axes[0], mu_g, "$\\mu / L_z$", "coolwarm"),
+                                    (axes[1], alpha_g, "excess kurtosis $\\alpha$", "viridis")):
+        v = interp(values)
+        vmin, vmax = (0, max(0.6, np.nanmax(values))) if "mu" in label else (
+            max(-2, np.nanmin(values)), min(20, np.nanmax(values)))
+        mesh = ax.pcolormesh(fine_x, fine_y, v.T, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax)
+        fig.colorbar(mesh, ax=ax, label=label)
+        # regime boundaries: the edges between grid cells of different regimes
+        if smooth:
+            ax.contour(log_pe, ws, regime_g.T.astype(float), levels=np.arange(0.5, len(REGIMES)), colors="k",
+                       linewidths=0.8)
+        for code, name in enumerate(REGIMES):
+            sel = regime_g == code
+            if sel.any():
+                ii, jj = np.nonzero(sel)
+                ax.scatter(log_pe[ii], ws[jj], s=14, color=colors[code], edgecolor="k", linewidth=0.3,
+                           label=name.replace("_", " "))
+        ax.set_xlabel("log$_{10}$ Pe")
+        ax.set_ylabel("W = w$_{down}$ / w$_{up}$")
+    axes[0].legend(fontsize=7, loc="upper left")
+    axes[0].set_title("(a) swarm centre of mass", fontsize=9)
+    axes[1].set_title("(b) shape of n(z)", fontsize=9)
+    path = out_dir / "phase_diagram.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    paths.append(path)
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    pe_line = np.logspace(-2, 3, 300)
+    taus = {0.01: "#1f77b4", 0.1: "#888888", 1.0: "#e377c2", 10.0: "#2ca02c"}
+    for tau_g, color in taus.items():
+        axes[0].semilogx(pe_line, langevin(pe_line / (cfg.motility.u0 * tau_g)), color=color,
+                         label=f"$\\tau_G$ = {tau_g:g}")
+        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg), "--", color=color, label=f"$\\tau_G$ = {tau_g:g}")
+    per_pe = [np.nanmean(phase.p_up[phase.pe == pe]) for pe in pes]
+    tau_run = cfg.motility.tau_g if cfg.motility.tau_g is not None else float("inf")
+    axes[0].semilogx(pes, per_pe, "o", color="k", label=f"simulation ($\\tau_G$ = {tau_run:g})")
+    axes[0].set_xlabel("Pe")
+    axes[0].set_ylabel("$\\langle$ up $\\cdot$ p $\\rangle$")
+    axes[0].set_title("(c) gyrotactic alignment", fontsize=9)
+    axes[0].legend(fontsize=7)
+    bx, by = sinking_boundary(phase)
+    if len(bx):
+        axes[1].semilogx(bx, by, "o:", color="#e377c2", label="measured Sinking boundary")
+    axes[1].set_xlabel("Pe")
+    axes[1].set_ylabel("W at net w + u$_0$ $\\langle$up$\\cdot$p$\\rangle$ = 0")
+    axes[1].set_ylim(0, 3)
+    axes[1].set_title("(e) floating line", fontsize=9)
+    axes[1].legend(fontsize=7)
+    path = out_dir / "phase_theory.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    paths.append(path)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m warp_dvm.phase_diagram", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("sweep_dir", type=Path)
+    args = parser.parse_args(argv)
+    try:
+        phase = aggregate(args.sweep_dir)
+    except StoreError as err:
+        print(f"warp_dvm: error: {err}", file=sys.stderr)
+        return 1
+    out = write_phase(phase, args.sweep_dir)
+    figures = make_phase_figures(phase, args.sweep_dir)
+    lz = phase.config.domain.lz
+    summary = [{"pe": float(p), "w": float(w), "seed": int(s), "mu_over_lz": float(m / lz), "alpha": float(a),
+                "regime": REGIMES[int(r)]} for p, w, s, m, a, r in
+               zip(phase.pe, phase.w, phase.seed, phase.mu, phase.alpha, phase.regime)]
+    (args.sweep_dir / "phase_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(f"{len(summary)} runs -> {out}; figures {', '.join(str(f) for f in figures)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
