@@ -18,11 +18,9 @@ PRESETS = {"surface_accumulation": (100.0, 0.1), "shallow_dvm": (0.1, 0.1), "dee
 
 
 def parse(argv):
-    values = {}
-    for arg in argv:
-        key, _, value = arg.partition("=")
-        values[key] = None if value == "null" else (value if not value.replace(".", "").replace("-", "").replace("e", "").isdigit() else float(value))
-    return values
+    import yaml
+
+    return {key: yaml.safe_load(value) for key, _, value in (arg.partition("=") for arg in argv)}
 
 
 def main(argv):
@@ -31,9 +29,6 @@ def main(argv):
         save, argv = argv[0].split("=", 1)[1], argv[1:]
     overrides = {"swarm.n": 250, "run.dt": 0.005, "output.every": 2000, "output.tracks": 0,
                  "interaction.enabled": False, **parse(argv)}
-    for key in ("swarm.n", "output.every", "output.bins", "run.steps", "output.tracks"):
-        if isinstance(overrides.get(key), float):
-            overrides[key] = int(overrides[key])
     cfg = Config().replace(**overrides).validate()
     replicas = [Replica(pe, w, seed=int(cfg.run.seed)) for pe, w in PRESETS.values()]
     began = time.perf_counter()

@@ -25,7 +25,7 @@ import zarr
 from .analysis import REGIMES, classify, depth_profile, profile_moments, window_mask
 from .config import Config, ConfigError
 from .simulation import Replica
-from .store import STORE_NAME, RunStore, StoreError
+from .store import STORE_NAME, RunStore, StoreError, consolidate
 
 log = logging.getLogger("warp_dvm")
 
@@ -178,7 +178,7 @@ def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
     put("regime", regime_g.astype(np.int32), ["pe", "w"], gg)
     g.attrs.update({"regimes": list(REGIMES), "runs": runs, "config": phase.config.to_dict(),
                     "sources": phase.sources})
-    zarr.consolidate_metadata(str(path))
+    consolidate(path)
     return path
 
 

@@ -55,7 +55,13 @@ CHUNK_BYTES = 1 << 20
 #: Store format; a store of another format is not resumed.
 FORMAT_VERSION = 1
 
-warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+
+
+def consolidate(path) -> None:
+    """Consolidated metadata (zarr-python's extension to format 3), so readers open it in one read."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+        zarr.consolidate_metadata(str(path))
 
 
 def _time_chunk(n_frames: int, bytes_per_frame: int) -> int:
@@ -145,7 +151,7 @@ class RunStore:
         return cls(path, g)
 
     def consolidate(self) -> None:
-        zarr.consolidate_metadata(str(self.path))
+        consolidate(self.path)
 
     # ------------------------------------------------------------------ attributes
     @property

@@ -1,0 +1,221 @@
+"""Checkpoints, resume, interruption, numerical faults, damaged stores and input fuzzing."""
+
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from warp_dvm import Config, ConfigError, NumericalFault, Simulation
+from warp_dvm.runner import run_experiment
+from warp_dvm.store import RunStore, StoreError
+
+#: A CPU run of ~10 s: long enough to be interrupted, checkpointed every 5000 steps.
+RUN = ["+experiment=deep_dvm", "swarm.n=120", "domain.lx=8", "domain.ly=8", "run.steps=60000", "output.every=500",
+       "output.checkpoint_every=5000", "run.device=cpu", "output.figures=false", "light.tau_day=50"]
+ARRAYS = ["time", "step", "z_star", "C_h", "n_active", "p_up_mean", "tracks/position", "tracks/orientation", "tracks/w"]
+
+
+def cli(run_dir, *args, wait=True):
+    cmd = [sys.executable, "-m", "warp_dvm", *RUN, *args, f"hydra.run.dir={run_dir}"]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            cwd=Path(run_dir).parent)
+    if wait:
+        out, err = proc.communicate(timeout=600)
+        return proc.returncode, err
+    return proc
+
+
+def wait_for_frames(run_dir, proc, timeout=120):
+    """Wait until the run has written frames (the run loop is going)."""
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            if RunStore.open(Path(run_dir) / "run.zarr").frames_written > 0:
+                return
+        except (StoreError, Exception):  # noqa: BLE001 - not there yet
+            pass
+        assert proc.poll() is None, proc.stderr.read()
+        time.sleep(0.1)
+    raise TimeoutError("no frames written")
+
+
+def read_all(run_dir):
+    store = RunStore.open(Path(run_dir) / "run.zarr")
+    return {name: store.read(name) for name in ARRAYS}, store
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("ref") / "run"
+    rc, err = cli(run_dir)
+    assert rc == 0, err
+    return read_all(run_dir)
+
+
+def assert_same_as_reference(run_dir, reference):
+    data, store = read_all(run_dir)
+    assert store.status == "complete"
+    ref_data, ref_store = reference
+    for name in ARRAYS:
+        np.testing.assert_array_equal(data[name], ref_data[name], err_msg=name)
+    assert store.attrs["analysis"]["alpha"] == ref_store.attrs["analysis"]["alpha"]
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_stops_checkpoints_and_resume_is_bit_identical(tmp_path, reference, sig, code):
+    xr = pytest.importorskip("xarray")
+    run_dir = tmp_path / "run"
+    proc = cli(run_dir, wait=False)
+    wait_for_frames(run_dir, proc)
+    time.sleep(random.uniform(0.5, 2.5))
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "interrupted" in err
+    store = RunStore.open(run_dir / "run.zarr")
+    assert store.status == "interrupted"
+    written = store.frames_written
+    ds = xr.open_zarr(run_dir / "run.zarr")
+    assert not np.isnan(ds["C_h"].values[:written]).any()  # every frame written is there
+    rc, err = cli(run_dir, "run.resume=true")
+    assert rc == 0, err
+    assert_same_as_reference(run_dir, reference)
+
+
+def test_sigkill_at_random_moments_then_resume(tmp_path, reference):
+    xr = pytest.importorskip("xarray")
+    run_dir = tmp_path / "run"
+    rng = random.Random(11)
+    first = True
+    for _ in range(3):
+        proc = cli(run_dir, *([] if first else ["run.resume=true"]), wait=False)
+        wait_for_frames(run_dir, proc)
+        time.sleep(rng.uniform(0.2, 2.0))
+        proc.kill()
+        proc.communicate()
+        first = False
+        store = RunStore.open(run_dir / "run.zarr")
+        if store.status == "complete":
+            break
+        assert store.status == "running"
+        xr.open_zarr(run_dir / "run.zarr")  # still a valid store
+    rc, err = cli(run_dir, "run.resume=true")
+    assert rc == 0, err
+    assert_same_as_reference(run_dir, reference)
+
+
+def test_complete_store_is_not_overwritten_and_changed_config_does_not_resume(tmp_path):
+    run_dir = tmp_path / "run"
+    args = ["run.steps=2000", "output.checkpoint_every=0"]
+    assert cli(run_dir, *args)[0] == 0
+    before = (run_dir / "run.zarr" / "C_h" / "zarr.json").stat().st_mtime_ns
+    rc, err = cli(run_dir, *args)
+    assert rc != 0 and "run.overwrite" in err and len(err.strip().splitlines()) == 1
+    assert (run_dir / "run.zarr" / "C_h" / "zarr.json").stat().st_mtime_ns == before
+    assert cli(run_dir, *args, "run.overwrite=true")[0] == 0
+    # an interrupted store with another config, or another format, is not resumed
+    store = RunStore.open(run_dir / "run.zarr", mode="r+")
+    store.set_attrs(status="interrupted")
+    rc, err = cli(run_dir, *args, "run.resume=true", "motility.w=0.9")
+    assert rc != 0 and "motility.w" in err and len(err.strip().splitlines()) == 1
+    store.set_attrs(format_version=0)
+    rc, err = cli(run_dir, *args, "run.resume=true")
+    assert rc != 0 and "format" in err
+
+
+def test_numerical_fault_names_step_and_swimmer_and_checkpoints(tmp_path, device):
+    # two swimmers 0.4 sigma apart: the WCA force moves them far more than sigma in one step
+    cfg = Config.from_dict({"swarm": {"n": 3}, "domain": {"lx": 10.0, "ly": 10.0}, "run": {"device": device},
+                            "output": {"every": 10, "tracks": 1, "figures": False}})
+    state = {"step": 0, "position": np.float32([[5, 5, 400], [5, 5.4, 400], [1, 1, 300]]),
+             "image": np.zeros((3, 2), np.int32), "orientation": np.float32([[1, 0, 0]] * 3),
+             "w_down": np.zeros(3, np.float32)}
+    sim = Simulation(cfg, state=state, keep_last_good=True)
+    with pytest.raises(NumericalFault) as err:
+        sim.advance(5)
+    assert err.value.step == 0 and err.value.swimmer in (0, 1)
+    assert "step 0" in str(err.value) and f"swimmer {err.value.swimmer}" in str(err.value)
+    good = sim.last_good_state()
+    np.testing.assert_array_equal(good["position"], state["position"])
+    # through the runner: a dense layer with a huge epsilon faults, and the store keeps a checkpoint
+    bad = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.02}, "domain": {"lx": 8.0, "ly": 8.0},
+                            "interaction": {"epsilon": 3000.0}, "run": {"device": device, "steps": 1000},
+                            "output": {"every": 10, "figures": False}})
+    with pytest.raises(NumericalFault):
+        run_experiment(bad, tmp_path / "fault", progress=False)
+    store = RunStore.open(tmp_path / "fault" / "run.zarr")
+    assert store.status == "failed"
+    state, frames = store.read_checkpoint()
+    assert np.isfinite(state["position"]).all() and frames == store.frames_written
+
+
+def test_analyze_reports_damaged_stores(tmp_path):
+    run_dir = tmp_path / "run"
+    assert cli(run_dir, "run.steps=2000", "output.every=10", "output.checkpoint_every=0")[0] == 0
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir), "--no-figures"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    chunks = sorted((run_dir / "run.zarr" / "C_h" / "c").rglob("*"))
+    chunk = [c for c in chunks if c.is_file()][0]
+    damaged = tmp_path / "garbled"
+    shutil.copytree(run_dir, damaged)
+    target = damaged / chunk.relative_to(run_dir)
+    target.write_bytes(b"\x00garbage" * 10)
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(damaged)], capture_output=True, text=True)
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert "C_h: unreadable chunk" in res.stderr and "frames 0-" in res.stderr
+    chunk.unlink()  # a deleted chunk
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir)], capture_output=True, text=True)
+    assert res.returncode == 1 and "Traceback" not in res.stderr and "C_h: missing chunk" in res.stderr
+    shutil.rmtree(run_dir / "run.zarr" / "tracks" / "position")  # a whole array gone
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir)], capture_output=True, text=True)
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+
+
+KEYS = {
+    "swarm.n": st.one_of(st.integers(-5, 600), st.just(0)),
+    "swarm.phenotype": st.sampled_from(["poisson", "none", "gamma"]),
+    "domain.lx": st.one_of(st.floats(-5, 60), st.just(float("nan"))),
+    "domain.lz": st.floats(-10, 5000),
+    "motility.pe": st.one_of(st.floats(-1, 1e3), st.just(float("inf")), st.just(float("nan"))),
+    "motility.w": st.floats(-1, 5),
+    "motility.tau_g": st.one_of(st.none(), st.floats(-1, 20)),
+    "light.tau_day": st.floats(-10, 3000),
+    "light.i_star": st.floats(-0.5, 2),
+    "strategy.h": st.floats(-10, 5000),
+    "strategy.l": st.floats(-0.01, 0.1),
+    "interaction.epsilon": st.floats(-1, 10),
+    "run.dt": st.floats(-0.01, 0.05),
+    "run.device": st.sampled_from(["cpu", "tpu", "cuda:x"]),
+    "output.bins": st.integers(-3, 500),
+    "output.tracks": st.integers(-2, 50),
+    "output.every": st.integers(-2, 20),
+}
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+@given(st.fixed_dictionaries({}, optional=KEYS))
+def test_fuzzed_configs_validate_and_run_or_name_their_key(values):
+    base = {"swarm.n": 50, "domain.lx": 10.0, "domain.ly": 10.0, "run.device": "cpu", "output.tracks": 4}
+    try:
+        cfg = Config().replace(**{**base, **values}).validate()
+        sim = Simulation(cfg)
+    except ConfigError as err:
+        assert err.key in {*values, *base} or err.key.split(".")[0] in {k.split(".")[0] for k in values}, err
+        assert "\n" not in str(err)
+        return
+    sim.advance(10)
+    state = sim.state()
+    assert np.isfinite(state["position"]).all() and np.isfinite(state["orientation"]).all()
+    assert json.dumps(cfg.to_dict(), allow_nan=False)
