@@ -92,8 +92,8 @@ class MotilityConfig:
 class LightConfig:
     #: ``false`` = permanent night: z_* = H and dI/dt = 0.
     enabled: bool = True
-    #: Length of one day-night cycle [tau_G].
-    tau_day: float = 2000.0
+    #: Length of one day-night cycle [tau_G] (calibrated, docs/calibration.md).
+    tau_day: float = 1500.0
     #: Isolume intensity I_* / I0 that the swimmers seek.
     i_star: float = 0.85
     #: Attenuation coefficient k_d [1 / sigma]; ``null`` = ln(20) / lz (5% reaches the bottom).
@@ -113,8 +113,8 @@ class StrategyConfig:
     enabled: bool = True
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
-    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G].
-    l: float = 0.005  # noqa: E741  (the paper's name)
+    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated).
+    l: float = 0.00125  # noqa: E741  (the paper's name)
     #: Rheobase R [1 / tau_G].
     r: float = 0.0
 
@@ -131,8 +131,8 @@ class InteractionConfig:
 
 @dataclass
 class RunConfig:
-    #: Time step [tau_G].
-    dt: float = 0.002
+    #: Time step [tau_G]: 2 D_R dt = 0.1 at Pe = 0.1, the smallest Pe of the phase diagram.
+    dt: float = 0.005
     #: Number of steps; overrides ``days`` when set.
     steps: Optional[int] = None
     #: Duration in day-night cycles (used when ``steps`` is null).
