@@ -34,7 +34,7 @@ def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
 def simulation_at(pos, device, lx, ly, **perf):
     n = len(pos)
     cfg = Config.from_dict({"swarm": {"n": n}, "domain": {"lx": lx, "ly": ly, "lz": 100.0}, "strategy": {"h": 50.0},
-                            "run": {"device": device}, "output": {"tracks": 0}, "performance": perf})
+                            "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
              "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)), "w_down": np.zeros(n, np.float32)}
     return Simulation(cfg, state=state)

@@ -20,8 +20,21 @@ vec3l = wp.types.vector(length=3, dtype=wp.int64)
 
 @wp.func
 def minimum_image(d: wp.vec3, lx: float, ly: float) -> wp.vec3:
-    """Separation d with the minimum image in x and y (periodic); none in z."""
-    return wp.vec3(d[0] - lx * wp.round(d[0] / lx), d[1] - ly * wp.round(d[1] / ly), d[2])
+    """Separation d of two points of the box, with the minimum image in x and y; none in z.
+
+    Both points lie in [0, lx) x [0, ly), so one conditional shift per axis suffices.
+    """
+    x = d[0]
+    y = d[1]
+    if x > 0.5 * lx:
+        x -= lx
+    elif x < -0.5 * lx:
+        x += lx
+    if y > 0.5 * ly:
+        y -= ly
+    elif y < -0.5 * ly:
+        y += ly
+    return wp.vec3(x, y, d[2])
 
 
 @wp.func

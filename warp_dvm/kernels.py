@@ -13,8 +13,11 @@ import warp as wp
 from .interaction import dequantize_force, grid_point, minimum_image, quantize_force, vec3l, wca_force
 from .light import day_cycle, day_cycle_rate, day_phase, light_intensity_rate, target_depth
 from .motion import UP, gyrotactic_torque, rotational_diffusion_step, swimming_velocity
-from .random import STREAM_MOTION, STREAM_PHENOTYPE, STREAM_PLACEMENT, rayleigh, stream_state
+from .random import STREAM_MOTION, STREAM_PHENOTYPE, STREAM_PLACEMENT, rayleigh, stream_state, unit_disk_point
 from .strategy import vertical_swimming_velocity
+
+# forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA
+wp.set_module_options({"enable_backward": False, "optimization_level": 3})
 
 #: Flags set on the device and read by the host between graph launches.
 FLAG_REBUILD = 0  # some swimmer moved more than skin / 2: rebuild before the next step
@@ -186,16 +189,17 @@ def step_kernel(
     q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
 
     state = stream_state(replicas.seed[r], STREAM_MOTION, step, swimmer - r * params.n_per_replica)
-    radius = rayleigh(wp.randf(state))
-    angle = 2.0 * wp.pi * wp.randf(state)
-    turned = rotational_diffusion_step(e, replicas.rotational_amplitude[r], radius, angle)
+    u, v, s2, state = unit_disk_point(state)
+    inv = 1.0 / wp.sqrt(s2)
+    turned = rotational_diffusion_step(e, replicas.rotational_amplitude[r], wp.sqrt(-2.0 * wp.log(s2)),
+                                       u * inv, v * inv)
     e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
     if params.translational_amplitude > 0.0:
-        r1 = rayleigh(wp.randf(state))
-        a1 = 2.0 * wp.pi * wp.randf(state)
-        r2 = rayleigh(wp.randf(state))
-        a2 = 2.0 * wp.pi * wp.randf(state)
-        q += params.translational_amplitude * wp.vec3(r1 * wp.cos(a1), r1 * wp.sin(a1), r2 * wp.cos(a2))
+        u1, v1, t1, state = unit_disk_point(state)
+        u2, v2, t2, state = unit_disk_point(state)
+        f1 = wp.sqrt(-2.0 * wp.log(t1) / t1)
+        f2 = wp.sqrt(-2.0 * wp.log(t2) / t2)
+        q += params.translational_amplitude * wp.vec3(u1 * f1, v1 * f1, u2 * f2)
 
     q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: w(z = 0) = 0
     moved = q - p
@@ -203,7 +207,8 @@ def step_kernel(
         flags[FLAG_FAULT] = 1
         wp.atomic_min(fault, 0, wp.int64(step) * wp.int64(4294967296) + wp.int64(swimmer))
 
-    if q[2] > params.lz:  # left the column through the open bottom
+    exited = q[2] > params.lz
+    if exited:  # left the column through the open bottom: parked out of every swimmer's reach
         q = wp.vec3(q[0], q[1], params.park_depth)
 
     img = wp.vec2i(0, 0)
@@ -230,7 +235,7 @@ def step_kernel(
     new_positions[i] = q
     swarm.orientation[i] = e_new
 
-    if params.interaction_on != 0:
+    if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
         since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
         budget = displacement_budget(swarm.w_down[i], params)
         if wp.dot(since_build, since_build) > budget * budget:

@@ -33,15 +33,15 @@ def tangent_basis_second(p: wp.vec3) -> wp.vec3:
 
 
 @wp.func
-def rotational_diffusion_step(p: wp.vec3, amplitude: float, radius: float, angle: float) -> wp.vec3:
-    """Rotate unit p by the tangent vector amplitude * radius * (cos angle e1 + sin angle e2).
+def rotational_diffusion_step(p: wp.vec3, amplitude: float, radius: float, cos_a: float, sin_a: float) -> wp.vec3:
+    """Rotate unit p by the tangent vector amplitude * radius * (cos_a e1 + sin_a e2).
 
-    With amplitude = sqrt(2 D_R dt), radius Rayleigh and angle uniform in [0, 2 pi), the
-    rotation vector is sqrt(2 D_R dt) xi_perp, xi_perp a standard normal of the tangent
+    With amplitude = sqrt(2 D_R dt), a Rayleigh radius and a uniform direction (cos_a, sin_a),
+    the rotation vector is sqrt(2 D_R dt) xi_perp, xi_perp a standard normal of the tangent
     plane: the paper's rotational noise term xi x p, applied as an exact rotation.
     """
     theta = amplitude * radius
-    m = wp.cos(angle) * tangent_basis_first(p) + wp.sin(angle) * tangent_basis_second(p)
+    m = cos_a * tangent_basis_first(p) + sin_a * tangent_basis_second(p)
     return wp.cos(theta) * p + wp.sin(theta) * m
 
 

@@ -37,10 +37,25 @@ def stream_state(seed: wp.uint32, stream: int, counter: int, swimmer: int) -> wp
 
 
 @wp.func
-def rayleigh(u: float) -> float:
-    """Radius sqrt(-2 ln(1 - u)) of a standard 2-D normal pair (Box-Muller), u in [0, 1).
+def unit_disk_point(state: wp.uint32):
+    """A uniform point (u, v) of the unit disk, by rejection from the square (Marsaglia's polar
+    method); returns u, v, s = u^2 + v^2 and the advanced state.
 
-    Draw u with ``wp.randf(state)`` in the kernel itself: a ``wp.func`` gets a copy of the
-    state, so a draw inside one would not advance the caller's stream.
+    (u, v) / sqrt(s) is a uniform direction and sqrt(-2 ln s) an independent Rayleigh radius: a
+    standard 2-D normal pair without a sine or a cosine. A ``wp.func`` gets a copy of the state,
+    so the state is handed back.
     """
+    u = 2.0 * wp.randf(state) - 1.0
+    v = 2.0 * wp.randf(state) - 1.0
+    s = u * u + v * v
+    while s >= 1.0 or s == 0.0:
+        u = 2.0 * wp.randf(state) - 1.0
+        v = 2.0 * wp.randf(state) - 1.0
+        s = u * u + v * v
+    return u, v, s, state
+
+
+@wp.func
+def rayleigh(u: float) -> float:
+    """Radius sqrt(-2 ln(1 - u)) of a standard 2-D normal pair (Box-Muller), u in [0, 1)."""
     return wp.sqrt(-2.0 * wp.log(1.0 - u))

@@ -257,7 +257,7 @@ class Simulation:
         self._nz_full = int(math.ceil(park_depth / cell)) + 3
         # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then
         # also holds swimmers of other depths, which the distance test rejects)
-        nz = max(3, min(self._nz_full, max(4 * n, 1 << 22) // (nx * ny)))
+        nz = max(3, min(self._nz_full, max(4 * n, 1 << 16) // (nx * ny)))
         self._grid_dims = (nx, ny, nz)
         self._capacity = pf.neighbours
 
