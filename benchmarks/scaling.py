@@ -5,7 +5,7 @@
 
 The case measured is the full model (light, strategy, gyrotaxis, rotational noise, WCA, the
 surface and the open bottom) with on-device histograms every 100 steps, in float32, at the
-deep_dvm parameters (Pe = 10, W = 0.8) and the calibrated dt = 0.005. Two layouts:
+deep_dvm parameters (Pe = 10, W = 0.8) and the calibrated dt = 0.002. Two layouts:
 
 - ``layer``: swimmers crowded in a thin layer at H (6.25 per sigma^2, initial sd 5 sigma,
   number density ~0.5 / sigma^3 at its centre);
@@ -45,7 +45,7 @@ def case_config(n: int, layout: str, device: str, **perf) -> Config:
                   "layer_width": LAYER_SD / 400.0},
         "domain": {"lx": side, "ly": side},
         "motility": {"pe": 10.0, "w": 0.8},
-        "run": {"dt": 0.005, "device": device},
+        "run": {"dt": 0.002, "device": device},
         "output": {"every": 100, "bins": 400, "tracks": 16},
         "performance": perf,
     })

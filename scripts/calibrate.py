@@ -27,7 +27,7 @@ def main(argv):
     save = None
     if argv and argv[0].startswith("--save="):
         save, argv = argv[0].split("=", 1)[1], argv[1:]
-    overrides = {"swarm.n": 250, "run.dt": 0.005, "output.every": 2000, "output.tracks": 0,
+    overrides = {"swarm.n": 250, "run.dt": 0.002, "output.every": 2000, "output.tracks": 0,
                  "interaction.enabled": False, **parse(argv)}
     cfg = Config().replace(**overrides).validate()
     replicas = [Replica(pe, w, seed=int(cfg.run.seed)) for pe, w in PRESETS.values()]

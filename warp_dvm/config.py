@@ -131,8 +131,9 @@ class InteractionConfig:
 
 @dataclass
 class RunConfig:
-    #: Time step [tau_G]: 2 D_R dt = 0.1 at Pe = 0.1, the smallest Pe of the phase diagram.
-    dt: float = 0.005
+    #: Time step [tau_G]: stable for the WCA stack pressed against the surface in Surface
+    #: Accumulation (dt = 0.005 is not), and 2 D_R dt = 0.04 at Pe = 0.1.
+    dt: float = 0.002
     #: Number of steps; overrides ``days`` when set.
     steps: Optional[int] = None
     #: Duration in day-night cycles (used when ``steps`` is null).
