@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Half of the paper-scale phase diagram on one GPU, as one batched Simulation (60 replicas of
-# 10^4 swimmers): PART=1 takes Pe <= 2.154, PART=2 the rest. Stores land in $OUT/part$PART
-# (checkpoints dropped, frames every 15000 steps to keep them small); aggregate both parts
+# Part of the paper-scale phase diagram on one GPU, as one batched Simulation (12 W values
+# times the Peclet numbers in PE, 10^4 swimmers each). Stores land in $OUT/part$PART
+# (checkpoints dropped, frames every 15000 steps to keep them small); aggregate the parts
 # with python -m warp_dvm.phase_diagram DIR afterwards.
+#   PART=1 PE="[0.1,0.2154,0.4642,1.0,2.154]" benchmarks/gpu_phase_diagram.sh
 set -u
 OUT=${OUT:-benchmarks/results}
 PART=${PART:-1}
-if [ "$PART" = 1 ]; then PE="[0.1,0.2154,0.4642,1.0,2.154]"; else PE="[4.642,10.0,21.54,46.42,100.0]"; fi
+PE=${PE:-"[0.1,0.2154,0.4642,1.0,2.154,4.642,10.0,21.54,46.42,100.0]"}
 start=$(date +%s.%N)
 python -m warp_dvm +sweep=phase_diagram sweep.mode=batched "sweep.pe=$PE" run.scale=paper run.device=cuda \
     output.every=15000 output.figures=false hydra.run.dir="$OUT/part$PART" 2>&1 | grep -v "^Warp CUDA" | tail -n 5
