@@ -37,7 +37,9 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
     c = np.asarray(c, np.float64)
     positive = c[c > 0]
     vmin = positive.min() if positive.size else 1e-9
-    mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap="viridis",
+    cmap = matplotlib.colormaps["viridis"].copy()
+    cmap.set_bad(cmap(0.0))  # empty bins (zero on the log scale) in the darkest colour
+    mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
     ax.plot(t_days, store.read("z_star")[:written] / h, "w--", lw=1.2, label="z$_*$(t)/H")
     ax.set_ylim(cfg.domain.lz / h, 0)
