@@ -105,3 +105,24 @@ def test_batched_sweep_store_aggregates_like_its_summary(tmp_path):
         assert phase.mu[k] / 4000.0 == pytest.approx(s["mu_over_lz"], rel=1e-12)
         assert phase.alpha[k] == pytest.approx(s["alpha"], rel=1e-9, abs=1e-12)
     assert (run_dir / "phase.zarr").exists()
+
+
+@pytest.mark.parametrize("n_gpus,expected", [(0, ["auto"] * 5), (1, ["auto"] * 5),
+                                             (2, ["cuda:0", "cuda:1", "cuda:0", "cuda:1", "cuda:0"]),
+                                             (4, ["cuda:0", "cuda:1", "cuda:2", "cuda:3", "cuda:0"])])
+def test_jobs_take_the_gpus_in_turn(n_gpus, expected):
+    from warp_dvm.app import device_for_job
+
+    assert [device_for_job("auto", k, n_gpus) for k in range(5)] == expected
+    assert device_for_job("cuda:1", 3, 4) == "cuda:1"  # an explicit device is kept
+    assert device_for_job("cpu", 3, 4) == "cpu"
+
+
+@pytest.mark.parametrize("parts", [1, 2, 3, 8])
+def test_sweep_parts_partition_the_grid(parts):
+    sweep = {"pe": [0.1, 1.0, 10.0, 100.0], "w": [0.1, 0.8, 1.2], "replicates": 2}
+    whole = sweep_replicas(Config(), sweep)
+    split = [sweep_replicas(Config(), {**sweep, "parts": parts, "part": k}) for k in range(parts)]
+    key = lambda r: (r.pe, r.w, r.seed)  # noqa: E731
+    assert sorted((r for part in split for r in part), key=key) == sorted(whole, key=key)  # every point once
+    assert max(map(len, split)) - min(map(len, split)) <= 1  # balanced

@@ -76,6 +76,21 @@ def resolve_scale(config: Config, overridden: set[str]) -> Config:
     return resolved
 
 
+def device_for_job(device: str, job_num: int, n_gpus: int) -> str:
+    """The device of Hydra job ``job_num`` of a multirun: with ``run.device=auto`` and several
+    GPUs visible, jobs take them in turn (job k on GPU k mod n_gpus); otherwise ``device``."""
+    if device != "auto" or n_gpus <= 1:
+        return device
+    return f"cuda:{job_num % n_gpus}"
+
+
+def visible_gpus() -> int:
+    """GPUs this process may use (CUDA_VISIBLE_DEVICES is honoured by the driver itself)."""
+    import warp as wp
+
+    return wp.get_cuda_device_count() if wp.is_cuda_available() else 0
+
+
 def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Config:
     """Validate a composed Hydra config and resolve its scale."""
     data = OmegaConf.to_container(cfg, resolve=True)
@@ -126,6 +141,11 @@ def hydra_main(cfg: DictConfig):
 def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool):
     try:
         config = config_from_hydra(cfg, list(hc.overrides.task))
+        if multirun:
+            device = device_for_job(config.run.device, int(hc.job.num), visible_gpus())
+            if device != config.run.device:
+                log.info("job %s on %s", hc.job.num, device)
+                config = config.replace(**{"run.device": device})
     except ConfigError:
         logging.shutdown()
         _remove_hydra_leftovers(run_dir)

@@ -38,15 +38,25 @@ def grid_values(text) -> list[float]:
 
 
 def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
-    """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k."""
+    """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k.
+
+    ``sweep.parts`` > 1 splits the grid into that many interleaved parts and keeps part
+    ``sweep.part`` (0-based): one part per GPU, each in its own process.
+    """
     try:
         pes, ws = grid_values(sweep["pe"]), grid_values(sweep["w"])
     except (KeyError, ValueError) as err:
-        raise ConfigError("sweep", f"needs comma-separated sweep.pe and sweep.w ({err})") from None
+        raise ConfigError("sweep", f"needs the lists sweep.pe and sweep.w ({err})") from None
     replicates = int(sweep.get("replicates", 1))
     if replicates < 1:
         raise ConfigError("sweep.replicates", f"must be >= 1, got {replicates}")
-    return [Replica(pe, w, config.run.seed + k) for pe in pes for w in ws for k in range(replicates)]
+    parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
+    if parts < 1:
+        raise ConfigError("sweep.parts", f"must be >= 1, got {parts}")
+    if not 0 <= part < parts:
+        raise ConfigError("sweep.part", f"must lie in [0, sweep.parts = {parts}), got {part}")
+    grid = [Replica(pe, w, config.run.seed + k) for pe in pes for w in ws for k in range(replicates)]
+    return grid[part::parts]
 
 
 def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool = True) -> dict:

@@ -18,6 +18,10 @@ sweep:
   w: [0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5]
   # independent seeds per point: run.seed, run.seed + 1, ...; phase_diagram averages over them
   replicates: 1
+  # batched mode on several GPUs: one process per GPU, each with its part of the grid
+  # (benchmarks/multi_gpu_phase_diagram.sh); parts are interleaved so their costs match
+  parts: 1
+  part: 0
 
 hydra:
   sweeper:
