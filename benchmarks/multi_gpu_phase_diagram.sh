@@ -9,6 +9,7 @@ set -eu
 DIR=${1:-multirun/phase_diagram_multi_gpu}
 GPUS=${GPUS:-$(nvidia-smi -L | wc -l)}
 shift || true
+mkdir -p "$(dirname "$DIR")"
 start=$(date +%s.%N)
 for k in $(seq 0 $((GPUS - 1))); do
   CUDA_VISIBLE_DEVICES=$k python -m warp_dvm +sweep=phase_diagram sweep.mode=batched sweep.parts=$GPUS \
