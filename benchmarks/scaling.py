@@ -114,6 +114,8 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="1e3,1e4,1e5,1e6,1e7,1e8")
     ap.add_argument("--layouts", default="layer,spread")
     ap.add_argument("--variants", action="store_true", help="engine variants at N = 1e6 and 1e4 (layer)")
+    ap.add_argument("--variant-sizes", default="1e4,1e6")
+    ap.add_argument("--variant-names", default="default,no_graph,skin_0,skin_0.2,skin_0.8,no_sort,sort_200")
     ap.add_argument("--batch", action="store_true", help="120 replicas of 1e4 swimmers in one Simulation")
     ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
@@ -148,8 +150,9 @@ def main(argv=None) -> int:
         variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
                     "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
                     "sort_200": {"sort_every": 200}}
-        for n in (10_000, 1_000_000):
-            for name, perf in variants.items():
+        chosen = {k: variants[k] for k in args.variant_names.split(",")}
+        for n in [int(float(v)) for v in args.variant_sizes.split(",")]:
+            for name, perf in chosen.items():
                 record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)
     print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
