@@ -145,7 +145,7 @@ def main(argv=None) -> int:
         cfg = case_config(10_000, "layer", args.device)
         reps = [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
             (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
-        record("batch", "layer", 120 * 10_000, cfg, reps, replicas=120)
+        record("batch", "layer", 120 * 10_000, cfg, reps, n_replicas=120)
     if args.variants:
         variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
                     "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
@@ -158,7 +158,8 @@ def main(argv=None) -> int:
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         if "error" in r:
-            print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | error: {r['error'][:60]} | | | |")
+            print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
+                  f"error: {r['error'][:60]} | | | |")
         else:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
                   f"{r['particle_steps_per_s']:.3g} | {r['steps_per_s']:.3g} | {r['steps_per_rebuild']:.1f} | "

@@ -6,8 +6,17 @@ import pytest
 import torch
 from scipy import stats
 
-from warp_dvm.analysis import (DEEP_DVM, REGIMES, SHALLOW_DVM, SINKING, SURFACE_ACCUMULATION, classify,
-                               depth_profile, profile_moments, window_mask)
+from warp_dvm.analysis import (
+    DEEP_DVM,
+    REGIMES,
+    SHALLOW_DVM,
+    SINKING,
+    SURFACE_ACCUMULATION,
+    classify,
+    depth_profile,
+    profile_moments,
+    window_mask,
+)
 from warp_dvm.config import AnalysisConfig
 
 LZ, H, BINS = 4000.0, 400.0, 400

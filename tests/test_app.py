@@ -5,11 +5,10 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_module
+from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app
 from warp_dvm.store import RunStore
@@ -21,7 +20,7 @@ TINY = ["swarm.n=40", "domain.lx=8", "domain.ly=8", "run.steps=600", "output.eve
 
 
 def compose_config(*overrides):
-    with initialize_config_module(config_module="warp_dvm.conf", version_base="1.3"):
+    with initialize_config_dir(config_dir=app.CONFIG_DIR, version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides))
 
 

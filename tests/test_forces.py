@@ -3,8 +3,8 @@ an O(N^2) NumPy reference with the minimum image."""
 
 import numpy as np
 import pytest
-
 import reference as ref
+
 from warp_dvm import Config, Simulation
 
 

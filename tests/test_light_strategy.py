@@ -3,9 +3,9 @@ NumPy versions of MODEL.md's formulas (tests/reference.py)."""
 
 import numpy as np
 import pytest
+import reference as ref
 import warp as wp
 
-import reference as ref
 from warp_dvm.light import day_cycle, day_cycle_rate, day_phase, light_intensity, light_intensity_rate, target_depth
 from warp_dvm.strategy import vertical_swimming_velocity
 

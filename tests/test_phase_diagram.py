@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 import pytest
-from hydra import compose, initialize_config_module
+from hydra import compose, initialize_config_dir
 
-import warp_dvm.app  # noqa: F401  (registers the schema)
+import warp_dvm.app as app  # registers the schema
 from warp_dvm import Config, Replica, Simulation
 from warp_dvm.phase_diagram import aggregate, sweep_replicas
 
@@ -51,7 +51,7 @@ def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device):
 
 
 def test_sweep_config_composes():
-    with initialize_config_module(config_module="warp_dvm.conf", version_base="1.3"):
+    with initialize_config_dir(config_dir=app.CONFIG_DIR, version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+sweep=phase_diagram"], return_hydra_config=True)
     assert cfg.hydra.sweeper.params["motility.pe"].count(",") == 9  # 10 values of Pe
     assert cfg.hydra.sweeper.params["motility.w"].count(",") == 11  # 12 values of W

@@ -48,10 +48,22 @@ OmegaConf.register_new_resolver("sweep_values", lambda values: ",".join(str(v) f
 OmegaConf.register_new_resolver("sweep_range", lambda n: f"range(0,{int(n)})", replace=True)
 
 
+def config_dir() -> str:
+    """The folder of ``config.yaml``: ``warp_dvm/conf`` in an installed wheel, the top-level
+    ``conf/`` of a source checkout or an editable install."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "conf", here.parent / "conf"):
+        if (candidate / "config.yaml").is_file():
+            return str(candidate)
+    return str(resources.files("warp_dvm.conf"))
+
+
+CONFIG_DIR = config_dir()
+
+
 def scale_factors(name: str) -> dict:
     """``conf/scale/NAME.yaml``: the factors on N (``swimmers``) and on lx, ly (``side``)."""
-    text = resources.files("warp_dvm.conf.scale").joinpath(f"{name}.yaml").read_text()
-    return OmegaConf.to_container(OmegaConf.create(text))
+    return OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "scale" / f"{name}.yaml"))
 
 
 def resolve_scale(config: Config, overridden: set[str]) -> Config:
@@ -117,7 +129,7 @@ def _remove_hydra_leftovers(run_dir: Path) -> None:
         run_dir.rmdir()
 
 
-@hydra.main(version_base="1.3", config_path="pkg://warp_dvm.conf", config_name="config")
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def hydra_main(cfg: DictConfig):
     """One Hydra job. Known failures end in one line: a single run exits with the code of
     :func:`exit_code`; in a multirun the job logs the line and returns it, and the sweep goes on."""

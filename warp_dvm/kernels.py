@@ -24,7 +24,10 @@ FLAG_REBUILD = 0  # some swimmer moved more than skin / 2: rebuild before the ne
 FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
 FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
 FLAG_REBUILDS = 3  # how many neighbour-list builds there have been (a statistic)
-N_FLAGS = 4
+FLAG_DRIFT = 4  # farthest any swimmer had moved since the hash-grid build, at the last list build
+N_FLAGS = 5
+#: Fixed-point scale of FLAG_DRIFT [1 / sigma].
+DRIFT_SCALE = wp.constant(65536.0)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
 
@@ -78,7 +81,8 @@ class Swarm:
     w_down: wp.array(dtype=float)  # phenotype w_down,i
     swimmer: wp.array(dtype=int)  # global id of the swimmer in this slot
     replica: wp.array(dtype=int)  # its replica (the hash-grid group)
-    position_at_build: wp.array(dtype=wp.vec3)
+    position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list build
+    position_at_grid: wp.array(dtype=wp.vec3)  # at the last hash-grid build
     neighbour_count: wp.array(dtype=int)
     neighbours: wp.array2d(dtype=int)  # [capacity, slots], column-major for coalesced reads
 
@@ -133,8 +137,14 @@ def displacement_budget(w_down: float, params: ModelParams) -> float:
 
 
 @wp.func
+def grid_drift(flags: wp.array(dtype=int)) -> float:
+    """How far a swimmer may lie from where the hash grid filed it, at the last list build."""
+    return float(flags[FLAG_DRIFT]) / DRIFT_SCALE
+
+
+@wp.func
 def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                    grid: wp.uint64, params: ModelParams) -> wp.vec3:
+                    grid: wp.uint64, flags: wp.array(dtype=int), params: ModelParams) -> wp.vec3:
     """F_i = -sum_j grad U_WCA(r_ij) over the neighbour list, or over the hash grid when the
     list overflowed at its last build. Both visit every pair within the cutoff."""
     total = vec3l()
@@ -143,9 +153,10 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
         for k in range(count):
             total += pair_force(p, positions[swarm.neighbours[k, i]], params)
     else:
-        # a neighbour within the cutoff now lay within cutoff + budget_max of p at the build
+        # a neighbour within the cutoff now was filed in the grid within cutoff + its budget +
+        # the drift since the grid build of p
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.cutoff + params.budget_max, swarm.replica[i])
+                                   params.cutoff + params.budget_max + grid_drift(flags), swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i:
@@ -180,7 +191,7 @@ def step_kernel(
 
     force = wp.vec3()
     if params.interaction_on != 0:
-        force = wca_total_force(i, p, positions, swarm, grid, params)
+        force = wca_total_force(i, p, positions, swarm, grid, flags, params)
     w = float(0.0)
     if params.strategy_on != 0:
         w = strategy_velocity(p[2], step, swarm.w_down[i], params)
@@ -203,7 +214,8 @@ def step_kernel(
 
     q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: w(z = 0) = 0
     moved = q - p
-    if not (wp.isfinite(q) and wp.isfinite(e_new)) or wp.dot(moved, moved) > params.fault_distance * params.fault_distance:
+    too_far = wp.dot(moved, moved) > params.fault_distance * params.fault_distance
+    if too_far or not (wp.isfinite(q) and wp.isfinite(e_new)):
         flags[FLAG_FAULT] = 1
         wp.atomic_min(fault, 0, wp.int64(step) * wp.int64(4294967296) + wp.int64(swimmer))
 
@@ -249,16 +261,36 @@ def advance_step_counter(step_counter: wp.array(dtype=int), steps: int):
 
 # ---------------------------------------------------------------------------- neighbours
 @wp.kernel
-def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), points: wp.array(dtype=wp.vec3)):
+def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+                      points: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
+    """Points for a hash-grid build; records where each swimmer is filed."""
     i = wp.tid()
-    points[i] = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y)
+    p = positions[i]
+    points[i] = grid_point(p, params.grid_scale_x, params.grid_scale_y)
+    swarm.position_at_grid[i] = p
+    if i == 0:
+        flags[FLAG_DRIFT] = 0
+
+
+@wp.kernel
+def measure_grid_drift(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+                       flags: wp.array(dtype=int)):
+    """FLAG_DRIFT = max over swimmers in the column of the distance from where the grid filed them."""
+    i = wp.tid()
+    p = positions[i]
+    if p[2] <= params.lz:
+        d = minimum_image(p - swarm.position_at_grid[i], params.lx, params.ly)
+        units = int(wp.ceil(wp.length(d) * DRIFT_SCALE))
+        if units > flags[FLAG_DRIFT]:
+            wp.atomic_max(flags, FLAG_DRIFT, units)
 
 
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from the hash grid; also records the
-    positions at the build."""
+    positions at the build. The grid may be older than the lists: a candidate j lies within
+    cutoff + b_i + b_j + drift of p where the grid filed it."""
     i = wp.tid()
     p = positions[i]
     swarm.position_at_build[i] = p
@@ -269,7 +301,7 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
     if p[2] <= params.lz:
         b_i = displacement_budget(swarm.w_down[i], params)
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.cutoff + b_i + params.budget_max, swarm.replica[i])
+                                   params.cutoff + b_i + params.budget_max + grid_drift(flags), swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i:
@@ -486,10 +518,10 @@ def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec3), lx: floa
 
 @wp.kernel
 def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
-                      forces: wp.array(dtype=wp.vec3)):
+                      flags: wp.array(dtype=int), forces: wp.array(dtype=wp.vec3)):
     """The WCA force on every swimmer as the step kernel computes it (for checks)."""
     i = wp.tid()
     f = wp.vec3()
     if positions[i][2] <= params.lz:
-        f = wca_total_force(i, positions[i], positions, swarm, grid, params)
+        f = wca_total_force(i, positions[i], positions, swarm, grid, flags, params)
     forces[swarm.swimmer[i]] = f

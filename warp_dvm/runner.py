@@ -129,8 +129,9 @@ def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progre
     except ConfigError:
         store.set_attrs(status="failed")
         raise
+    days = config.n_steps * config.run.dt / config.light.tau_day
     log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
-             sim.n_replicas, sim.n, config.n_steps, config.run.dt, config.n_steps * config.run.dt / config.light.tau_day)
+             sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
     _advance_into(sim, store, config, progress)
     store.set_attrs(status="complete")
     summary = analyze_run(run_dir)

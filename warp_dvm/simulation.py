@@ -16,6 +16,7 @@ of its solo run, and forces are summed in fixed point, so it reproduces that run
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -26,6 +27,8 @@ import warp as wp
 from . import kernels as K
 from .config import SIGMA, WCA_CUTOFF, Config, ConfigError
 from .interaction import grid_cells
+
+log = logging.getLogger("warp_dvm")
 
 #: Rounds of redraws allowed before a swarm is declared too dense to place.
 MAX_PLACEMENT_ROUNDS = 200
@@ -113,6 +116,7 @@ class Simulation:
         self.step = 0
         self._keep_last_good = keep_last_good
         self._graphs: dict = {}
+        self._graphs_failed = False
         with wp.ScopedDevice(self.device):
             self._allocate()
             if state is None:
@@ -123,7 +127,7 @@ class Simulation:
             if self._interacting:
                 self._set_budget_max()
                 if not self._sort_if_due():
-                    self._rebuild(self._current)
+                    self._rebuild_grid(self._current)
             if self.step % config.output.every == 0:
                 self._observe()
 
@@ -145,7 +149,7 @@ class Simulation:
                 self._save_last_good()
             while self.step < target:
                 if self._interacting:
-                    self._sort_if_due()
+                    self._refresh_grid()
                 k = min(target, (self.step // every + 1) * every) - self.step
                 if chunk > 0:
                     k = min(k, chunk)
@@ -193,10 +197,10 @@ class Simulation:
         with wp.ScopedDevice(self.device):
             if self._interacting:
                 if self._flags.numpy()[K.FLAG_REBUILD]:
-                    self._rebuild(self._current)
+                    self._rebuild_grid(self._current)
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(K.forces_by_swimmer, self.n_slots, inputs=[
-                    self._params, self._swarm, self._grid.id, self._positions[self._current], out])
+                    self._params, self._swarm, self._grid.id, self._positions[self._current], self._flags, out])
                 return self._shape(out.numpy())
         return self._shape(np.zeros((self.n_slots, 3), np.float32))
 
@@ -338,18 +342,19 @@ class Simulation:
         s.replica = wp.array((np.arange(n) // self.n).astype(np.int32), dtype=int)
         if with_neighbours:
             s.position_at_build = wp.zeros(n, dtype=wp.vec3)
+            s.position_at_grid = wp.zeros(n, dtype=wp.vec3)
             s.neighbour_count = wp.zeros(n, dtype=int)
             cap = self._capacity if self._interacting else 1
             s.neighbours = wp.zeros((cap, n) if self._interacting else (1, 1), dtype=int)
         else:
-            s.position_at_build = s.neighbour_count = None
+            s.position_at_build = s.position_at_grid = s.neighbour_count = None
             s.neighbours = None
         return s
 
     def _arrays(self) -> list:
         s = self._swarm
         arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer, s.replica,
-                  s.position_at_build, s.neighbour_count, s.neighbours]
+                  s.position_at_build, s.position_at_grid, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
             arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, sc.replica]
@@ -376,7 +381,7 @@ class Simulation:
                                                     attempt, int(layer), layer_sd])
             if not self._interacting:  # ideal swimmers may overlap
                 return
-            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
+            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, self._swarm, points, self._flags])
             self._grid.build(points, self._params.grid_width, groups=self._swarm.replica)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
@@ -405,7 +410,7 @@ class Simulation:
         for offset in range(k):
             cur = parity ^ (offset & 1)
             if self._interacting:
-                wp.capture_if(flags, on_true=self._rebuild, buffer=cur)
+                wp.capture_if(flags, on_true=self._rebuild_lists, buffer=cur)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
                 p, s, reps, grid_id, self._step_counter, offset,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
@@ -414,19 +419,46 @@ class Simulation:
     def _launch_graph(self, k: int) -> None:
         key = (k, self._current)
         graph = self._graphs.get(key)
+        if graph is None and not self._graphs_failed:
+            try:
+                with wp.ScopedCapture() as capture:
+                    self._launch_steps(k, self._current)
+                graph = self._graphs[key] = capture.graph
+            except Exception as err:  # noqa: BLE001 - a device without conditional graph nodes
+                log.warning("graph capture failed (%s): stepping without graphs", err)
+                self._graphs_failed = True
         if graph is None:
-            with wp.ScopedCapture() as capture:
-                self._launch_steps(k, self._current)
-            graph = self._graphs[key] = capture.graph
-        wp.capture_launch(graph)
+            self._launch_steps(k, self._current)
+        else:
+            wp.capture_launch(graph)
 
-    def _rebuild(self, buffer: int) -> None:
-        """Rebuild the hash grid and the neighbour lists from position buffer ``buffer``."""
+    def _rebuild_lists(self, buffer: int) -> None:
+        """Rebuild the neighbour lists from position buffer ``buffer`` with the current grid.
+
+        Kernels only, so that CUDA graphs can hold it in a conditional node: the grid itself is
+        rebuilt between graph launches (:meth:`_refresh_grid`), and the lists allow for how far
+        swimmers have drifted from where it filed them.
+        """
+        pos, p, n = self._positions[buffer], self._params, self.n_slots
+        wp.launch(K.measure_grid_drift, n, inputs=[p, pos, self._swarm, self._flags])
+        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
+
+    def _rebuild_grid(self, buffer: int) -> None:
+        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``."""
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        p, n, grid = self._params, self.n_slots, self._grid
-        wp.launch(K.write_grid_points, n, inputs=[p, pos, spare])  # the spare buffer is free until the step
-        grid.build(spare, p.grid_width, groups=self._swarm.replica)
-        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, grid.id, pos, self._flags])
+        p, n = self._params, self.n_slots
+        wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, spare, self._flags])  # spare is free here
+        self._grid.build(spare, p.grid_width, groups=self._swarm.replica)
+        self._rebuild_lists(buffer)
+
+    def _refresh_grid(self) -> None:
+        """Between graph launches: sort when due; rebuild the grid once swimmers have drifted a
+        quarter of a cell from where it filed them (list builds would grow dearer)."""
+        if self._sort_if_due():
+            return
+        drift = self._flags.numpy()[K.FLAG_DRIFT] / float(K.DRIFT_SCALE)
+        if drift > 0.25 * self._params.grid_width:
+            self._rebuild_grid(self._current)
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
@@ -444,7 +476,7 @@ class Simulation:
             wp.launch(K.gather_swarm, n, inputs=[self._sort_order, pos, self._swarm, spare, self._scratch])
             wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
             self._sorted_at = self.step
-            self._rebuild(cur)
+            self._rebuild_grid(cur)
         return due
 
     def _set_budget_max(self) -> None:
@@ -469,7 +501,7 @@ class Simulation:
             flags[K.FLAG_OVERFLOW] = 0
             self._flags.assign(flags)
             self._graphs.clear()
-            self._rebuild(self._current)
+            self._rebuild_grid(self._current)
 
     def _save_last_good(self) -> None:
         if not hasattr(self, "_good"):
