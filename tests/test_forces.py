@@ -76,3 +76,30 @@ def test_forces_do_not_depend_on_slot_order(device):
     a = simulation_at(pos, device, lx, ly, sort_every=0).forces()
     b = simulation_at(pos[perm], device, lx, ly, sort_every=1).forces()
     np.testing.assert_array_equal(a[perm], b)
+
+
+@pytest.mark.parametrize("tolerance,n", [(0.5, 600), (0.05, 600), (0.0, 1200)])
+def test_forces_stay_exact_as_swimmers_drift_between_grid_builds(device, tolerance, n):
+    """A crowded layer with fast Poisson phenotypes, checked at odd moments between grid and
+    list builds: drifted swimmers inserted into lists (tolerance 0.05), the drifted list
+    overflowing so that lists are searched within the farthest drift (tolerance 0, N > 1024)."""
+    lx = ly = 9.0 if n == 600 else 12.0
+    cfg = Config.from_dict({
+        "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": ly, "lz": 400.0},
+        "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
+        "run": {"device": device, "dt": 0.002}, "output": {"every": 1000, "tracks": 0},
+        "performance": {"drift_tolerance": tolerance, "graph_steps": 23}})
+    sim = Simulation(cfg)
+    drifted = []
+    for k in range(8):
+        sim.advance(37 + 11 * k)
+        pos = sim.positions()
+        inside = sim.active()
+        got = sim.forces()[inside]
+        want = ref.wca_forces(pos[inside], lx, ly)
+        # float32 terms, as above; the sum runs over every pair within the cutoff or it fails by O(1)
+        np.testing.assert_allclose(got, want, rtol=1e-4, atol=2e-3)
+        assert (np.abs(want).sum(1) > 1).sum() > n // 10  # a crowded layer
+        stats = sim.engine_statistics()
+        drifted.append(int(stats["drifted_overflow"]) if tolerance == 0.0 else stats["drifted"])
+    assert max(drifted) > 0  # the drifted path (or its overflow) was taken

@@ -25,7 +25,9 @@ FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback
 FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
 FLAG_REBUILDS = 3  # how many neighbour-list builds there have been (a statistic)
 FLAG_DRIFT = 4  # farthest any swimmer had moved since the hash-grid build, at the last list build
-N_FLAGS = 5
+FLAG_DRIFTED = 5  # swimmers farther than the drift tolerance from where the grid filed them
+FLAG_DRIFTED_OVERFLOW = 6  # more of them than the drifted list holds (lists then built the slow, sure way)
+N_FLAGS = 7
 #: Fixed-point scale of FLAG_DRIFT [1 / sigma].
 DRIFT_SCALE = wp.constant(65536.0)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
@@ -64,6 +66,8 @@ class ModelParams:
     cutoff2: float
     budget_per_speed: float  # displacement budget per unit of a swimmer's top speed [tau_G]
     budget_max: float  # the largest budget of any swimmer [sigma]
+    budget_cap: float  # no budget is larger [sigma]
+    drift_tolerance: float  # farther than this from where the grid filed it, a swimmer is "drifted" [sigma]
     grid_width: float  # cell width in grid coordinates
     grid_scale_x: float
     grid_scale_y: float
@@ -83,6 +87,7 @@ class Swarm:
     replica: wp.array(dtype=int)  # its replica (the hash-grid group)
     position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list build
     position_at_grid: wp.array(dtype=wp.vec3)  # at the last hash-grid build
+    drifted: wp.array(dtype=int)  # 1: farther than the drift tolerance from its grid position
     neighbour_count: wp.array(dtype=int)
     neighbours: wp.array2d(dtype=int)  # [capacity, slots], column-major for coalesced reads
 
@@ -133,7 +138,7 @@ def displacement_budget(w_down: float, params: ModelParams) -> float:
     speed = params.u0
     if params.strategy_on != 0:
         speed += wp.max(1.5 * w_down, params.w_up + 0.5 * w_down)
-    return params.budget_per_speed * speed
+    return wp.min(params.budget_per_speed * speed, params.budget_cap)
 
 
 @wp.func
@@ -273,48 +278,111 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), s
 
 
 @wp.kernel
-def measure_grid_drift(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                       flags: wp.array(dtype=int)):
-    """FLAG_DRIFT = max over swimmers in the column of the distance from where the grid filed them."""
+def begin_list_build(flags: wp.array(dtype=int)):
+    flags[FLAG_REBUILD] = 0
+    flags[FLAG_REBUILDS] = flags[FLAG_REBUILDS] + 1
+    flags[FLAG_DRIFTED] = 0
+    flags[FLAG_DRIFTED_OVERFLOW] = 0
+
+
+@wp.kernel
+def mark_drifted(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+                 drifted_list: wp.array(dtype=int), flags: wp.array(dtype=int)):
+    """Which swimmers lie farther than the drift tolerance from where the grid filed them (the
+    fast phenotypes, mostly), listed compactly; FLAG_DRIFT = the farthest of all."""
     i = wp.tid()
     p = positions[i]
+    drifted = int(0)
     if p[2] <= params.lz:
-        d = minimum_image(p - swarm.position_at_grid[i], params.lx, params.ly)
-        units = int(wp.ceil(wp.length(d) * DRIFT_SCALE))
+        d = wp.length(minimum_image(p - swarm.position_at_grid[i], params.lx, params.ly))
+        units = int(wp.ceil(d * DRIFT_SCALE))
         if units > flags[FLAG_DRIFT]:
             wp.atomic_max(flags, FLAG_DRIFT, units)
+        if d > params.drift_tolerance:
+            drifted = 1
+            k = wp.atomic_add(flags, FLAG_DRIFTED, 1)
+            if k < drifted_list.shape[0]:
+                drifted_list[k] = i
+            else:
+                flags[FLAG_DRIFTED_OVERFLOW] = 1
+    swarm.drifted[i] = drifted
+
+
+@wp.func
+def listed(p: wp.vec3, q: wp.vec3, reach: float, params: ModelParams) -> bool:
+    """Whether a swimmer at q, in the column, belongs in the list of one at p."""
+    d = minimum_image(p - q, params.lx, params.ly)
+    return q[2] <= params.lz and wp.dot(d, d) < reach * reach
 
 
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
-    """Pairs closer than cutoff + b_i + b_j (the budgets), from the hash grid; also records the
-    positions at the build. The grid may be older than the lists: a candidate j lies within
-    cutoff + b_i + b_j + drift of p where the grid filed it."""
+    """Pairs closer than cutoff + b_i + b_j (the budgets), from the hash grid, with the partners
+    that lie near where the grid filed them; also records the positions at the build.
+
+    The grid is older than the lists: an undrifted partner j was filed within the drift
+    tolerance of where it is. Drifted partners are added by :func:`insert_drifted`. When the
+    drifted list overflowed, every partner is searched within the farthest drift instead.
+    """
     i = wp.tid()
     p = positions[i]
     swarm.position_at_build[i] = p
-    if i == 0:
-        flags[FLAG_REBUILD] = 0
-        flags[FLAG_REBUILDS] = flags[FLAG_REBUILDS] + 1
     count = int(0)
     if p[2] <= params.lz:
+        sure_way = flags[FLAG_DRIFTED_OVERFLOW] != 0
+        slack = wp.where(sure_way, grid_drift(flags), params.drift_tolerance)
         b_i = displacement_budget(swarm.w_down[i], params)
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.cutoff + b_i + params.budget_max + grid_drift(flags), swarm.replica[i])
+                                   params.cutoff + b_i + params.budget_max + slack, swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i:
-                q = positions[j]
-                d = minimum_image(p - q, params.lx, params.ly)
+            if j != i and (sure_way or swarm.drifted[j] == 0):
                 reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
-                if q[2] <= params.lz and wp.dot(d, d) < reach * reach:
+                if listed(p, positions[j], reach, params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
+
+
+@wp.func
+def append_neighbour(swarm: Swarm, i: int, j: int, params: ModelParams, flags: wp.array(dtype=int)):
+    slot = wp.atomic_add(swarm.neighbour_count, i, 1)
+    if slot < params.neighbour_capacity:
+        swarm.neighbours[slot, i] = j
+    else:
+        flags[FLAG_OVERFLOW] = 1
+
+
+@wp.kernel
+def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
+                   drifted_list: wp.array(dtype=int), flags: wp.array(dtype=int)):
+    """Each drifted swimmer j adds itself to the lists of the undrifted swimmers within reach
+    (found through the grid around where j is now), and adds to its own list the drifted
+    swimmers within reach (from the drifted list). List order is then arbitrary: the
+    fixed-point force sums do not care."""
+    t = wp.tid()
+    n_drifted = wp.min(flags[FLAG_DRIFTED], drifted_list.shape[0])
+    if t >= n_drifted or flags[FLAG_DRIFTED_OVERFLOW] != 0:
+        return
+    j = drifted_list[t]
+    p = positions[j]
+    b_j = displacement_budget(swarm.w_down[j], params)
+    query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
+                               params.cutoff + b_j + params.budget_max + params.drift_tolerance, swarm.replica[j])
+    i = int(0)
+    while wp.hash_grid_query_next(query, i):
+        if i != j and swarm.drifted[i] == 0:
+            if listed(positions[i], p, params.cutoff + b_j + displacement_budget(swarm.w_down[i], params), params):
+                append_neighbour(swarm, i, j, params, flags)
+    for s in range(n_drifted):
+        k = drifted_list[s]
+        if k != j and swarm.replica[k] == swarm.replica[j]:
+            if listed(p, positions[k], params.cutoff + b_j + displacement_budget(swarm.w_down[k], params), params):
+                append_neighbour(swarm, j, k, params, flags)
 
 
 @wp.kernel

@@ -196,8 +196,8 @@ class Simulation:
         """The WCA force on each swimmer at the current positions, as the step kernel sums it."""
         with wp.ScopedDevice(self.device):
             if self._interacting:
-                if self._flags.numpy()[K.FLAG_REBUILD]:
-                    self._rebuild_grid(self._current)
+                if self._flags.numpy()[K.FLAG_REBUILD]:  # as the next step would
+                    self._rebuild_lists(self._current)
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(K.forces_by_swimmer, self.n_slots, inputs=[
                     self._params, self._swarm, self._grid.id, self._positions[self._current], self._flags, out])
@@ -238,8 +238,17 @@ class Simulation:
         return self._capacity
 
     def rebuild_count(self) -> int:
-        """Neighbour-list builds so far (each has one hash-grid build)."""
+        """Neighbour-list builds so far."""
         return int(self._flags.numpy()[K.FLAG_REBUILDS])
+
+    def engine_statistics(self) -> dict:
+        """The neighbour structures' state: list builds so far, swimmers drifted from where the
+        hash grid filed them at the last list build (and whether their list overflowed), the
+        farthest drift [sigma], the list capacity."""
+        f = self._flags.numpy()
+        return {"list_builds": int(f[K.FLAG_REBUILDS]), "drifted": int(f[K.FLAG_DRIFTED]),
+                "drifted_overflow": bool(f[K.FLAG_DRIFTED_OVERFLOW]),
+                "max_drift": float(f[K.FLAG_DRIFT]) / float(K.DRIFT_SCALE), "neighbour_capacity": self._capacity}
 
     def memory_bytes(self) -> int:
         """Device memory held by the swarm's arrays and its neighbour structures."""
@@ -254,7 +263,10 @@ class Simulation:
         cfg, n = self.config, self.n_slots
         pf = cfg.performance
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
-        cell = WCA_CUTOFF + pf.skin  # the list radius of a pair of swimmers of the reference speed
+        budget = 0.5 * pf.skin  # of a swimmer of the reference speed
+        budget_cap = pf.budget_cap * budget
+        # the query radius of a reference swimmer for its partners: 27 cells
+        cell = WCA_CUTOFF + budget + budget_cap + pf.drift_tolerance
         nx = grid_cells(cfg.domain.lx, cell)
         ny = grid_cells(cfg.domain.ly, cell)
         park_depth = cfg.domain.lz + 3.0 * cell
@@ -286,8 +298,10 @@ class Simulation:
         p.cutoff = WCA_CUTOFF
         p.cutoff2 = WCA_CUTOFF**2
         reference_speed = cfg.motility.u0 + (cfg.w_up if st.enabled else 0.0)
-        p.budget_per_speed = 0.5 * pf.skin / reference_speed
-        p.budget_max = 0.5 * pf.skin  # set from the phenotypes once they are drawn
+        p.budget_per_speed = budget / reference_speed
+        p.budget_cap = budget_cap
+        p.budget_max = budget  # set from the phenotypes once they are drawn
+        p.drift_tolerance = pf.drift_tolerance
         p.grid_width = cell
         p.grid_scale_x = cell / (cfg.domain.lx / nx)
         p.grid_scale_y = cell / (cfg.domain.ly / ny)
@@ -316,8 +330,12 @@ class Simulation:
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
+        # groups keep replicas apart in one grid; a solo run builds without (queries then ignore them)
+        self._groups = self._swarm.replica if self.n_replicas > 1 else None
         if self._grid is not None:
-            self._grid.reserve(n, with_groups=True)
+            self._grid.reserve(n, with_groups=self._groups is not None)
+        self._drifted_list = wp.zeros(max(1024, n // 32), dtype=int) if self._interacting else None
+        self._rebuild_flag = self._flags[K.FLAG_REBUILD:K.FLAG_REBUILD + 1]
 
         o = cfg.output
         f, r, t = pf.frames_on_device, self.n_replicas, max(o.tracks, 1)
@@ -343,18 +361,19 @@ class Simulation:
         if with_neighbours:
             s.position_at_build = wp.zeros(n, dtype=wp.vec3)
             s.position_at_grid = wp.zeros(n, dtype=wp.vec3)
+            s.drifted = wp.zeros(n, dtype=int)
             s.neighbour_count = wp.zeros(n, dtype=int)
             cap = self._capacity if self._interacting else 1
             s.neighbours = wp.zeros((cap, n) if self._interacting else (1, 1), dtype=int)
         else:
-            s.position_at_build = s.position_at_grid = s.neighbour_count = None
+            s.position_at_build = s.position_at_grid = s.drifted = s.neighbour_count = None
             s.neighbours = None
         return s
 
     def _arrays(self) -> list:
         s = self._swarm
         arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer, s.replica,
-                  s.position_at_build, s.position_at_grid, s.neighbour_count, s.neighbours]
+                  s.position_at_build, s.position_at_grid, s.drifted, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
             arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, sc.replica]
@@ -382,7 +401,7 @@ class Simulation:
             if not self._interacting:  # ideal swimmers may overlap
                 return
             wp.launch(K.write_grid_points, n, inputs=[self._params, pos, self._swarm, points, self._flags])
-            self._grid.build(points, self._params.grid_width, groups=self._swarm.replica)
+            self._grid.build(points, self._params.grid_width, groups=self._groups)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
             if int(count.numpy()[0]) == 0:
@@ -410,7 +429,7 @@ class Simulation:
         for offset in range(k):
             cur = parity ^ (offset & 1)
             if self._interacting:
-                wp.capture_if(flags, on_true=self._rebuild_lists, buffer=cur)
+                wp.capture_if(self._rebuild_flag, on_true=self._rebuild_lists, buffer=cur)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
                 p, s, reps, grid_id, self._step_counter, offset,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
@@ -436,28 +455,33 @@ class Simulation:
         """Rebuild the neighbour lists from position buffer ``buffer`` with the current grid.
 
         Kernels only, so that CUDA graphs can hold it in a conditional node: the grid itself is
-        rebuilt between graph launches (:meth:`_refresh_grid`), and the lists allow for how far
-        swimmers have drifted from where it filed them.
+        rebuilt between graph launches (:meth:`_refresh_grid`). Swimmers still near where the
+        grid filed them find their partners through it; the drifted ones (fast phenotypes) add
+        themselves to their partners' lists.
         """
-        pos, p, n = self._positions[buffer], self._params, self.n_slots
-        wp.launch(K.measure_grid_drift, n, inputs=[p, pos, self._swarm, self._flags])
-        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
+        pos, p, n, flags = self._positions[buffer], self._params, self.n_slots, self._flags
+        wp.launch(K.begin_list_build, 1, inputs=[flags])
+        wp.launch(K.mark_drifted, n, inputs=[p, pos, self._swarm, self._drifted_list, flags])
+        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, flags])
+        wp.launch(K.insert_drifted, self._drifted_list.shape[0],
+                  inputs=[p, self._swarm, self._grid.id, pos, self._drifted_list, flags])
 
     def _rebuild_grid(self, buffer: int) -> None:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``."""
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         p, n = self._params, self.n_slots
         wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, spare, self._flags])  # spare is free here
-        self._grid.build(spare, p.grid_width, groups=self._swarm.replica)
+        self._grid.build(spare, p.grid_width, groups=self._groups)
         self._rebuild_lists(buffer)
 
     def _refresh_grid(self) -> None:
-        """Between graph launches: sort when due; rebuild the grid once swimmers have drifted a
-        quarter of a cell from where it filed them (list builds would grow dearer)."""
+        """Between graph launches: sort when due; rebuild the grid when many swimmers have
+        drifted from where it filed them (each drifted one costs its own queries)."""
         if self._sort_if_due():
             return
-        drift = self._flags.numpy()[K.FLAG_DRIFT] / float(K.DRIFT_SCALE)
-        if drift > 0.25 * self._params.grid_width:
+        flags = self._flags.numpy()
+        if (flags[K.FLAG_DRIFTED] > self._drifted_list.shape[0] // 4 or flags[K.FLAG_DRIFTED_OVERFLOW]
+                or flags[K.FLAG_DRIFT] > 2.0 * self._params.grid_width * float(K.DRIFT_SCALE)):
             self._rebuild_grid(self._current)
 
     def _sort_if_due(self) -> bool:
@@ -484,7 +508,7 @@ class Simulation:
         w = float(self._swarm.w_down.numpy().max())
         cfg = self.config
         speed = cfg.motility.u0 + (max(1.5 * w, cfg.w_up + 0.5 * w) if cfg.strategy.enabled else 0.0)
-        self._params.budget_max = self._params.budget_per_speed * speed
+        self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
