@@ -68,10 +68,16 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None)
     pdf = (n / (n.sum() * dz)).numpy()
     smooth = smoothed_profile(torch.as_tensor(pdf), dz, bandwidth=max(2 * dz, 0.01 * cfg.domain.lz)).numpy()
     h = cfg.strategy.h
-    fig, ax = plt.subplots(figsize=(4.2, 5.2), constrained_layout=True)
-    ax.barh(z / h, pdf, height=dz / h, color="#8e6bbf", alpha=0.75, label="n(z), histogram")
-    ax.plot(smooth, z / h, color="#d62728", lw=1.5, label="smoothed PDF")
+    fig, ax = plt.subplots(figsize=(4.4, 5.4), constrained_layout=True)
+    positive = pdf[pdf > 0]
+    floor = max(positive.min() / 3 if positive.size else 1e-8, 1e-9)
+    # a log scale: the peaks at H and at the surface are 10^2-10^3 above the tail that makes alpha
+    ax.stairs(np.maximum(pdf, floor), store.read("z_edges") / h, orientation="horizontal", baseline=floor,
+              fill=True, color="#8e6bbf", alpha=0.75, label="n(z), histogram")
+    ax.plot(np.maximum(smooth, floor), z / h, color="#d62728", lw=1.5, label="smoothed PDF")
     ax.axhline(1.0, color="#e0b000", ls="--", lw=1.2, label="H")
+    ax.set_xscale("log")
+    ax.set_xlim(floor, max(pdf.max(), floor) * 3)
     ax.set_ylim(cfg.domain.lz / h, 0)
     ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
     ax.set_ylabel("z / H (depth)")
