@@ -108,6 +108,42 @@ def git_commit() -> str:
         return "unknown"
 
 
+#: The memory-bandwidth floor with one grid rebuild per step, one H100 (particle-steps/s).
+BANDWIDTH_FLOOR_H100 = 2e10
+
+
+def plot(results_path: Path, out: Path) -> Path:
+    """Log-log particle-steps/s and bytes per swimmer against N, with the bandwidth floor."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = json.loads(Path(results_path).read_text())
+    meta, rows = data["meta"], [r for r in data["results"] if r.get("kind") == "scaling" and "error" not in r]
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for layout, marker in (("layer", "o"), ("spread", "s")):
+        sel = sorted((r for r in rows if r["layout"] == layout), key=lambda r: r["n"])
+        if not sel:
+            continue
+        n = [r["n"] for r in sel]
+        ax.loglog(n, [r["particle_steps_per_s"] for r in sel], marker + "-", label=f"{layout}")
+        bx.loglog(n, [r["memory_per_swimmer"] for r in sel], marker + "-", label=f"{layout}")
+    ax.axhline(BANDWIDTH_FLOOR_H100, color="k", ls="--", lw=1, label="bandwidth floor, one grid rebuild a step (H100)")
+    ax.axhline(1e10, color="#d62728", ls=":", lw=1, label="target at N = 10^6")
+    ax.set_xlabel("N")
+    ax.set_ylabel("particle-steps / s")
+    ax.set_title(f"{meta['card']}, commit {meta['commit']}, {meta['date']}", fontsize=9)
+    ax.legend(fontsize=7)
+    bx.set_xlabel("N")
+    bx.set_ylabel("device memory per swimmer [bytes]")
+    bx.legend(fontsize=7)
+    path = out / "scaling.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default="cuda" if wp.is_cuda_available() else "cpu")
@@ -119,10 +155,15 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", action="store_true", help="120 replicas of 1e4 swimmers in one Simulation")
     ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--plot", type=Path, help="only draw the plot of an existing scaling.json")
+    ap.add_argument("--commit", help="the commit the results were measured at (when git is not at hand)")
     args = ap.parse_args(argv)
+    if args.plot:
+        print(plot(args.plot, args.out))
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     wp.init()
-    meta = {"device": args.device, "card": describe_device(args.device), "commit": git_commit(),
+    meta = {"device": args.device, "card": describe_device(args.device), "commit": args.commit or git_commit(),
             "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}
     print(json.dumps(meta), flush=True)
     results = []
@@ -154,6 +195,7 @@ def main(argv=None) -> int:
         for n in [int(float(v)) for v in args.variant_sizes.split(",")]:
             for name, perf in chosen.items():
                 record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)
+    plot(args.out / "scaling.json", args.out)
     print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
