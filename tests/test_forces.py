@@ -103,3 +103,22 @@ def test_forces_stay_exact_as_swimmers_drift_between_grid_builds(device, toleran
         stats = sim.engine_statistics()
         drifted.append(int(stats["drifted_overflow"]) if tolerance == 0.0 else stats["drifted"])
     assert max(drifted) > 0  # the drifted path (or its overflow) was taken
+
+
+def test_engine_settings_change_no_bit(device):
+    """Graphs, the skin, the sort, the budget cap and the drift tolerance only change speed."""
+    base = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
+            "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
+            "run": {"device": device}, "output": {"every": 60, "tracks": 5}}
+    settings = [{}, {"graph_steps": 0}, {"graph_steps": 7, "sort_every": 0}, {"skin": 0.1, "sort_every": 30},
+                {"skin": 0.9, "budget_cap": 1.0, "drift_tolerance": 0.0}, {"neighbours": 2}]
+    runs = []
+    for perf in settings:
+        sim = Simulation(Config.from_dict({**base, "performance": perf})).advance(600)
+        runs.append((sim.state(), sim.frames(), sim.rebuild_count()))
+    state0, frames0, _ = runs[0]
+    for (state, frames, _), perf in zip(runs[1:], settings[1:]):
+        for key in ("position", "orientation", "image"):
+            np.testing.assert_array_equal(state[key], state0[key], err_msg=f"{perf} {key}")
+        np.testing.assert_array_equal(frames.counts, frames0.counts, err_msg=str(perf))
+    assert len({r[2] for r in runs}) > 2  # the settings did change how often lists were built
