@@ -572,13 +572,14 @@ def observe(
 
 @wp.kernel
 def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec3), lx: float, ly: float,
-                      unwrapped: wp.array(dtype=wp.vec3), orientation: wp.array(dtype=wp.vec3),
-                      w_down: wp.array(dtype=float)):
-    """Swimmer-ordered copies of the state (unwrapped positions), for the host."""
+                      wrapped: wp.array(dtype=wp.vec3), unwrapped: wp.array(dtype=wp.vec3),
+                      orientation: wp.array(dtype=wp.vec3), w_down: wp.array(dtype=float)):
+    """Swimmer-ordered copies of the state, for the host."""
     i = wp.tid()
     s = swarm.swimmer[i]
     p = positions[i]
     img = swarm.image[i]
+    wrapped[s] = p
     unwrapped[s] = wp.vec3(p[0] + float(img[0]) * lx, p[1] + float(img[1]) * ly, p[2])
     orientation[s] = swarm.orientation[i]
     w_down[s] = swarm.w_down[i]

@@ -174,11 +174,7 @@ class Simulation:
 
     def positions(self, unwrapped: bool = False) -> np.ndarray:
         """Positions by swimmer, (n, 3), or (replica, n, 3) for a batch; x, y unwrapped on request."""
-        pos = self._by_swimmer()["unwrapped"]
-        if not unwrapped:
-            pos[..., 0] %= self.config.domain.lx
-            pos[..., 1] %= self.config.domain.ly
-        return self._shape(pos)
+        return self._shape(self._by_swimmer()["unwrapped" if unwrapped else "wrapped"])
 
     def orientations(self) -> np.ndarray:
         """Orientations p by swimmer, (n, 3) or (replica, n, 3)."""
@@ -588,11 +584,12 @@ class Simulation:
     def _by_swimmer(self) -> dict:
         n = self.n_slots
         with wp.ScopedDevice(self.device):
-            out = {"unwrapped": wp.zeros(n, dtype=wp.vec3), "orientation": wp.zeros(n, dtype=wp.vec3),
-                   "w_down": wp.zeros(n, dtype=float)}
+            out = {"wrapped": wp.zeros(n, dtype=wp.vec3), "unwrapped": wp.zeros(n, dtype=wp.vec3),
+                   "orientation": wp.zeros(n, dtype=wp.vec3), "w_down": wp.zeros(n, dtype=float)}
             wp.launch(K.gather_by_swimmer, n, inputs=[self._swarm, self._positions[self._current],
                                                       self.config.domain.lx, self.config.domain.ly,
-                                                      out["unwrapped"], out["orientation"], out["w_down"]])
+                                                      out["wrapped"], out["unwrapped"], out["orientation"],
+                                                      out["w_down"]])
             return {k: v.numpy() for k, v in out.items()}
 
     def _shape(self, a: np.ndarray) -> np.ndarray:
