@@ -1,4 +1,4 @@
-"""Independent NumPy versions of MODEL.md's formulas, written from the document, not from the
+"""Independent NumPy versions of the formulas of docs/model.md, written from the document, not from the
 Warp code: the references the tests hold the engine to."""
 
 import numpy as np

@@ -1,5 +1,5 @@
 """The light field, its analytic rate, the target depth and the swimming strategy, against
-NumPy versions of MODEL.md's formulas (tests/reference.py)."""
+NumPy versions of the formulas of docs/model.md (tests/reference.py)."""
 
 import numpy as np
 import pytest
@@ -100,7 +100,7 @@ def test_strategy_matches_model(device):
 
 
 def test_strategy_limits():
-    """Limits of Eq. 3 that MODEL.md relies on (reference itself, as a sanity check of the twin)."""
+    """Limits of Eq. 3 that docs/model.md relies on (reference itself, as a sanity check of the twin)."""
     w_up, w_down, k_d = 2.0, 1.2, 1e-6
     night = ref.strategy(500.0, 400.0, 0.0, k_d, w_up, w_down, L=1.0, R=0.0)
     assert night == pytest.approx(0.5 * w_up * (1 - w_down / w_up), abs=1e-5)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from .config import AnalysisConfig, Config
+from .config import AnalysisConfig, Config, ConfigError
 
 #: Regime names, indexed by the integer codes of :func:`classify`.
 REGIMES = ("surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "transitional")
@@ -78,7 +78,8 @@ def classify(mu: torch.Tensor, alpha: torch.Tensor, lz: float, h: float, thresho
 
 
 def smoothed_profile(n: torch.Tensor, bin_width: float, bandwidth: float) -> torch.Tensor:
-    """n(z) convolved with a Gaussian of sd ``bandwidth`` [sigma] (Fig. 4's red curve), mass kept."""
+    """n(z) convolved with a Gaussian of sd ``bandwidth`` [sigma] (Fig. 4's red curve), the
+    profile reflected at both ends (replicated when it is shorter than the kernel)."""
     sd = max(bandwidth / bin_width, 1e-6)
     half = int(math.ceil(4 * sd))
     x = torch.arange(-half, half + 1, dtype=torch.float64)
@@ -123,6 +124,8 @@ def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, 
     p = torch.as_tensor(np.asarray(p_up, np.float64)).reshape(c.shape[0], -1)[:, mask]
     act = np.asarray(n_active).reshape(c.shape[0], -1)
     sel = t[mask]
+    if sel.numel() == 0:
+        raise ConfigError("analysis.window_start", "the analysis window holds no output frame")
     window = (float(sel.min()) / config.light.tau_day, float(sel.max()) / config.light.tau_day)
     out = []
     for r in range(c.shape[0]):

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from .store import STORE_NAME, RunStore, StoreError
+from .store import RunStore, StoreError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
         from .runner import analyze_run
 
-        summary = analyze_run(store.path.parent if store.path.name == STORE_NAME else store.path)
+        summary = analyze_run(store.path)
         if not args.no_figures:
             from .figures import make_run_figures
 

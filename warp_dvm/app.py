@@ -195,7 +195,6 @@ def one_line(err: BaseException) -> str:
 def exit_code(err: BaseException) -> int:
     """128 + signal for an interruption, 3 for a numerical fault, 2 for bad input."""
     from .runner import RunInterrupted
-    from .simulation import NumericalFault
 
     if isinstance(err, RunInterrupted):
         return 128 + err.signum

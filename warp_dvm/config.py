@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 #: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
-#: Euler-Maruyama orientation update is no longer a small rotation (MODEL.md).
+#: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
 MAX_ROTATIONAL_STEP = 0.1
 #: Bound on the deterministic displacement per step, in sigma: the WCA force is stiff and an
 #: explicit step that moves a swimmer a good part of its cutoff is not resolved.
@@ -56,7 +56,7 @@ class SwarmConfig:
     #: ``poisson``: w_down,i = u0 k_i with k_i ~ Poisson(w_down / u0), drawn once per swimmer
     #: (paper, Methods); ``none``: every swimmer swims down at the mean w_down.
     phenotype: str = "poisson"
-    #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (MODEL.md);
+    #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (docs/model.md);
     #: ``uniform`` = uniform over the column (used by the scaling benchmark).
     initial: str = "layer"
     #: Standard deviation of the initial layer, as a fraction of H.
@@ -82,7 +82,8 @@ class MotilityConfig:
     w: float = 0.8
     #: Upward strategy speed w_up [sigma / tau_G]; ``null`` = 2 u0 (paper).
     w_up: Optional[float] = None
-    #: Gyrotactic reorientation time tau_G [tau_G]; ``null`` = no gyrotactic torque.
+    #: Gyrotactic reorientation time tau_G, in units of itself (1 = the paper's tau_G, the unit
+    #: of time; 0.1 = a ten times faster torque); ``null`` = no gyrotactic torque.
     tau_g: Optional[float] = 1.0
     #: Translational diffusion D_T [sigma^2 / tau_G]; the paper has none.
     d_t: float = 0.0
@@ -123,7 +124,7 @@ class StrategyConfig:
 class InteractionConfig:
     #: ``false`` = ideal swimmers (no WCA).
     enabled: bool = True
-    #: WCA strength epsilon [energy]; the friction gamma_T = 1.
+    #: WCA strength epsilon [energy].
     epsilon: float = 1.0
     #: Translational friction gamma_T.
     gamma_t: float = 1.0
@@ -146,7 +147,7 @@ class RunConfig:
     scale: str = "auto"
     #: Continue from the last checkpoint of the store in the run folder.
     resume: bool = False
-    #: Replace an existing complete store.
+    #: Replace an existing store (complete or not).
     overwrite: bool = False
 
 
@@ -269,6 +270,11 @@ class Config:
         """Mean downward strategy speed w_down = W w_up."""
         return self.motility.w * self.w_up
 
+    def top_speed(self, w_down: float) -> float:
+        """Fastest a swimmer of phenotype w_down swims: u0 + max(1.5 w_down, w_up + w_down / 2) (Eq. 3)."""
+        strategy = max(1.5 * w_down, self.w_up + 0.5 * w_down) if self.strategy.enabled else 0.0
+        return self.motility.u0 + strategy
+
     @property
     def k_d(self) -> float:
         """Light attenuation k_d: ln(20) / lz unless set."""
@@ -332,7 +338,7 @@ class Config:
             raise ConfigError("run.dt", f"too large for stability: 2 D_R dt = {rot:.3g} > "
                                         f"{MAX_ROTATIONAL_STEP} (D_R = {self.rotational_diffusion:.3g}); "
                                         f"use run.dt <= {MAX_ROTATIONAL_STEP / (2 * self.rotational_diffusion):.3g}")
-        speed = m.u0 + self.w_up + 1.5 * self.w_down  # fastest strategy speed, mean phenotype
+        speed = self.top_speed(self.w_down)
         if speed * r.dt > MAX_DISPLACEMENT_STEP:
             raise ConfigError("run.dt", f"too large for stability: a swimmer moves up to "
                                         f"{speed * r.dt:.3g} sigma per step (> {MAX_DISPLACEMENT_STEP})")
@@ -357,6 +363,16 @@ class Config:
                 _non_negative(key, value)
         if a.window_start is not None and a.window_end is not None and a.window_end <= a.window_start:
             raise ConfigError("analysis.window_end", "must be later than analysis.window_start")
+        run_days = self.n_steps * r.dt / li.tau_day
+        if a.window_start is not None and a.window_start > run_days:
+            raise ConfigError("analysis.window_start", f"starts after the end of the run ({run_days:.3g} days)")
+        if it.enabled and it.epsilon > 0:
+            layer = s.initial == "layer"
+            spread = math.sqrt(2 * math.pi) * s.layer_width * st.h if layer else d.lz
+            density = s.n / (d.lx * d.ly * max(spread, SIGMA))
+            if density > 1.0:  # beyond random close packing of unit spheres (~1.2 per sigma^3)
+                raise ConfigError("swarm.n", f"{s.n} swimmers are too dense to place: {density:.2f} "
+                                             f"per sigma^3 at the start (enlarge domain.lx, domain.ly)")
         for key in ("surface_mu", "deep_mu", "sinking_mu", "niche_tolerance"):
             _positive(f"analysis.{key}", getattr(a, key))
         _finite("analysis.thin_layer_alpha", a.thin_layer_alpha)

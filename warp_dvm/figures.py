@@ -19,7 +19,9 @@ REGIME_TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": 
 
 
 def _title(config, summary=None) -> str:
-    head = f"Pe = {config.motility.pe:g}, W = {config.motility.w:g}, N = {config.swarm.n}"
+    pe = summary["pe"] if summary and "pe" in summary else config.motility.pe  # a replica's own
+    w = summary["w"] if summary and "w" in summary else config.motility.w
+    head = f"Pe = {pe:g}, W = {w:g}, N = {config.swarm.n}"
     if summary:
         head += (f"\nmu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
                  f"{REGIME_TITLES.get(summary['regime'], summary['regime'])}")

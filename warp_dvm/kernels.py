@@ -2,8 +2,8 @@
 on-device observers. The physics lives in the small functions of ``light``, ``strategy``,
 ``motion`` and ``interaction``; the kernels only wire them together.
 
-Memory layout: swimmer data live in *slots*. At each neighbour-list rebuild the slots may be
-re-sorted into cell order (for memory locality), so a slot holds any swimmer; ``swimmer``
+Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
+are re-sorted into cell order (for memory locality), so a slot holds any swimmer; ``swimmer``
 maps a slot to its global id ``replica * n + local``. Random streams, phenotypes and tracks
 are keyed by the id, never by the slot.
 """
@@ -20,10 +20,10 @@ from .strategy import vertical_swimming_velocity
 wp.set_module_options({"enable_backward": False, "optimization_level": 3})
 
 #: Flags set on the device and read by the host between graph launches.
-FLAG_REBUILD = 0  # some swimmer moved more than skin / 2: rebuild before the next step
+FLAG_REBUILD = 0  # some swimmer used up its displacement budget: rebuild the lists before the next step
 FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
 FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
-FLAG_REBUILDS = 3  # how many neighbour-list builds there have been (a statistic)
+COUNT_LIST_BUILDS = 3  # how many neighbour-list builds there have been (a statistic)
 FLAG_DRIFT = 4  # farthest any swimmer had moved since the hash-grid build, at the last list build
 FLAG_DRIFTED = 5  # swimmers farther than the drift tolerance from where the grid filed them
 FLAG_DRIFTED_OVERFLOW = 6  # more of them than the drifted list holds (lists then built the slow, sure way)
@@ -102,18 +102,24 @@ class Replicas:
 
 # ---------------------------------------------------------------------------- physics glue
 @wp.func
+def target_depth_at(step: int, params: ModelParams) -> float:
+    """z_*(t) at t = step dt (Eq. 2); H in permanent night."""
+    if params.light_on != 0:
+        theta = day_phase(step, params.dt, params.tau_day, params.phase)
+        return target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d, params.h)
+    return params.h
+
+
+@wp.func
 def strategy_velocity(z: float, step: int, w_down: float, params: ModelParams) -> float:
     """The photokinetic velocity w of a swimmer at depth z and step ``step`` (Eqs. 1-3)."""
-    z_star = params.h
     light_rate = 0.0
     if params.light_on != 0:
         theta = day_phase(step, params.dt, params.tau_day, params.phase)
-        tau_t = day_cycle(theta, params.tau0, params.b)
-        z_star = target_depth(tau_t, params.i0, params.i_star, params.k_d, params.h)
         light_rate = light_intensity_rate(z, day_cycle_rate(theta, params.tau0, params.b, params.tau_day),
                                           params.i0, params.k_d)
-    return vertical_swimming_velocity(z, z_star, light_rate, params.k_d, params.w_up, w_down,
-                                      params.sensitivity, params.rheobase)
+    return vertical_swimming_velocity(z, target_depth_at(step, params), light_rate, params.k_d, params.w_up,
+                                      w_down, params.sensitivity, params.rheobase)
 
 
 @wp.func
@@ -280,7 +286,7 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), s
 @wp.kernel
 def begin_list_build(flags: wp.array(dtype=int)):
     flags[FLAG_REBUILD] = 0
-    flags[FLAG_REBUILDS] = flags[FLAG_REBUILDS] + 1
+    flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
     flags[FLAG_DRIFTED] = 0
     flags[FLAG_DRIFTED_OVERFLOW] = 0
 
@@ -309,7 +315,7 @@ def mark_drifted(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm:
 
 
 @wp.func
-def listed(p: wp.vec3, q: wp.vec3, reach: float, params: ModelParams) -> bool:
+def within_reach(p: wp.vec3, q: wp.vec3, reach: float, params: ModelParams) -> bool:
     """Whether a swimmer at q, in the column, belongs in the list of one at p."""
     d = minimum_image(p - q, params.lx, params.ly)
     return q[2] <= params.lz and wp.dot(d, d) < reach * reach
@@ -323,23 +329,23 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
 
     The grid is older than the lists: an undrifted partner j was filed within the drift
     tolerance of where it is. Drifted partners are added by :func:`insert_drifted`. When the
-    drifted list overflowed, every partner is searched within the farthest drift instead.
+    drifted list overflowed, every partner is searched for within the farthest drift instead.
     """
     i = wp.tid()
     p = positions[i]
     swarm.position_at_build[i] = p
     count = int(0)
     if p[2] <= params.lz:
-        sure_way = flags[FLAG_DRIFTED_OVERFLOW] != 0
-        slack = wp.where(sure_way, grid_drift(flags), params.drift_tolerance)
+        search_all = flags[FLAG_DRIFTED_OVERFLOW] != 0
+        slack = wp.where(search_all, grid_drift(flags), params.drift_tolerance)
         b_i = displacement_budget(swarm.w_down[i], params)
         query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
                                    params.cutoff + b_i + params.budget_max + slack, swarm.replica[i])
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and (sure_way or swarm.drifted[j] == 0):
+            if j != i and (search_all or swarm.drifted[j] == 0):
                 reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
-                if listed(p, positions[j], reach, params):
+                if within_reach(p, positions[j], reach, params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
@@ -362,8 +368,8 @@ def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions
                    drifted_list: wp.array(dtype=int), flags: wp.array(dtype=int)):
     """Each drifted swimmer j adds itself to the lists of the undrifted swimmers within reach
     (found through the grid around where j is now), and adds to its own list the drifted
-    swimmers within reach (from the drifted list). List order is then arbitrary: the
-    fixed-point force sums do not care."""
+    swimmers within reach (filed within the farthest drift of where they are). List order is
+    then arbitrary: the fixed-point force sums do not care."""
     t = wp.tid()
     n_drifted = wp.min(flags[FLAG_DRIFTED], drifted_list.shape[0])
     if t >= n_drifted or flags[FLAG_DRIFTED_OVERFLOW] != 0:
@@ -376,12 +382,16 @@ def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions
     i = int(0)
     while wp.hash_grid_query_next(query, i):
         if i != j and swarm.drifted[i] == 0:
-            if listed(positions[i], p, params.cutoff + b_j + displacement_budget(swarm.w_down[i], params), params):
+            reach = params.cutoff + b_j + displacement_budget(swarm.w_down[i], params)
+            if within_reach(positions[i], p, reach, params):
                 append_neighbour(swarm, i, j, params, flags)
-    for s in range(n_drifted):
-        k = drifted_list[s]
-        if k != j and swarm.replica[k] == swarm.replica[j]:
-            if listed(p, positions[k], params.cutoff + b_j + displacement_budget(swarm.w_down[k], params), params):
+    far = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
+                             params.cutoff + b_j + params.budget_max + grid_drift(flags), swarm.replica[j])
+    k = int(0)
+    while wp.hash_grid_query_next(far, k):
+        if k != j and swarm.drifted[k] != 0:
+            reach = params.cutoff + b_j + displacement_budget(swarm.w_down[k], params)
+            if within_reach(p, positions[k], reach, params):
                 append_neighbour(swarm, j, k, params, flags)
 
 
@@ -514,11 +524,7 @@ def observe(
     """
     t = wp.tid()
     if t == 0:
-        zs = params.h
-        if params.light_on != 0:
-            theta = day_phase(step, params.dt, params.tau_day, params.phase)
-            zs = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d, params.h)
-        z_star[frame] = zs
+        z_star[frame] = target_depth_at(step, params)
     bins = histogram.shape[2]
     n = positions.shape[0]
     run_replica = int(-1)

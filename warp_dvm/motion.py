@@ -5,7 +5,7 @@
 
 with up = (0, 0, -1) (z is depth). R_noise is the exact rotation of p by the tangent
 vector sqrt(2 D_R dt) xi x p, xi ~ N(0, I_3): the component of xi along p does not
-act, so one Box-Muller pair in the plane normal to p draws it exactly.
+act, so one normal pair in the plane normal to p (Marsaglia's polar method) draws it exactly.
 """
 
 import warp as wp

@@ -92,6 +92,11 @@ class PhaseData:
     def grid(self) -> tuple[np.ndarray, np.ndarray]:
         return np.unique(self.pe), np.unique(self.w)
 
+    def regime_grid(self) -> np.ndarray:
+        """(pe, w) regime codes of the replicate-averaged mu and alpha."""
+        return classify(torch.as_tensor(self.on_grid(self.mu)), torch.as_tensor(self.on_grid(self.alpha)),
+                        self.config.domain.lz, self.config.strategy.h, self.config.analysis).numpy()
+
     def on_grid(self, values: np.ndarray) -> np.ndarray:
         """(pe, w) array of ``values`` averaged over the replicates of each point (NaN if none)."""
         pes, ws = self.grid()
@@ -120,6 +125,9 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
     config = None
     for path in stores:
         store = RunStore.open(path)
+        if store.status != "complete":
+            log.warning("%s: status %s, left out", path, store.status)
+            continue
         cfg = store.config
         if config is None:
             config = cfg
@@ -146,6 +154,8 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
             seeds.append(cfg.run.seed)
             p_up.append(float(np.nanmean(up[mask.numpy()])))
             sources.append(str(path))
+    if not profiles:
+        raise StoreError(f"{sweep_dir}: no complete {STORE_NAME}")
     n_z = torch.cat(profiles)
     z = RunStore.open(stores[0]).read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
@@ -182,10 +192,7 @@ def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
     put("w", ws, ["w"], gg)
     put("mu_over_lz", phase.on_grid(phase.mu / lz), ["pe", "w"], gg)
     put("alpha", phase.on_grid(phase.alpha), ["pe", "w"], gg)
-    mu_g, alpha_g = phase.on_grid(phase.mu), phase.on_grid(phase.alpha)
-    regime_g = classify(torch.as_tensor(mu_g), torch.as_tensor(alpha_g), lz, phase.config.strategy.h,
-                        phase.config.analysis).numpy()
-    put("regime", regime_g.astype(np.int32), ["pe", "w"], gg)
+    put("regime", phase.regime_grid().astype(np.int32), ["pe", "w"], gg)
     g.attrs.update({"regimes": list(REGIMES), "runs": runs, "config": phase.config.to_dict(),
                     "sources": phase.sources})
     consolidate(path)
@@ -216,8 +223,7 @@ def floating_w(pe, tau_g: float, config: Config) -> np.ndarray:
 def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
     """Per Pe, the W midway between the last non-Sinking and the first Sinking grid point."""
     pes, ws = phase.grid()
-    regime_g = classify(torch.as_tensor(phase.on_grid(phase.mu)), torch.as_tensor(phase.on_grid(phase.alpha)),
-                        phase.config.domain.lz, phase.config.strategy.h, phase.config.analysis).numpy()
+    regime_g = phase.regime_grid()
     xs, ys = [], []
     for i, pe in enumerate(pes):
         sinking = np.flatnonzero(regime_g[i] == REGIMES.index("sinking"))
@@ -239,8 +245,7 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     pes, ws = phase.grid()
     mu_g = phase.on_grid(phase.mu / cfg.domain.lz)
     alpha_g = phase.on_grid(phase.alpha)
-    regime_g = classify(torch.as_tensor(phase.on_grid(phase.mu)), torch.as_tensor(phase.on_grid(phase.alpha)),
-                        cfg.domain.lz, cfg.strategy.h, cfg.analysis).numpy()
+    regime_g = phase.regime_grid()
     log_pe = np.log10(pes)
     # interpolated maps (the paper interpolates between its simulations): bilinear on a fine grid
     smooth = len(pes) > 1 and len(ws) > 1
@@ -320,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         phase = aggregate(args.sweep_dir)
-    except StoreError as err:
+    except (StoreError, ConfigError) as err:
         print(f"warp_dvm: error: {err}", file=sys.stderr)
         return 1
     out = write_phase(phase, args.sweep_dir)

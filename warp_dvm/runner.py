@@ -26,8 +26,11 @@ log = logging.getLogger("warp_dvm")
 BLOCK_SECONDS = 0.5
 #: Seconds between two writes of buffered frames (also written when a chunk is full).
 FLUSH_SECONDS = 10.0
-#: Config keys that may differ between a run and its resumption.
-RESUME_FREE_KEYS = {("run", "resume"), ("run", "overwrite")}
+#: Config keys that may differ between a run and its resumption: they change no result (a
+#: resume on another device continues the run, but not bit for bit).
+RESUME_FREE_KEYS = {("run", "resume"), ("run", "overwrite"), ("run", "device"), ("output", "figures"),
+                    ("output", "video")}
+RESUME_FREE_SECTIONS = {"performance"}
 
 
 class RunInterrupted(Exception):
@@ -84,6 +87,8 @@ def _check_resumable(store: RunStore, config: Config) -> None:
     stored = attrs["config"]
     current = config.to_dict()
     for section, values in current.items():
+        if section in RESUME_FREE_SECTIONS:
+            continue
         for key, value in values.items():
             if (section, key) in RESUME_FREE_KEYS:
                 continue
@@ -112,8 +117,9 @@ def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStor
         elif config.run.resume and status == "complete":
             raise StoreError(f"run.resume: {path} is already complete")
         elif not config.run.overwrite:
+            resumable = status not in ("complete", "unreadable") and not config.run.resume
             raise StoreError(f"run.overwrite: {path} exists (status {status}); set run.overwrite=true to "
-                             f"replace it" + ("" if status == "complete" else " or run.resume=true to continue it"))
+                             f"replace it" + (" or run.resume=true to continue it" if resumable else ""))
     return RunStore.create(path, config, replicas=replicas, attrs={"scale": config.run.scale}), None, 0
 
 
@@ -190,7 +196,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
             if sum(len(f) for f in pending) >= chunk_frames or time.monotonic() - last_flush > FLUSH_SECONDS:
                 flush()
-            if ckpt and sim.step % ckpt == 0:
+            if ckpt and sim.step % ckpt == 0 and sim.step < total:
                 checkpoint(sim.state())
             bar.set_postfix_str(f"{sim.n_slots * steps / max(elapsed, 1e-9):.3g} particle-steps/s", refresh=False)
             bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
@@ -198,9 +204,12 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
 
 
 def analyze_run(run_dir: str | Path) -> dict:
-    """Redo the analysis of a finished run: attributes of the store and ``summary.json``."""
-    run_dir = Path(run_dir)
-    store = RunStore.open(run_dir if (Path(run_dir) / "zarr.json").exists() else run_dir / STORE_NAME, mode="r+")
+    """Redo the analysis of a run: ``summary.json`` beside the store and, unless the run is
+    still going (its writer owns the attributes), the store's ``analysis`` attribute."""
+    store = RunStore.open(run_dir)
+    running = store.status == "running"
+    if not running:
+        store = RunStore.open(store.path, mode="r+")
     config = store.config
     written = store.frames_written
     summaries = summarize(config, store.read("time")[:written], store.read("z"),
@@ -212,7 +221,8 @@ def analyze_run(run_dir: str | Path) -> dict:
     else:
         result = {"pe": config.motility.pe, "w": config.motility.w, **summaries[0].to_dict()}
     result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
-    store.set_attrs(analysis=result)
+    if not running:
+        store.set_attrs(analysis=result)
     out_dir = store.path.parent
     (out_dir / "summary.json").write_text(json.dumps(result, indent=2, default=_plain) + "\n")
     return result

@@ -223,11 +223,11 @@ class Simulation:
         if not self._keep_last_good:
             raise RuntimeError("Simulation was made without keep_last_good=True")
         with wp.ScopedDevice(self.device):
-            swimmer = self._good["swimmer"].numpy()
+            swimmer = self._last_good["swimmer"].numpy()
             slots = np.empty(self.n_slots, np.int64)
             slots[swimmer] = np.arange(self.n_slots)
-            return {"step": self._good_step,
-                    **{k: self._good[k].numpy()[slots] for k in ("position", "image", "orientation", "w_down")}}
+            return {"step": self._last_good_step,
+                    **{k: self._last_good[k].numpy()[slots] for k in ("position", "image", "orientation", "w_down")}}
 
     @property
     def neighbour_capacity(self) -> int:
@@ -235,14 +235,14 @@ class Simulation:
 
     def rebuild_count(self) -> int:
         """Neighbour-list builds so far."""
-        return int(self._flags.numpy()[K.FLAG_REBUILDS])
+        return int(self._flags.numpy()[K.COUNT_LIST_BUILDS])
 
     def engine_statistics(self) -> dict:
         """The neighbour structures' state: list builds so far, swimmers drifted from where the
         hash grid filed them at the last list build (and whether their list overflowed), the
         farthest drift [sigma], the list capacity."""
         f = self._flags.numpy()
-        return {"list_builds": int(f[K.FLAG_REBUILDS]), "drifted": int(f[K.FLAG_DRIFTED]),
+        return {"list_builds": int(f[K.COUNT_LIST_BUILDS]), "drifted": int(f[K.FLAG_DRIFTED]),
                 "drifted_overflow": bool(f[K.FLAG_DRIFTED_OVERFLOW]),
                 "max_drift": float(f[K.FLAG_DRIFT]) / float(K.DRIFT_SCALE), "neighbour_capacity": self._capacity}
 
@@ -293,7 +293,7 @@ class Simulation:
         p.epsilon = cfg.interaction.epsilon
         p.cutoff = WCA_CUTOFF
         p.cutoff2 = WCA_CUTOFF**2
-        reference_speed = cfg.motility.u0 + (cfg.w_up if st.enabled else 0.0)
+        reference_speed = cfg.motility.u0 + (cfg.w_up if st.enabled else 0.0)  # top speed at w_down = 0
         p.budget_per_speed = budget / reference_speed
         p.budget_cap = budget_cap
         p.budget_max = budget  # set from the phenotypes once they are drawn
@@ -379,11 +379,6 @@ class Simulation:
         cfg, n = self.config, self.n_slots
         sw = cfg.swarm
         layer = sw.initial == "layer"
-        spread = (math.sqrt(2 * math.pi) * sw.layer_width * cfg.strategy.h) if layer else cfg.domain.lz
-        peak_density = self.n / (cfg.domain.lx * cfg.domain.ly * max(spread, SIGMA))
-        if peak_density > 1.0:  # beyond random close packing of unit spheres (~1.2 per sigma^3)
-            raise ConfigError("swarm.n", f"{self.n} swimmers are too dense to place: "
-                                         f"{peak_density:.2f} per sigma^3 at the start")
         wp.launch(K.draw_phenotypes, n, inputs=[self._swarm, self._replicas, self._mean_w_down,
                                                 cfg.motility.u0, int(sw.phenotype == "poisson"), self.n])
         redraw = wp.full(n, 1, dtype=int)
@@ -501,9 +496,7 @@ class Simulation:
 
     def _set_budget_max(self) -> None:
         """The largest displacement budget (fastest phenotype): the reach of every list query."""
-        w = float(self._swarm.w_down.numpy().max())
-        cfg = self.config
-        speed = cfg.motility.u0 + (max(1.5 * w, cfg.w_up + 0.5 * w) if cfg.strategy.enabled else 0.0)
+        speed = self.config.top_speed(float(self._swarm.w_down.numpy().max()))
         self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
 
     def _check_flags(self) -> None:
@@ -524,16 +517,16 @@ class Simulation:
             self._rebuild_grid(self._current)
 
     def _save_last_good(self) -> None:
-        if not hasattr(self, "_good"):
+        if not hasattr(self, "_last_good"):
             n = self.n_slots
-            self._good = {"position": wp.zeros(n, dtype=wp.vec3), "image": wp.zeros(n, dtype=wp.vec2i),
+            self._last_good = {"position": wp.zeros(n, dtype=wp.vec3), "image": wp.zeros(n, dtype=wp.vec2i),
                           "orientation": wp.zeros(n, dtype=wp.vec3), "w_down": wp.zeros(n, dtype=float),
                           "swimmer": wp.zeros(n, dtype=int)}
         s = self._swarm
         for key, src in (("position", self._positions[self._current]), ("image", s.image),
                          ("orientation", s.orientation), ("w_down", s.w_down), ("swimmer", s.swimmer)):
-            wp.copy(self._good[key], src)
-        self._good_step = self.step
+            wp.copy(self._last_good[key], src)
+        self._last_good_step = self.step
 
     # ------------------------------------------------------------------ observers
     def _observe(self) -> None:

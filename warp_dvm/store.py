@@ -22,7 +22,8 @@ array                  dims                        meaning
 ``pe``, ``w``, ``seed``  (replica)                 batched runs only: each replica's values
 =====================  ==========================  =========================================
 
-Arrays are made at their full length when the run starts, filled with NaN (-1 for counts),
+Arrays are made at their full length when the run starts, filled with NaN (-1 for ``step`` and
+``n_active``),
 and written a chunk of about 1 MB at a time; the attribute ``frames_written`` says how many
 frames hold data, so the store is valid to read while the run goes on.
 
@@ -252,6 +253,8 @@ class RunStore:
             extent = list(arr.shape)
             if t_axis is not None:
                 extent[t_axis] = written
+            if 0 in extent:  # nothing written yet, or no tracks
+                continue
             for index in np.ndindex(*[math.ceil(e / c) for e, c in zip(extent, arr.chunks)]):
                 key = self.path / name / "c" / "/".join(str(i) for i in index)
                 region = tuple(slice(i * c, min((i + 1) * c, e)) for i, c, e in zip(index, arr.chunks, extent))

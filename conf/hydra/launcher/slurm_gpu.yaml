@@ -12,4 +12,4 @@ mem_gb: 32
 timeout_min: 240
 array_parallelism: 32
 setup:
-  - export WARP_CACHE_PATH=$${oc.env:HOME}/.cache/warp
+  - export WARP_CACHE_PATH="$HOME/.cache/warp"

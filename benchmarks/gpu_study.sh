@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# One GPU visit in one call: physics tests on CUDA, the scaling study with the batch and a few
-# variants, then as much of the paper-scale phase diagram as the time left allows (PE_FIRST).
-# BUDGET: seconds this call may take in all.
+# Everything to check and time on a GPU, in one go: the physics tests on CUDA, the scaling
+# study with the batch and a few variants, then as much of the paper-scale phase diagram as the
+# time left allows (its Peclet numbers in PE_FIRST). BUDGET: wall seconds for the whole script.
 set -u
 OUT=${OUT:-benchmarks/results}
 BUDGET=${BUDGET:-580}
