@@ -10,11 +10,25 @@ import json
 import sys
 import time
 
+import numpy as np
+
 from warp_dvm import Config, Replica, Simulation
 from warp_dvm.analysis import summarize
 
-PRESETS = {"surface_accumulation": (100.0, 0.1), "shallow_dvm": (0.1, 0.1), "deep_dvm": (10.0, 0.8),
-           "sinking": (10.0, 1.2)}
+NAMES = ("surface_accumulation", "shallow_dvm", "deep_dvm", "sinking")
+
+
+def preset(name: str) -> tuple[float, float]:
+    """(Pe, W) of an experiment of conf/experiment."""
+    from omegaconf import OmegaConf
+
+    from warp_dvm.app import CONFIG_DIR
+
+    m = OmegaConf.load(f"{CONFIG_DIR}/experiment/{name}.yaml").motility
+    return float(m.pe), float(m.w)
+
+
+PRESETS = {name: preset(name) for name in NAMES}
 
 
 def parse(argv):
@@ -34,10 +48,10 @@ def main(argv):
     began = time.perf_counter()
     sim = Simulation(cfg, replicas).advance(cfg.n_steps)
     f = sim.frames()
-    z = (0.5 + __import__("numpy").arange(cfg.output.bins)) * cfg.domain.lz / cfg.output.bins
+    z = (0.5 + np.arange(cfg.output.bins)) * cfg.domain.lz / cfg.output.bins
     c_h = f.counts / (cfg.domain.lx * cfg.domain.ly * cfg.domain.lz / cfg.output.bins)
     if save:
-        __import__("numpy").savez_compressed(save, c_h=c_h, step=f.step, z=z, n_active=f.n_active,
+        np.savez_compressed(save, c_h=c_h, step=f.step, z=z, n_active=f.n_active,
                                              p_up=f.p_up_mean, dt=cfg.run.dt, tau_day=cfg.light.tau_day)
     out = {}
     for name, s in zip(PRESETS, summarize(cfg, f.step * cfg.run.dt, z, c_h, f.p_up_mean, f.n_active)):
