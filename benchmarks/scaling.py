@@ -152,7 +152,8 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", action="store_true", help="engine variants at N = 1e6 and 1e4 (layer)")
     ap.add_argument("--variant-sizes", default="1e4,1e6")
     ap.add_argument("--variant-names", default="default,no_graph,skin_0,skin_0.2,skin_0.8,no_sort,sort_200")
-    ap.add_argument("--batch", action="store_true", help="120 replicas of 1e4 swimmers in one Simulation")
+    ap.add_argument("--batch", action="store_true", help="120 replicas (the phase-diagram grid) in one Simulation")
+    ap.add_argument("--batch-sizes", default="1e4", help="swimmers per replica of the batch")
     ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--plot", type=Path, help="only draw the plot of an existing scaling.json")
@@ -183,10 +184,10 @@ def main(argv=None) -> int:
         for layout in args.layouts.split(","):
             record("scaling", layout, n, case_config(n, layout, args.device))
     if args.batch:
-        cfg = case_config(10_000, "layer", args.device)
         reps = [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
             (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
-        record("batch", "layer", 120 * 10_000, cfg, reps, n_replicas=120)
+        for n in [int(float(s)) for s in args.batch_sizes.split(",") if s]:
+            record("batch", "layer", 120 * n, case_config(n, "layer", args.device), reps, n_replicas=120)
     if args.variants:
         variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
                     "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},

@@ -126,3 +126,20 @@ def test_sweep_parts_partition_the_grid(parts):
     key = lambda r: (r.pe, r.w, r.seed)  # noqa: E731
     assert sorted((r for part in split for r in part), key=key) == sorted(whole, key=key)  # every point once
     assert max(map(len, split)) - min(map(len, split)) <= 1  # balanced
+
+
+def test_floating_line_zeroes_the_net_night_velocity():
+    """floating_w solves w + u0 <up.p> = 0 with Eq. 3 at night (the NumPy twin of the model),
+    and its L >> k_d limit is W = 1 + <up.p> (w_up = 2 u0). Tolerance: float64 round-off."""
+    from reference import strategy
+    from warp_dvm.phase_diagram import floating_w, langevin
+
+    cfg = Config()
+    pe = np.array([0.1, 1.0, 10.0, 100.0])
+    for tau_g in (0.1, 1.0):
+        up_p = langevin(pe / (cfg.motility.u0 * tau_g))
+        w = floating_w(pe, tau_g, cfg)
+        night = np.array([strategy(500.0, 400.0, 0.0, cfg.k_d, cfg.w_up, wi * cfg.w_up, cfg.strategy.l, cfg.strategy.r)
+                          for wi in w])
+        np.testing.assert_allclose(night + cfg.motility.u0 * up_p, 0.0, atol=1e-12)
+        np.testing.assert_allclose(floating_w(pe, tau_g, cfg, sharp=True), 1.0 + up_p, rtol=1e-12)

@@ -206,16 +206,18 @@ def langevin(lam):
     return np.where(lam > 1e-4, 1.0 / np.tanh(np.maximum(lam, 1e-4)) - 1.0 / np.maximum(lam, 1e-4), lam / 3.0)
 
 
-def floating_w(pe, tau_g: float, config: Config) -> np.ndarray:
+def floating_w(pe, tau_g: float, config: Config, sharp: bool = False) -> np.ndarray:
     """The floating line W(Pe): net night-time w + u0 <up.p> = 0 below the niche (paper Eq. 9).
 
     At night S = k_d, so Eq. 3 gives w = 1/2 w_up (1 + tanh A1) + 1/2 W w_up (2 tanh A2 - 1);
     with <up.p> = coth(lambda) - 1/lambda, lambda = Pe sigma / (u0 tau_G), solve for W.
+    ``sharp``: the limit L >> k_d + |R| (tanh A1 = tanh A2 = 0), where W = 1 + 2 u0 <up.p> / w_up,
+    which the paper draws (W >= 1).
     """
     m, st = config.motility, config.strategy
     w_up = config.w_up
-    t1 = math.tanh(-(config.k_d + st.r) / st.l)
-    t2 = math.tanh(-(config.k_d - st.r) / st.l)
+    t1 = 0.0 if sharp else math.tanh(-(config.k_d + st.r) / st.l)
+    t2 = 0.0 if sharp else math.tanh(-(config.k_d - st.r) / st.l)
     lam = np.asarray(pe, float) / (m.u0 * tau_g)
     return (0.5 * w_up * (1 + t1) + m.u0 * langevin(lam)) / (0.5 * w_up * (1 - 2 * t2))
 
@@ -295,7 +297,10 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     for tau_g, color in taus.items():
         axes[0].semilogx(pe_line, langevin(pe_line / (cfg.motility.u0 * tau_g)), color=color,
                          label=f"$\\tau_G$ = {tau_g:g}")
-        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg), "--", color=color, label=f"$\\tau_G$ = {tau_g:g}")
+        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg), "--", color=color,
+                         label=f"$\\tau_G$ = {tau_g:g}, L = {cfg.strategy.l:g}")
+        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg, sharp=True), ":", color=color, lw=1,
+                         label="L $\\gg$ k$_d$ (paper's Fig. 5e)" if tau_g == 1.0 else None)
     per_pe = [np.nanmean(phase.p_up[phase.pe == pe]) for pe in pes]
     tau_run = cfg.motility.tau_g if cfg.motility.tau_g is not None else float("inf")
     axes[0].semilogx(pes, per_pe, "o", color="k", label=f"simulation ($\\tau_G$ = {tau_run:g})")
