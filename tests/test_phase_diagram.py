@@ -132,6 +132,7 @@ def test_floating_line_zeroes_the_net_night_velocity():
     """floating_w solves w + u0 <up.p> = 0 with Eq. 3 at night (the NumPy twin of the model),
     and its L >> k_d limit is W = 1 + <up.p> (w_up = 2 u0). Tolerance: float64 round-off."""
     from reference import strategy
+
     from warp_dvm.phase_diagram import floating_w, langevin
 
     cfg = Config()

@@ -219,3 +219,33 @@ def test_fuzzed_configs_validate_and_run_or_name_their_key(values):
     state = sim.state()
     assert np.isfinite(state["position"]).all() and np.isfinite(state["orientation"]).all()
     assert json.dumps(cfg.to_dict(), allow_nan=False)
+
+
+def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypatch):
+    """output.checkpoint_minutes checkpoints at output frames; a store with frames but no
+    checkpoint is not silently restarted by run.resume."""
+    cfg = Config.from_dict({"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0},
+                            "run": {"steps": 3000, "device": "cpu"},
+                            "output": {"every": 500, "checkpoint_every": 0, "checkpoint_minutes": 1e-9,
+                                       "figures": False}})
+    written = []
+    original = RunStore.write_checkpoint
+
+    def record(self, state, frames_written):
+        written.append((int(state["step"]), frames_written))
+        original(self, state, frames_written)
+
+    monkeypatch.setattr(RunStore, "write_checkpoint", record)
+    run_experiment(cfg, tmp_path / "timed", progress=False)
+    steps = [s for s, _ in written]
+    # due at every block end: a checkpoint at each output frame before the end, and the final one
+    assert steps == list(range(500, 3001, 500)), written
+    assert all(frames == s // 500 + 1 for s, frames in written)
+
+    # a store whose run died before any checkpoint: resume refuses to drop its frames
+    run_dir = tmp_path / "nockpt"
+    store = RunStore.create(run_dir / "run.zarr", cfg)
+    store.set_attrs(frames_written=3)
+    with pytest.raises(StoreError, match="run.overwrite"):
+        run_experiment(Config.from_dict({**cfg.to_dict(), "run": {**cfg.to_dict()["run"], "resume": True}}),
+                       run_dir, progress=False)

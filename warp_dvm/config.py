@@ -159,8 +159,11 @@ class OutputConfig:
     bins: int = 400
     #: Number of tracked swimmers (per replica).
     tracks: int = 16
-    #: Steps between checkpoints of the full state; 0 = only at the end.
+    #: Steps between checkpoints of the full state; 0 = none on a step schedule.
     checkpoint_every: int = 0
+    #: Also checkpoint at the first output after this many minutes of wall time since the last
+    #: checkpoint (0 = never): a killed run loses at most this much work.
+    checkpoint_minutes: float = 10.0
     #: Make the figures at the end of the run.
     figures: bool = True
     #: Also make a side-view video of the swarm (tracked swimmers and C_h).
@@ -356,6 +359,7 @@ class Config:
         if o.tracks > s.n:
             raise ConfigError("output.tracks", f"cannot track {o.tracks} of {s.n} swimmers")
         _non_negative("output.checkpoint_every", o.checkpoint_every)
+        _non_negative("output.checkpoint_minutes", o.checkpoint_minutes)
         if o.checkpoint_every and o.checkpoint_every % o.every:
             raise ConfigError("output.checkpoint_every", f"must be a multiple of output.every = {o.every}")
         for key, value in (("analysis.window_start", a.window_start), ("analysis.window_end", a.window_end)):

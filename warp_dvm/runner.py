@@ -29,7 +29,7 @@ FLUSH_SECONDS = 10.0
 #: Config keys that may differ between a run and its resumption: they change no result (a
 #: resume on another device continues the run, but not bit for bit).
 RESUME_FREE_KEYS = {("run", "resume"), ("run", "overwrite"), ("run", "device"), ("output", "figures"),
-                    ("output", "video")}
+                    ("output", "video"), ("output", "checkpoint_minutes")}
 RESUME_FREE_SECTIONS = {"performance"}
 
 
@@ -112,7 +112,11 @@ def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStor
             if checkpoint is not None:
                 state, written = checkpoint
                 old.set_attrs(status="running", frames_written=written)
+                log.info("resuming %s from step %d (%d frames kept)", path, state["step"], written)
                 return old, state, written
+            if old.frames_written > 1 and not config.run.overwrite:
+                raise StoreError(f"run.resume: {path} holds {old.frames_written} frames but no checkpoint; "
+                                 f"set run.overwrite=true to start over")
             log.info("no checkpoint in %s: starting over", path)
         elif config.run.resume and status == "complete":
             raise StoreError(f"run.resume: {path} is already complete")
@@ -153,6 +157,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
     total = config.n_steps
     every = config.output.every
     ckpt = config.output.checkpoint_every
+    ckpt_seconds = 60.0 * config.output.checkpoint_minutes
     granule = min(every, config.performance.graph_steps or every)
     pending: list[Frames] = [sim.frames()]
     last_flush = time.monotonic()
@@ -166,10 +171,17 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 store.write_frames(frames, config)
         pending, last_flush = [], time.monotonic()
 
+    last_checkpoint = time.monotonic()
+
     def checkpoint(state: dict):
+        nonlocal last_checkpoint
         flush()
         store.write_checkpoint(state, store.frames_written)
         store.consolidate()
+        last_checkpoint = time.monotonic()
+
+    def checkpoint_due() -> bool:
+        return bool(ckpt_seconds) and time.monotonic() - last_checkpoint > ckpt_seconds
 
     bar = _progress_bar(config, sim.step, progress)
     block = granule
@@ -182,6 +194,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
             steps = min(block, total - sim.step)
             if ckpt:
                 steps = min(steps, (sim.step // ckpt + 1) * ckpt - sim.step)
+            if checkpoint_due():  # stop at the next output, and checkpoint there
+                steps = min(steps, (sim.step // every + 1) * every - sim.step)
             began = time.perf_counter()
             try:
                 sim.advance(steps)
@@ -196,7 +210,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
             if sum(len(f) for f in pending) >= chunk_frames or time.monotonic() - last_flush > FLUSH_SECONDS:
                 flush()
-            if ckpt and sim.step % ckpt == 0 and sim.step < total:
+            if sim.step < total and ((ckpt and sim.step % ckpt == 0) or (checkpoint_due() and sim.step % every == 0)):
                 checkpoint(sim.state())
             bar.set_postfix_str(f"{sim.n_slots * steps / max(elapsed, 1e-9):.3g} particle-steps/s", refresh=False)
             bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
