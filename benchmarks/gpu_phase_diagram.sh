@@ -1,33 +1,42 @@
 #!/usr/bin/env bash
 # The phase diagram on one GPU, as batched Simulations: the 120 points of
 # conf/sweep/phase_diagram.yaml in PARTS interleaved parts (their costs match), one process per
-# part in $PD_DIR/part$K, all at once (CONCURRENT=1, the default) or one after another. A part
-# unfinished LIMIT seconds after the start is stopped with SIGTERM (it checkpoints and exits
-# 143), and checkpoints are also written every 10 frames; running the script again resumes
-# the unfinished parts. EXTRA adds overrides, e.g. a smaller swarm at the same areal density.
-# Finished parts are copied, without checkpoints, into $OUT/phase_diagram; aggregate them with
-# python -m warp_dvm.phase_diagram $OUT/phase_diagram.
-#   PARTS=2 LIMIT=540 SCALE=small benchmarks/gpu_phase_diagram.sh
+# part in $PD_DIR/part$K, all at once (CONCURRENT=1, the default) or one after another.
+# A part unfinished LIMIT seconds after the start is stopped with SIGTERM (it checkpoints; the
+# log then says exit 124), and checkpoints are also written every 10 frames; running the
+# script again with the same settings resumes the unfinished parts (other settings are refused).
+# EXTRA adds overrides, e.g. a smaller swarm at the same areal density. Aggregate with
+# python -m warp_dvm.phase_diagram $PD_DIR.
+#   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
+#   PARTS=2 SCALE=small benchmarks/gpu_phase_diagram.sh
 set -u
 OUT=${OUT:-benchmarks/results}
-PD_DIR=${PD_DIR:-/tmp/phase_diagram}
+PD_DIR=${PD_DIR:-$OUT/phase_diagram}
 PARTS=${PARTS:-1}
-LIMIT=${LIMIT:-3600}
+LIMIT=${LIMIT:-86400}
 CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
+SETTINGS="PARTS=$PARTS SCALE=${SCALE:-paper} DEVICE=${DEVICE:-cuda} EVERY=$EVERY EXTRA=${EXTRA:-}"
 t0=$(date +%s)
-mkdir -p "$PD_DIR" "$OUT/phase_diagram"
+mkdir -p "$PD_DIR"
+if [ -f "$PD_DIR/settings.txt" ] && [ "$(cat "$PD_DIR/settings.txt")" != "$SETTINGS" ]; then
+  echo "$PD_DIR holds a phase diagram made with $(cat "$PD_DIR/settings.txt"); not mixing it with $SETTINGS" >&2
+  exit 2
+fi
+echo "$SETTINGS" > "$PD_DIR/settings.txt"
 status() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('status'))" "$1" 2>/dev/null; }
 run_part() {
-  local k=$1 dir="$PD_DIR/part$1" start left
+  local k=$1 start left rc
   start=$(date +%s.%N)
   left=$(( LIMIT - ($(date +%s) - t0) ))
   [ "$left" -gt 20 ] || return 0
   # shellcheck disable=SC2086
   timeout -s TERM "$left" python -m warp_dvm +sweep=phase_diagram sweep.mode=batched sweep.parts="$PARTS" \
-      sweep.part="$k" run.scale="${SCALE:-paper}" run.device="${DEVICE:-cuda}" output.every="$EVERY" output.checkpoint_every=$((10 * EVERY)) \
-      output.figures=false run.resume=true ${EXTRA:-} hydra.run.dir="$dir" > "$PD_DIR/part$k.log" 2>&1
-  echo "part $k: exit $?, $(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$start") s" \
+      sweep.part="$k" run.scale="${SCALE:-paper}" run.device="${DEVICE:-cuda}" output.every="$EVERY" \
+      output.checkpoint_every=$((10 * EVERY)) output.figures=false run.resume=true ${EXTRA:-} \
+      hydra.run.dir="$PD_DIR/part$k" >> "$PD_DIR/part$k.log" 2>&1
+  rc=$?
+  echo "part $k: exit $rc, $(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$start") s" \
       | tee -a "$PD_DIR/part$k.wall_seconds"
 }
 for ((k = 0; k < PARTS; k++)); do
@@ -35,13 +44,14 @@ for ((k = 0; k < PARTS; k++)); do
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
 done
 wait
+done_parts=0
 for ((k = 0; k < PARTS; k++)); do
   grep -v "^Warp CUDA" "$PD_DIR/part$k.log" | tail -n 2
-  cp "$PD_DIR/part$k.wall_seconds" "$OUT/phase_diagram/" 2>/dev/null
   if [ "$(status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
-    rm -rf "$OUT/phase_diagram/part$k"
-    cp -r "$PD_DIR/part$k" "$OUT/phase_diagram/" && rm -rf "$OUT/phase_diagram/part$k/run.zarr/checkpoint"
+    rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
+    done_parts=$((done_parts + 1))
   fi
 done
-echo "wall time of this call: $(( $(date +%s) - t0 )) s"
-nvidia-smi --query-gpu=name --format=csv,noheader
+echo "$done_parts of $PARTS parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
+command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name --format=csv,noheader
+[ "$done_parts" = "$PARTS" ]

@@ -5,7 +5,17 @@ are reduced in :func:`warp_dvm.app.hydra_main`."""
 from __future__ import annotations
 
 import os
+import signal
 import sys
+
+
+class _Stopped(BaseException):
+    def __init__(self, signum: int):
+        self.signum = signum
+
+
+def _stop(signum, _frame):
+    raise _Stopped(signum)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -14,6 +24,9 @@ def main(argv: list[str] | None = None) -> int:
         sys.argv = [sys.argv[0], *argv]
     from .app import hydra_main, one_line
 
+    # the stepping loop takes these over (checkpoint, then exit); before and after it, during
+    # set-up or the final analysis, a signal still ends the run with one line and 128 + signal
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         hydra_main()
     except Exception as err:
@@ -21,6 +34,15 @@ def main(argv: list[str] | None = None) -> int:
             print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
             return 2
         raise
+    except (_Stopped, KeyboardInterrupt) as err:
+        signum = err.signum if isinstance(err, _Stopped) else signal.SIGINT
+        print(f"warp_dvm: interrupted by {signal.Signals(signum).name} outside the stepping loop: a store "
+              f"whose status is complete needs only python -m warp_dvm.analyze RUN_DIR; any other resumes "
+              f"with run.resume=true", file=sys.stderr)
+        return 128 + signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
 
 

@@ -162,7 +162,7 @@ class OutputConfig:
     #: Steps between checkpoints of the full state; 0 = none on a step schedule.
     checkpoint_every: int = 0
     #: Also checkpoint at the first output after this many minutes of wall time since the last
-    #: checkpoint (0 = never): a killed run loses at most this much work.
+    #: checkpoint (0 = never): a killed run loses about this much work (plus one output interval).
     checkpoint_minutes: float = 10.0
     #: Make the figures at the end of the run.
     figures: bool = True

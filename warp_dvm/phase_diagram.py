@@ -297,10 +297,8 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     for tau_g, color in taus.items():
         axes[0].semilogx(pe_line, langevin(pe_line / (cfg.motility.u0 * tau_g)), color=color,
                          label=f"$\\tau_G$ = {tau_g:g}")
-        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg), "--", color=color,
-                         label=f"$\\tau_G$ = {tau_g:g}, L = {cfg.strategy.l:g}")
-        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg, sharp=True), ":", color=color, lw=1,
-                         label="L $\\gg$ k$_d$ (paper's Fig. 5e)" if tau_g == 1.0 else None)
+        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg), "--", color=color, label=f"$\\tau_G$ = {tau_g:g}")
+        axes[1].semilogx(pe_line, floating_w(pe_line, tau_g, cfg, sharp=True), ":", color=color, lw=1)
     per_pe = [np.nanmean(phase.p_up[phase.pe == pe]) for pe in pes]
     tau_run = cfg.motility.tau_g if cfg.motility.tau_g is not None else float("inf")
     axes[0].semilogx(pes, per_pe, "o", color="k", label=f"simulation ($\\tau_G$ = {tau_run:g})")
@@ -311,6 +309,8 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     bx, by = sinking_boundary(phase)
     if len(bx):
         axes[1].semilogx(bx, by, "o:", color="#e377c2", label="measured Sinking boundary")
+    axes[1].plot([], [], "--", color="k", label=f"Eq. 3 at night, L = {cfg.strategy.l:g}")
+    axes[1].plot([], [], ":", color="k", lw=1, label="L $\\gg$ k$_d$: W = 1 + $\\langle$up$\\cdot$p$\\rangle$ (paper)")
     axes[1].set_xlabel("Pe")
     axes[1].set_ylabel("W at net w + u$_0$ $\\langle$up$\\cdot$p$\\rangle$ = 0")
     axes[1].set_ylim(0, 3)

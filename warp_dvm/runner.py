@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import signal
 import sys
 import time
@@ -160,7 +161,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
     ckpt_seconds = 60.0 * config.output.checkpoint_minutes
     granule = min(every, config.performance.graph_steps or every)
     pending: list[Frames] = [sim.frames()]
-    last_flush = time.monotonic()
+    last_flush = -math.inf  # the first block's frames go out at once: the store shows the run started
     chunk_frames = store.group["C_h"].chunks[-2]
 
     def flush():
