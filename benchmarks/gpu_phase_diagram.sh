@@ -4,7 +4,8 @@
 # part in $PD_DIR/part$K, all at once (CONCURRENT=1, the default) or one after another.
 # A part unfinished LIMIT seconds after the start is stopped with SIGTERM (it checkpoints; the
 # log then says exit 124), and checkpoints are also written every 10 frames; running the
-# script again with the same settings resumes the unfinished parts (other settings are refused).
+# script again with the same settings resumes the unfinished parts (python -m
+# warp_dvm.phase_diagram refuses to aggregate parts made with other settings).
 # EXTRA adds overrides, e.g. a smaller swarm at the same areal density. Aggregate with
 # python -m warp_dvm.phase_diagram $PD_DIR.
 #   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
@@ -16,14 +17,8 @@ PARTS=${PARTS:-1}
 LIMIT=${LIMIT:-86400}
 CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
-SETTINGS="PARTS=$PARTS SCALE=${SCALE:-paper} DEVICE=${DEVICE:-cuda} EVERY=$EVERY EXTRA=${EXTRA:-}"
 t0=$(date +%s)
 mkdir -p "$PD_DIR"
-if [ -f "$PD_DIR/settings.txt" ] && [ "$(cat "$PD_DIR/settings.txt")" != "$SETTINGS" ]; then
-  echo "$PD_DIR holds a phase diagram made with $(cat "$PD_DIR/settings.txt"); not mixing it with $SETTINGS" >&2
-  exit 2
-fi
-echo "$SETTINGS" > "$PD_DIR/settings.txt"
 status() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('status'))" "$1" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc

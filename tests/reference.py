@@ -38,14 +38,20 @@ def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R):
     return np.where(z < z_star, -w_down, below)
 
 
-def wca_forces(pos, lx, ly, epsilon=1.0):
-    """O(N^2) WCA forces with the minimum image in x and y, in float64."""
+def pair_separations(pos, lx, ly):
+    """All r_i - r_j with the minimum image in x and y, and their squares (inf for i = j), in float64."""
     pos = np.asarray(pos, np.float64)
     d = pos[:, None, :] - pos[None, :, :]
     d[..., 0] -= lx * np.round(d[..., 0] / lx)
     d[..., 1] -= ly * np.round(d[..., 1] / ly)
     r2 = (d**2).sum(-1)
     np.fill_diagonal(r2, np.inf)
+    return d, r2
+
+
+def wca_forces(pos, lx, ly, epsilon=1.0):
+    """O(N^2) WCA forces with the minimum image in x and y, in float64."""
+    d, r2 = pair_separations(pos, lx, ly)
     inside = r2 < WCA_CUTOFF**2
     r2s = np.where(inside, r2, 1.0)
     inv6 = r2s**-3
@@ -54,13 +60,7 @@ def wca_forces(pos, lx, ly, epsilon=1.0):
 
 
 def min_pair_distance(pos, lx, ly):
-    pos = np.asarray(pos, np.float64)
-    d = pos[:, None, :] - pos[None, :, :]
-    d[..., 0] -= lx * np.round(d[..., 0] / lx)
-    d[..., 1] -= ly * np.round(d[..., 1] / ly)
-    r2 = (d**2).sum(-1)
-    np.fill_diagonal(r2, np.inf)
-    return float(np.sqrt(r2.min()))
+    return float(np.sqrt(pair_separations(pos, lx, ly)[1].min()))
 
 
 def langevin(lam):

@@ -107,6 +107,23 @@ def test_batched_sweep_store_aggregates_like_its_summary(tmp_path):
     assert (run_dir / "phase.zarr").exists()
 
 
+    # the runs of two sweeps are not mixed: a point twice, or another column, is refused
+    import shutil
+
+    from warp_dvm.store import RunStore, StoreError
+
+    mixed = tmp_path / "mixed"
+    for part in ("a", "b"):
+        shutil.copytree(run_dir / "run.zarr", mixed / part / "run.zarr")
+    with pytest.raises(StoreError, match="twice"):
+        aggregate(mixed)
+    other = RunStore.open(mixed / "b" / "run.zarr", mode="r+")
+    config = other.attrs["config"]
+    other.set_attrs(config={**config, "domain": {**config["domain"], "lx": config["domain"]["lx"] + 1.0}})
+    with pytest.raises(StoreError, match="domain.lx"):
+        aggregate(mixed)
+
+
 @pytest.mark.parametrize("n_gpus,expected", [(0, ["auto"] * 5), (1, ["auto"] * 5),
                                              (2, ["cuda:0", "cuda:1", "cuda:0", "cuda:1", "cuda:0"]),
                                              (4, ["cuda:0", "cuda:1", "cuda:2", "cuda:3", "cuda:0"])])

@@ -395,6 +395,29 @@ class Config:
 
 
 # ---------------------------------------------------------------------- helpers
+#: Keys that change no result: a run may resume, or be aggregated with others, across them
+#: (a resume on another device continues the run, but not bit for bit).
+RESULT_FREE_KEYS = frozenset({"run.resume", "run.overwrite", "run.device", "output.figures", "output.video",
+                              "output.checkpoint_every", "output.checkpoint_minutes"})
+RESULT_FREE_SECTIONS = frozenset({"performance"})
+
+
+def first_difference(stored: dict, current: dict, ignore: frozenset = frozenset()) -> tuple | None:
+    """The first ``(key, stored value, current value)`` at which two ``Config.to_dict()`` differ,
+    leaving out the keys that change no result and those in ``ignore``; None if none."""
+    for section, values in current.items():
+        if section in RESULT_FREE_SECTIONS:
+            continue
+        for key, value in values.items():
+            name = f"{section}.{key}"
+            if name in RESULT_FREE_KEYS or name in ignore:
+                continue
+            old = stored.get(section, {}).get(key)
+            if old != value:
+                return name, old, value
+    return None
+
+
 def _is_cuda_ordinal(device: str) -> bool:
     head, _, tail = device.partition(":")
     return head == "cuda" and tail.isdigit()

@@ -18,6 +18,13 @@ REGIME_TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": 
                  "deep_dvm": "Deep DVM", "sinking": "Sinking", "transitional": "transitional"}
 
 
+def save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG and free it."""
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def _title(config, summary=None) -> str:
     pe = summary["pe"] if summary and "pe" in summary else config.motility.pe  # a replica's own
     w = summary["w"] if summary and "w" in summary else config.motility.w
@@ -51,9 +58,7 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(_title(cfg, _summary(store, replica)), fontsize=9)
     path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
@@ -86,9 +91,7 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None)
     ax.legend(fontsize=8, loc="lower right")
     ax.set_title(_title(cfg, _summary(store, replica)), fontsize=8)
     path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
@@ -120,9 +123,7 @@ def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
     light = "day-night light" if cfg.light.enabled else "constant darkness"
     ax2.set_title(f"Pe = {cfg.motility.pe:g}, {light}", fontsize=9)
     path = out / "trajectory.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:

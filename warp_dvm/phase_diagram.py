@@ -23,11 +23,14 @@ import torch
 import zarr
 
 from .analysis import REGIMES, classify, depth_profile, profile_moments, window_mask
-from .config import Config, ConfigError
+from .config import Config, ConfigError, first_difference
 from .simulation import Replica
 from .store import STORE_NAME, RunStore, StoreError, consolidate
 
 log = logging.getLogger("warp_dvm")
+
+#: What may differ between the runs of one phase diagram: the point and its seed.
+POINT_KEYS = frozenset({"motility.pe", "motility.w", "run.seed"})
 
 
 def grid_values(text) -> list[float]:
@@ -66,9 +69,10 @@ def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool
     replicas = sweep_replicas(config, sweep)
     log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
     result = run_experiment(config, run_dir, replicas=replicas, progress=progress)
-    phase = aggregate(run_dir)
-    write_phase(phase, run_dir)
-    make_phase_figures(phase, run_dir)
+    if int(sweep.get("parts", 1)) == 1:  # a part of the grid waits for python -m warp_dvm.phase_diagram
+        phase = aggregate(run_dir)
+        write_phase(phase, run_dir)
+        make_phase_figures(phase, run_dir)
     return {"replicas": len(replicas), "store": str(result.store_path)}
 
 
@@ -130,10 +134,10 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
             continue
         cfg = store.config
         if config is None:
-            config = cfg
-        elif (cfg.domain.lz, cfg.output.bins, cfg.strategy.h) != (config.domain.lz, config.output.bins,
-                                                                   config.strategy.h):
-            raise StoreError(f"{path}: its column or bins differ from {stores[0]}")
+            config, first = cfg, path
+        elif (diff := first_difference(config.to_dict(), cfg.to_dict(), POINT_KEYS)) is not None:
+            raise StoreError(f"{path}: {diff[0]} = {diff[2]!r}, but {diff[1]!r} in {first}: "
+                             f"not one phase diagram")
         written = store.frames_written
         time = torch.as_tensor(store.read("time")[:written])
         a = cfg.analysis
@@ -156,6 +160,11 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
             sources.append(str(path))
     if not profiles:
         raise StoreError(f"{sweep_dir}: no complete {STORE_NAME}")
+    points = list(zip(pes, ws, seeds))
+    if len(set(points)) < len(points):
+        twice = next(p for p in points if points.count(p) > 1)
+        raise StoreError(f"{sweep_dir}: the point Pe = {twice[0]:g}, W = {twice[1]:g} with seed {twice[2]} "
+                         f"is there twice (runs of two sweeps?)")
     n_z = torch.cat(profiles)
     z = RunStore.open(stores[0]).read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
@@ -238,10 +247,8 @@ def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
 
 # ---------------------------------------------------------------------------- figures
 def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
-    import matplotlib
+    from .figures import plt, save_figure  # pyplot on the Agg backend
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     out_dir = Path(out_dir)
     cfg = phase.config
     pes, ws = phase.grid()
@@ -286,10 +293,7 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     axes[0].legend(fontsize=7, loc="upper left")
     axes[0].set_title("(a) swarm centre of mass", fontsize=9)
     axes[1].set_title("(b) shape of n(z)", fontsize=9)
-    path = out_dir / "phase_diagram.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    paths.append(path)
+    paths.append(save_figure(fig, out_dir / "phase_diagram.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     pe_line = np.logspace(-2, 3, 300)
@@ -316,10 +320,7 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     axes[1].set_ylim(0, 3)
     axes[1].set_title("(e) floating line", fontsize=9)
     axes[1].legend(fontsize=7)
-    path = out_dir / "phase_theory.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    paths.append(path)
+    paths.append(save_figure(fig, out_dir / "phase_theory.png"))
     return paths
 
 

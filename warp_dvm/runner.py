@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import summarize
-from .config import Config, ConfigError
+from .config import Config, ConfigError, first_difference
 from .simulation import Frames, NumericalFault, Replica, Simulation
 from .store import FORMAT_VERSION, STORE_NAME, RunStore, StoreError
 
@@ -27,11 +27,6 @@ log = logging.getLogger("warp_dvm")
 BLOCK_SECONDS = 0.5
 #: Seconds between two writes of buffered frames (also written when a chunk is full).
 FLUSH_SECONDS = 10.0
-#: Config keys that may differ between a run and its resumption: they change no result (a
-#: resume on another device continues the run, but not bit for bit).
-RESUME_FREE_KEYS = {("run", "resume"), ("run", "overwrite"), ("run", "device"), ("output", "figures"),
-                    ("output", "video"), ("output", "checkpoint_minutes")}
-RESUME_FREE_SECTIONS = {"performance"}
 
 
 class RunInterrupted(Exception):
@@ -85,17 +80,11 @@ def _check_resumable(store: RunStore, config: Config) -> None:
     if attrs.get("format_version") != FORMAT_VERSION:
         raise StoreError(f"{store.path}: store format {attrs.get('format_version')} cannot be resumed by "
                          f"format {FORMAT_VERSION} (warp_dvm {attrs.get('warp_dvm_version')})")
-    stored = attrs["config"]
-    current = config.to_dict()
-    for section, values in current.items():
-        if section in RESUME_FREE_SECTIONS:
-            continue
-        for key, value in values.items():
-            if (section, key) in RESUME_FREE_KEYS:
-                continue
-            if stored.get(section, {}).get(key) != value:
-                raise StoreError(f"{section}.{key}: the store was made with {stored.get(section, {}).get(key)!r}, "
-                                 f"not {value!r}; a changed config cannot resume (use run.overwrite=true)")
+    diff = first_difference(attrs["config"], config.to_dict())
+    if diff is not None:
+        key, old, new = diff
+        raise StoreError(f"{key}: the store was made with {old!r}, not {new!r}; a changed config cannot resume "
+                         f"(use run.overwrite=true)")
 
 
 def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStore, dict | None, int]:

@@ -206,28 +206,24 @@ class Simulation:
         ``position`` is wrapped into the box and ``image`` counts the periodic images crossed,
         so ``position + image * (lx, ly)`` is the unwrapped position.
         """
-        with wp.ScopedDevice(self.device):
-            n = self.n_slots
-            slots = np.empty(n, np.int64)
-            slots[self._swarm.swimmer.numpy()] = np.arange(n)
-            return {
-                "step": self.step,
-                "position": self._positions[self._current].numpy()[slots],
-                "image": self._swarm.image.numpy()[slots],
-                "orientation": self._swarm.orientation.numpy()[slots],
-                "w_down": self._swarm.w_down.numpy()[slots],
-            }
+        s = self._swarm
+        return self._state_by_swimmer(self.step, s.swimmer, {
+            "position": self._positions[self._current], "image": s.image,
+            "orientation": s.orientation, "w_down": s.w_down})
 
     def last_good_state(self) -> dict:
         """The state at the start of the last :meth:`advance` (needs ``keep_last_good``)."""
         if not self._keep_last_good:
             raise RuntimeError("Simulation was made without keep_last_good=True")
+        saved = dict(self._last_good)
+        return self._state_by_swimmer(self._last_good_step, saved.pop("swimmer"), saved)
+
+    def _state_by_swimmer(self, step: int, swimmer: wp.array, arrays: dict) -> dict:
+        """``arrays`` (by slot) copied to the host in swimmer order, with the step."""
         with wp.ScopedDevice(self.device):
-            swimmer = self._last_good["swimmer"].numpy()
             slots = np.empty(self.n_slots, np.int64)
-            slots[swimmer] = np.arange(self.n_slots)
-            return {"step": self._last_good_step,
-                    **{k: self._last_good[k].numpy()[slots] for k in ("position", "image", "orientation", "w_down")}}
+            slots[swimmer.numpy()] = np.arange(self.n_slots)
+            return {"step": step, **{key: a.numpy()[slots] for key, a in arrays.items()}}
 
     @property
     def neighbour_capacity(self) -> int:
