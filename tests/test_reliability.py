@@ -19,9 +19,10 @@ from warp_dvm import Config, ConfigError, NumericalFault, Simulation
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore, StoreError
 
-#: A CPU run of ~10 s: long enough to be interrupted, checkpointed every 5000 steps.
-RUN = ["+experiment=deep_dvm", "swarm.n=120", "domain.lx=8", "domain.ly=8", "run.steps=60000", "output.every=500",
-       "output.checkpoint_every=5000", "run.device=cpu", "output.figures=false", "light.tau_day=50"]
+#: A CPU run of ~10 s (some 7 s of stepping): long enough to be interrupted a few seconds after
+#: its first frames, checkpointed every 20000 steps.
+RUN = ["+experiment=deep_dvm", "swarm.n=120", "domain.lx=8", "domain.ly=8", "run.steps=240000", "output.every=2000",
+       "output.checkpoint_every=20000", "run.device=cpu", "output.figures=false", "light.tau_day=50"]
 ARRAYS = ["time", "step", "z_star", "C_h", "n_active", "p_up_mean", "tracks/position", "tracks/orientation", "tracks/w"]
 
 
