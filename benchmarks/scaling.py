@@ -51,6 +51,12 @@ def case_config(n: int, layout: str, device: str, **perf) -> Config:
     })
 
 
+def phase_grid_replicas() -> list[Replica]:
+    """The phase diagram's 120 (Pe, W) points, one replica each (the batch case)."""
+    return [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
+        (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
+
+
 def used_memory(device: str) -> int:
     if device.startswith("cuda"):
         wp.synchronize_device(device)
@@ -184,14 +190,15 @@ def main(argv=None) -> int:
         for layout in args.layouts.split(","):
             record("scaling", layout, n, case_config(n, layout, args.device))
     if args.batch:
-        reps = [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
-            (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
+        reps = phase_grid_replicas()
         for n in [int(float(s)) for s in args.batch_sizes.split(",") if s]:
             record("batch", "layer", 120 * n, case_config(n, "layer", args.device), reps, n_replicas=120)
     if args.variants:
         variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
                     "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
-                    "sort_200": {"sort_every": 200}}
+                    "sort_200": {"sort_every": 200}, "sort_500": {"sort_every": 500},
+                    "drift_0.25": {"drift_tolerance": 0.25}, "cap_1.5": {"budget_cap": 1.5},
+                    "graph_200": {"graph_steps": 200}}
         chosen = {k: variants[k] for k in args.variant_names.split(",")}
         for n in [int(float(v)) for v in args.variant_sizes.split(",")]:
             for name, perf in chosen.items():

@@ -61,14 +61,15 @@ def dequantize_force(f: vec3l) -> wp.vec3:
 
 
 @wp.func
-def grid_point(p: wp.vec3, scale_x: float, scale_y: float) -> wp.vec3:
+def grid_point(p: wp.vec3, scale_x: float, scale_y: float, z_offset: float) -> wp.vec3:
     """Where swimmer position p goes in the hash grid.
 
     x and y are scaled so that a whole number of cells spans lx and ly whatever their ratio
     (``HashGrid`` has one cell width): the grid's own wrap, cell index modulo the grid
-    dimension, is then the periodic wrap of the box.
+    dimension, is then the periodic wrap of the box. z is shifted by the replica's offset, so
+    that the replicas of a batch are filed in different cells (z is not periodic).
     """
-    return wp.vec3(p[0] * scale_x, p[1] * scale_y, p[2])
+    return wp.vec3(p[0] * scale_x, p[1] * scale_y, p[2] + z_offset)
 
 
 def grid_cells(length: float, min_width: float) -> int:

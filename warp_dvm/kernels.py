@@ -3,9 +3,10 @@ on-device observers. The physics lives in the small functions of ``light``, ``st
 ``motion`` and ``interaction``; the kernels only wire them together.
 
 Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
-are re-sorted into cell order (for memory locality), so a slot holds any swimmer; ``swimmer``
-maps a slot to its global id ``replica * n + local``. Random streams, phenotypes and tracks
-are keyed by the id, never by the slot.
+are re-sorted into (replica, cell) order (for memory locality), so a slot holds any swimmer of
+its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
+holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams, phenotypes and
+tracks are keyed by the id, never by the slot.
 """
 
 import warp as wp
@@ -69,6 +70,8 @@ class ModelParams:
     budget_cap: float  # no budget is larger [sigma]
     drift_tolerance: float  # farther than this from where the grid filed it, a swimmer is "drifted" [sigma]
     grid_width: float  # cell width in grid coordinates
+    replica_offset: float  # z shift in the grid from one replica to the next
+    grid_rounding: float  # float32 rounding of the grid coordinates, added to every query radius
     grid_scale_x: float
     grid_scale_y: float
     neighbour_capacity: int
@@ -84,7 +87,6 @@ class Swarm:
     image: wp.array(dtype=wp.vec2i)  # periodic images crossed in x and y, for unwrapped positions
     w_down: wp.array(dtype=float)  # phenotype w_down,i
     swimmer: wp.array(dtype=int)  # global id of the swimmer in this slot
-    replica: wp.array(dtype=int)  # its replica (the hash-grid group)
     position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list build
     position_at_grid: wp.array(dtype=wp.vec3)  # at the last hash-grid build
     drifted: wp.array(dtype=int)  # 1: farther than the drift tolerance from its grid position
@@ -148,6 +150,18 @@ def displacement_budget(w_down: float, params: ModelParams) -> float:
 
 
 @wp.func
+def replica_of(slot: int, n_per_replica: int) -> int:
+    """The replica of a slot: replica r holds slots [r n, (r + 1) n) (see the module docstring)."""
+    return slot / n_per_replica
+
+
+@wp.func
+def filed_at(p: wp.vec3, replica: int, params: ModelParams) -> wp.vec3:
+    """Where a swimmer of ``replica`` at p is filed in the hash grid (and queried from)."""
+    return grid_point(p, params.grid_scale_x, params.grid_scale_y, float(replica) * params.replica_offset)
+
+
+@wp.func
 def grid_drift(flags: wp.array(dtype=int)) -> float:
     """How far a swimmer may lie from where the hash grid filed it, at the last list build."""
     return float(flags[FLAG_DRIFT]) / DRIFT_SCALE
@@ -166,11 +180,12 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
     else:
         # a neighbour within the cutoff now was filed in the grid within cutoff + its budget +
         # the drift since the grid build of p
-        query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.cutoff + params.budget_max + grid_drift(flags), swarm.replica[i])
+        r = replica_of(i, params.n_per_replica)
+        query = wp.hash_grid_query(grid, filed_at(p, r, params),
+                                   params.cutoff + params.budget_max + grid_drift(flags) + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i:
+            if j != i and replica_of(j, params.n_per_replica) == r:
                 total += pair_force(p, positions[j], params)
     return dequantize_force(total)
 
@@ -197,7 +212,7 @@ def step_kernel(
         new_positions[i] = p
         return
     step = step_counter[0] + step_offset
-    r = swarm.replica[i]
+    r = replica_of(i, params.n_per_replica)
     swimmer = swarm.swimmer[i]
 
     force = wp.vec3()
@@ -277,7 +292,7 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), s
     """Points for a hash-grid build; records where each swimmer is filed."""
     i = wp.tid()
     p = positions[i]
-    points[i] = grid_point(p, params.grid_scale_x, params.grid_scale_y)
+    points[i] = filed_at(p, replica_of(i, params.n_per_replica), params)
     swarm.position_at_grid[i] = p
     if i == 0:
         flags[FLAG_DRIFT] = 0
@@ -339,11 +354,12 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         search_all = flags[FLAG_DRIFTED_OVERFLOW] != 0
         slack = wp.where(search_all, grid_drift(flags), params.drift_tolerance)
         b_i = displacement_budget(swarm.w_down[i], params)
-        query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                                   params.cutoff + b_i + params.budget_max + slack, swarm.replica[i])
+        r = replica_of(i, params.n_per_replica)
+        query = wp.hash_grid_query(grid, filed_at(p, r, params),
+                                   params.cutoff + b_i + params.budget_max + slack + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and (search_all or swarm.drifted[j] == 0):
+            if j != i and replica_of(j, params.n_per_replica) == r and (search_all or swarm.drifted[j] == 0):
                 reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
                 if within_reach(p, positions[j], reach, params):
                     if count < params.neighbour_capacity:
@@ -377,19 +393,21 @@ def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions
     j = drifted_list[t]
     p = positions[j]
     b_j = displacement_budget(swarm.w_down[j], params)
-    query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                               params.cutoff + b_j + params.budget_max + params.drift_tolerance, swarm.replica[j])
+    r = replica_of(j, params.n_per_replica)
+    at = filed_at(p, r, params)
+    query = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + params.drift_tolerance
+                               + params.grid_rounding)
     i = int(0)
     while wp.hash_grid_query_next(query, i):
-        if i != j and swarm.drifted[i] == 0:
+        if i != j and replica_of(i, params.n_per_replica) == r and swarm.drifted[i] == 0:
             reach = params.cutoff + b_j + displacement_budget(swarm.w_down[i], params)
             if within_reach(positions[i], p, reach, params):
                 append_neighbour(swarm, i, j, params, flags)
-    far = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                             params.cutoff + b_j + params.budget_max + grid_drift(flags), swarm.replica[j])
+    far = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + grid_drift(flags)
+                             + params.grid_rounding)
     k = int(0)
     while wp.hash_grid_query_next(far, k):
-        if k != j and swarm.drifted[k] != 0:
+        if k != j and replica_of(k, params.n_per_replica) == r and swarm.drifted[k] != 0:
             reach = params.cutoff + b_j + displacement_budget(swarm.w_down[k], params)
             if within_reach(p, positions[k], reach, params):
                 append_neighbour(swarm, j, k, params, flags)
@@ -401,12 +419,12 @@ def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec3), swa
     """Sort key (replica, cell) of each slot: replicas stay contiguous, each in cell order
     (depth slowest, so a layer is contiguous too)."""
     i = wp.tid()
-    g = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y) / params.grid_width
+    g = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y, 0.0) / params.grid_width
     cx = wp.clamp(int(wp.floor(g[0])), 0, nx - 1)
     cy = wp.clamp(int(wp.floor(g[1])), 0, ny - 1)
     cz = wp.clamp(int(wp.floor(g[2])), 0, nz - 1)
     cell = (wp.int64(cz) * wp.int64(ny) + wp.int64(cy)) * wp.int64(nx) + wp.int64(cx)
-    keys[i] = wp.int64(swarm.replica[i]) * wp.int64(1099511627776) + cell  # replica << 40
+    keys[i] = wp.int64(replica_of(i, params.n_per_replica)) * wp.int64(1099511627776) + cell  # replica << 40
     order[i] = i
 
 
@@ -421,7 +439,6 @@ def gather_swarm(order: wp.array(dtype=int), positions: wp.array(dtype=wp.vec3),
     sorted_swarm.image[k] = swarm.image[src]
     sorted_swarm.w_down[k] = swarm.w_down[src]
     sorted_swarm.swimmer[k] = swarm.swimmer[src]
-    sorted_swarm.replica[k] = swarm.replica[src]
 
 
 @wp.kernel
@@ -433,7 +450,6 @@ def copy_swarm(positions: wp.array(dtype=wp.vec3), swarm: Swarm,
     to_swarm.image[k] = swarm.image[k]
     to_swarm.w_down[k] = swarm.w_down[k]
     to_swarm.swimmer[k] = swarm.swimmer[k]
-    to_swarm.replica[k] = swarm.replica[k]
 
 
 # ---------------------------------------------------------------------------- initial state
@@ -442,7 +458,7 @@ def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtyp
                     u0: float, poisson: int, n_per_replica: int):
     """w_down,i = u0 k_i, k_i ~ Poisson(w_down / u0), or the mean for every swimmer."""
     i = wp.tid()
-    r = swarm.replica[i]
+    r = replica_of(i, n_per_replica)
     if poisson != 0:
         state = stream_state(replicas.seed[r], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
         swarm.w_down[i] = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
@@ -461,7 +477,7 @@ def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, posit
     i = wp.tid()
     if redraw[i] == 0:
         return
-    r = swarm.replica[i]
+    r = replica_of(i, params.n_per_replica)
     state = stream_state(replicas.seed[r], STREAM_PLACEMENT, attempt, swarm.swimmer[i] - r * params.n_per_replica)
     x = params.lx * wp.randf(state)
     y = params.ly * wp.randf(state)
@@ -484,12 +500,12 @@ def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions:
     i = wp.tid()
     p = positions[i]
     me = swarm.swimmer[i]
-    query = wp.hash_grid_query(grid, grid_point(p, params.grid_scale_x, params.grid_scale_y),
-                               params.grid_width, swarm.replica[i])
+    r = replica_of(i, params.n_per_replica)
+    query = wp.hash_grid_query(grid, filed_at(p, r, params), params.grid_width)
     j = int(0)
     hit = int(0)
     while wp.hash_grid_query_next(query, j):
-        if swarm.swimmer[j] < me:
+        if swarm.swimmer[j] < me and replica_of(j, params.n_per_replica) == r:
             d = minimum_image(p - positions[j], params.lx, params.ly)
             if wp.dot(d, d) < 1.0:
                 hit = 1
@@ -535,7 +551,7 @@ def observe(
     sum_up = wp.int64(0)
     for i in range(t * slots_per_thread, wp.min((t + 1) * slots_per_thread, n)):
         p = positions[i]
-        r = swarm.replica[i]
+        r = replica_of(i, params.n_per_replica)
         e = swarm.orientation[i]
         inside = p[2] <= params.lz
         if inside:

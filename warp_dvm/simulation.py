@@ -264,8 +264,12 @@ class Simulation:
         park_depth = cfg.domain.lz + 3.0 * cell
         self._nz_full = int(math.ceil(park_depth / cell)) + 3
         # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then
-        # also holds swimmers of other depths, which the distance test rejects)
-        nz = max(3, min(self._nz_full, max(4 * n, 1 << 16) // (nx * ny)))
+        # also holds swimmers of other depths or replicas, which the queries reject). Replica r
+        # is filed r * offset cells deeper: whole columns apart when they fit, else spread
+        # evenly over the grid's depth, so that the replicas' layers do not share cells.
+        r = self.n_replicas
+        nz = max(3, min(self._nz_full * r, max(4 * n, 1 << 16) // (nx * ny)))
+        offset_cells = self._nz_full if nz >= self._nz_full * r else max(1, nz // r)
         self._grid_dims = (nx, ny, nz)
         self._capacity = pf.neighbours
 
@@ -295,6 +299,9 @@ class Simulation:
         p.budget_max = budget  # set from the phenotypes once they are drawn
         p.drift_tolerance = pf.drift_tolerance
         p.grid_width = cell
+        p.replica_offset = offset_cells * cell
+        deepest = (r - 1) * p.replica_offset + park_depth + cell
+        p.grid_rounding = float(4.0 * np.spacing(np.float32(deepest)))
         p.grid_scale_x = cell / (cfg.domain.lx / nx)
         p.grid_scale_y = cell / (cfg.domain.ly / ny)
         p.neighbour_capacity = self._capacity
@@ -322,10 +329,8 @@ class Simulation:
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
-        # groups keep replicas apart in one grid; a solo run builds without (queries then ignore them)
-        self._groups = self._swarm.replica if self.n_replicas > 1 else None
         if self._grid is not None:
-            self._grid.reserve(n, with_groups=self._groups is not None)
+            self._grid.reserve(n)
         self._drifted_list = wp.zeros(max(1024, n // 32), dtype=int) if self._interacting else None
         self._rebuild_flag = self._flags[K.FLAG_REBUILD:K.FLAG_REBUILD + 1]
 
@@ -349,7 +354,6 @@ class Simulation:
         s.image = wp.zeros(n, dtype=wp.vec2i)
         s.w_down = wp.zeros(n, dtype=float)
         s.swimmer = wp.array(np.arange(n, dtype=np.int32), dtype=int)
-        s.replica = wp.array((np.arange(n) // self.n).astype(np.int32), dtype=int)
         if with_neighbours:
             s.position_at_build = wp.zeros(n, dtype=wp.vec3)
             s.position_at_grid = wp.zeros(n, dtype=wp.vec3)
@@ -364,11 +368,11 @@ class Simulation:
 
     def _arrays(self) -> list:
         s = self._swarm
-        arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer, s.replica,
+        arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer,
                   s.position_at_build, s.position_at_grid, s.drifted, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
-            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, sc.replica]
+            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer]
         return arrays
 
     def _draw_initial_state(self) -> None:
@@ -388,7 +392,7 @@ class Simulation:
             if not self._interacting:  # ideal swimmers may overlap
                 return
             wp.launch(K.write_grid_points, n, inputs=[self._params, pos, self._swarm, points, self._flags])
-            self._grid.build(points, self._params.grid_width, groups=self._groups)
+            self._grid.build(points, self._params.grid_width)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
             if int(count.numpy()[0]) == 0:
@@ -458,7 +462,7 @@ class Simulation:
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         p, n = self._params, self.n_slots
         wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, spare, self._flags])  # spare is free here
-        self._grid.build(spare, p.grid_width, groups=self._groups)
+        self._grid.build(spare, p.grid_width)
         self._rebuild_lists(buffer)
 
     def _refresh_grid(self) -> None:
