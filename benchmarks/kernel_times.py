@@ -27,13 +27,13 @@ from scaling import case_config, describe_device, git_commit, phase_grid_replica
 from warp_dvm import Simulation  # noqa: E402
 
 
-def profile_case(name: str, steps: int, device: str) -> dict:
+def profile_case(name: str, steps: int, device: str, perf: dict) -> dict:
     if name.startswith("batch"):
         n, layout, replicas = int(float(name[len("batch"):])), "layer", phase_grid_replicas()
     else:
         size, layout = name.split(":")
         n, replicas = int(float(size)), None
-    sim = Simulation(case_config(n, layout, device, graph_steps=0), replicas)
+    sim = Simulation(case_config(n, layout, device, **{**perf, "graph_steps": 0}), replicas)
     sim.advance(4 * sim.config.output.every)  # compile and settle
     wp.synchronize_device(sim.device)
     builds = sim.rebuild_count()
@@ -60,18 +60,21 @@ def main(argv=None) -> int:
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--cases", default="1e6:layer,1e6:spread,1e4:layer,batch1e4")
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--perf", default="", help="performance settings, e.g. drift_tolerance=0,skin=0.3")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     wp.init()
     meta = {"card": describe_device(args.device), "commit": git_commit(), "date": time.strftime("%Y-%m-%d")}
     print(json.dumps(meta), flush=True)
+    perf = {k: float(v) for k, v in (kv.split("=") for kv in args.perf.split(",") if kv)}
+    meta["performance"] = perf
     out = []
     for case in args.cases.split(","):
-        r = profile_case(case, args.steps, args.device)
+        r = profile_case(case, args.steps, args.device, perf)
         out.append(r)
-        (args.out / "kernel_times.json").write_text(json.dumps({"meta": meta, "cases": out}, indent=1))
-        print(f"\n{case}: N = {r['n']}, {r['steps']} steps, {r['list_builds']} list builds, "
+        (args.out / f"kernel_times{'_' + args.perf if args.perf else ''}.json").write_text(json.dumps({"meta": meta, "cases": out}, indent=1))
+        print(f"\n{case} {args.perf}: N = {r['n']}, {r['steps']} steps, {r['list_builds']} list builds, "
               f"GPU {r['gpu_us_per_step']:.1f} us/step = {r['gpu_particle_steps_per_s']:.3g} particle-steps/s "
               f"(kernel time only)")
         print("| activity | per step | us / step | share |\n| --- | --- | --- | --- |")

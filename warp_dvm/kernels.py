@@ -330,10 +330,18 @@ def mark_drifted(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm:
 
 
 @wp.func
-def within_reach(p: wp.vec3, q: wp.vec3, reach: float, params: ModelParams) -> bool:
-    """Whether a swimmer at q, in the column, belongs in the list of one at p."""
+def separation2(p: wp.vec3, q: wp.vec3, params: ModelParams) -> float:
+    """|p - q|^2 with the minimum image; infinite when q has left the column (parked)."""
     d = minimum_image(p - q, params.lx, params.ly)
-    return q[2] <= params.lz and wp.dot(d, d) < reach * reach
+    return wp.where(q[2] <= params.lz, wp.dot(d, d), float(wp.inf))
+
+
+@wp.func
+def within_reach(r2: float, b_i: float, j: int, swarm: Swarm, params: ModelParams) -> bool:
+    """Whether j, at squared separation r2 from i, belongs in i's list: r < cutoff + b_i + b_j.
+    Callers first reject r >= cutoff + b_i + budget_max from the position alone."""
+    reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
+    return r2 < reach * reach
 
 
 @wp.kernel
@@ -357,11 +365,12 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         r = replica_of(i, params.n_per_replica)
         query = wp.hash_grid_query(grid, filed_at(p, r, params),
                                    params.cutoff + b_i + params.budget_max + slack + params.grid_rounding)
+        widest = params.cutoff + b_i + params.budget_max
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and replica_of(j, params.n_per_replica) == r and (search_all or swarm.drifted[j] == 0):
-                reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
-                if within_reach(p, positions[j], reach, params):
+            r2 = separation2(p, positions[j], params)
+            if r2 < widest * widest and j != i and replica_of(j, params.n_per_replica) == r:
+                if (search_all or swarm.drifted[j] == 0) and within_reach(r2, b_i, j, swarm, params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
@@ -397,19 +406,20 @@ def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions
     at = filed_at(p, r, params)
     query = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + params.drift_tolerance
                                + params.grid_rounding)
+    widest = params.cutoff + b_j + params.budget_max
     i = int(0)
     while wp.hash_grid_query_next(query, i):
-        if i != j and replica_of(i, params.n_per_replica) == r and swarm.drifted[i] == 0:
-            reach = params.cutoff + b_j + displacement_budget(swarm.w_down[i], params)
-            if within_reach(positions[i], p, reach, params):
+        r2 = separation2(p, positions[i], params)
+        if r2 < widest * widest and i != j and replica_of(i, params.n_per_replica) == r:
+            if swarm.drifted[i] == 0 and within_reach(r2, b_j, i, swarm, params):
                 append_neighbour(swarm, i, j, params, flags)
     far = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + grid_drift(flags)
                              + params.grid_rounding)
     k = int(0)
     while wp.hash_grid_query_next(far, k):
-        if k != j and replica_of(k, params.n_per_replica) == r and swarm.drifted[k] != 0:
-            reach = params.cutoff + b_j + displacement_budget(swarm.w_down[k], params)
-            if within_reach(p, positions[k], reach, params):
+        r2 = separation2(p, positions[k], params)
+        if r2 < widest * widest and k != j and replica_of(k, params.n_per_replica) == r:
+            if swarm.drifted[k] != 0 and within_reach(r2, b_j, k, swarm, params):
                 append_neighbour(swarm, j, k, params, flags)
 
 

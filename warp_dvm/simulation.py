@@ -255,6 +255,7 @@ class Simulation:
         cfg, n = self.config, self.n_slots
         pf = cfg.performance
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
+        self._grid_every_build = pf.drift_tolerance == 0
         budget = 0.5 * pf.skin  # of a swimmer of the reference speed
         budget_cap = pf.budget_cap * budget
         # the query radius of a reference swimmer for its partners: 27 cells
@@ -443,14 +444,21 @@ class Simulation:
             wp.capture_launch(graph)
 
     def _rebuild_lists(self, buffer: int) -> None:
-        """Rebuild the neighbour lists from position buffer ``buffer`` with the current grid.
+        """Rebuild the neighbour lists from position buffer ``buffer``; what a graph's
+        conditional node holds.
 
-        Kernels only, so that CUDA graphs can hold it in a conditional node: the grid itself is
-        rebuilt between graph launches (:meth:`_refresh_grid`). Swimmers still near where the
-        grid filed them find their partners through it; the drifted ones (fast phenotypes) add
-        themselves to their partners' lists.
+        With ``performance.drift_tolerance = 0`` the hash grid is rebuilt first, every time.
+        Otherwise the grid is older (rebuilt between graph launches, :meth:`_refresh_grid`):
+        swimmers still near where it filed them find their partners through it, and the drifted
+        ones (fast phenotypes) add themselves to their partners' lists.
         """
         pos, p, n, flags = self._positions[buffer], self._params, self.n_slots, self._flags
+        if self._grid_every_build:
+            wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, self._positions[buffer ^ 1], flags])
+            self._grid.build(self._positions[buffer ^ 1], p.grid_width)
+            wp.launch(K.begin_list_build, 1, inputs=[flags])
+            wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, flags])
+            return
         wp.launch(K.begin_list_build, 1, inputs=[flags])
         wp.launch(K.mark_drifted, n, inputs=[p, pos, self._swarm, self._drifted_list, flags])
         wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, flags])
@@ -459,6 +467,9 @@ class Simulation:
 
     def _rebuild_grid(self, buffer: int) -> None:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``."""
+        if self._grid_every_build:
+            self._rebuild_lists(buffer)
+            return
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         p, n = self._params, self.n_slots
         wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, spare, self._flags])  # spare is free here
@@ -468,7 +479,7 @@ class Simulation:
     def _refresh_grid(self) -> None:
         """Between graph launches: sort when due; rebuild the grid when many swimmers have
         drifted from where it filed them (each drifted one costs its own queries)."""
-        if self._sort_if_due():
+        if self._sort_if_due() or self._grid_every_build:
             return
         flags = self._flags.numpy()
         if (flags[K.FLAG_DRIFTED] > self._drifted_list.shape[0] // 4 or flags[K.FLAG_DRIFTED_OVERFLOW]
