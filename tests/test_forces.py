@@ -78,11 +78,12 @@ def test_forces_do_not_depend_on_slot_order(device):
     np.testing.assert_array_equal(a[perm], b)
 
 
-@pytest.mark.parametrize("tolerance,n", [(0.5, 600), (0.05, 600), (0.0, 1200)])
+@pytest.mark.parametrize("tolerance,n", [(0.5, 600), (0.05, 600), (0.001, 1200), (0.0, 600)])
 def test_forces_stay_exact_as_swimmers_drift_between_grid_builds(device, tolerance, n):
     """A crowded layer with fast Poisson phenotypes, checked at odd moments between grid and
     list builds: drifted swimmers inserted into lists (tolerance 0.05), the drifted list
-    overflowing so that lists are searched within the farthest drift (tolerance 0, N > 1024)."""
+    overflowing so that lists are searched within the farthest drift (tolerance 0.001,
+    N > 1024), and a fresh grid at every list build (tolerance 0: nothing drifts)."""
     lx = ly = 9.0 if n == 600 else 12.0
     cfg = Config.from_dict({
         "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": ly, "lz": 400.0},
@@ -101,8 +102,11 @@ def test_forces_stay_exact_as_swimmers_drift_between_grid_builds(device, toleran
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=2e-3)
         assert (np.abs(want).sum(1) > 1).sum() > n // 10  # a crowded layer
         stats = sim.engine_statistics()
-        drifted.append(int(stats["drifted_overflow"]) if tolerance == 0.0 else stats["drifted"])
-    assert max(drifted) > 0  # the drifted path (or its overflow) was taken
+        drifted.append(int(stats["drifted_overflow"]) if n > 1024 else stats["drifted"])
+    if tolerance == 0.0:
+        assert max(drifted) == 0 and sim.rebuild_count() > 8
+    else:
+        assert max(drifted) > 0  # the drifted path (or its overflow) was taken
 
 
 def test_engine_settings_change_no_bit(device):
