@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--cases", default="1e6:layer,1e6:spread,1e4:layer,batch1e4")
     ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--perf", default="", help="performance settings, e.g. drift_tolerance=0,skin=0.3")
+    ap.add_argument("--perf", default="", help="performance settings, e.g. skin=0.3,budget_cap=3")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -197,8 +197,7 @@ def main(argv=None) -> int:
         variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
                     "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
                     "sort_200": {"sort_every": 200}, "sort_500": {"sort_every": 500},
-                    "drift_0.25": {"drift_tolerance": 0.25}, "cap_1.5": {"budget_cap": 1.5},
-                    "grid_every_build": {"drift_tolerance": 0.0}, "cap_3": {"budget_cap": 3.0}, "cap_4": {"budget_cap": 4.0},
+                    "cap_1.5": {"budget_cap": 1.5}, "cap_3": {"budget_cap": 3.0}, "cap_4": {"budget_cap": 4.0},
                     "graph_200": {"graph_steps": 200}}
         chosen = {k: variants[k] for k in args.variant_names.split(",")}
         for n in [int(float(v)) for v in args.variant_sizes.split(",")]:

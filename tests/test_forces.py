@@ -78,44 +78,38 @@ def test_forces_do_not_depend_on_slot_order(device):
     np.testing.assert_array_equal(a[perm], b)
 
 
-@pytest.mark.parametrize("tolerance,n", [(0.5, 600), (0.05, 600), (0.001, 1200), (0.0, 600)])
-def test_forces_stay_exact_as_swimmers_drift_between_grid_builds(device, tolerance, n):
-    """A crowded layer with fast Poisson phenotypes, checked at odd moments between grid and
-    list builds: drifted swimmers inserted into lists (tolerance 0.05), the drifted list
-    overflowing so that lists are searched within the farthest drift (tolerance 0.001,
-    N > 1024), and a fresh grid at every list build (tolerance 0: nothing drifts)."""
-    lx = ly = 9.0 if n == 600 else 12.0
+@pytest.mark.parametrize("graph_steps", [23, 0])
+def test_forces_stay_exact_between_list_builds(device, graph_steps):
+    """A crowded layer with fast Poisson phenotypes (per-swimmer budgets up to the cap), checked
+    at odd moments between list builds, inside graphs (the grid rebuilt in a conditional node)
+    and without."""
+    n, lx = 600, 9.0
     cfg = Config.from_dict({
-        "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": ly, "lz": 400.0},
+        "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
         "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
         "run": {"device": device, "dt": 0.002}, "output": {"every": 1000, "tracks": 0},
-        "performance": {"drift_tolerance": tolerance, "graph_steps": 23}})
+        "performance": {"graph_steps": graph_steps}})
     sim = Simulation(cfg)
-    drifted = []
+    builds = sim.rebuild_count()
     for k in range(8):
         sim.advance(37 + 11 * k)
         pos = sim.positions()
         inside = sim.active()
         got = sim.forces()[inside]
-        want = ref.wca_forces(pos[inside], lx, ly)
+        want = ref.wca_forces(pos[inside], lx, lx)
         # float32 terms, as above; the sum runs over every pair within the cutoff or it fails by O(1)
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=2e-3)
         assert (np.abs(want).sum(1) > 1).sum() > n // 10  # a crowded layer
-        stats = sim.engine_statistics()
-        drifted.append(int(stats["drifted_overflow"]) if n > 1024 else stats["drifted"])
-    if tolerance == 0.0:
-        assert max(drifted) == 0 and sim.rebuild_count() > 8
-    else:
-        assert max(drifted) > 0  # the drifted path (or its overflow) was taken
+    assert sim.rebuild_count() - builds > 16  # many list builds in between
 
 
 def test_engine_settings_change_no_bit(device):
-    """Graphs, the skin, the sort, the budget cap and the drift tolerance only change speed."""
+    """Graphs, the skin, the sort, the budget cap and the list capacity only change speed."""
     base = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
             "run": {"device": device}, "output": {"every": 60, "tracks": 5}}
     settings = [{}, {"graph_steps": 0}, {"graph_steps": 7, "sort_every": 0}, {"skin": 0.1, "sort_every": 30},
-                {"skin": 0.9, "budget_cap": 1.0, "drift_tolerance": 0.0}, {"neighbours": 2}]
+                {"skin": 0.9, "budget_cap": 1.0}, {"neighbours": 2}]
     runs = []
     for perf in settings:
         sim = Simulation(Config.from_dict({**base, "performance": perf})).advance(600)

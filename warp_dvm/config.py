@@ -201,16 +201,12 @@ class PerformanceConfig:
     skin: float = 0.4
     #: Largest displacement budget, in units of the reference swimmer's (skin / 2).
     budget_cap: float = 2.0
-    #: A swimmer farther than this [sigma] from where the hash grid filed it adds itself to its
-    #: partners' lists instead of being searched for; the grid is rebuilt when many have.
-    drift_tolerance: float = 0.5
     #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
     neighbours: int = 32
     #: Steps between re-sorts of the swimmer data into cell order (memory locality); 0 = never.
     sort_every: int = 1000
     #: Steps per captured graph (CUDA graph on GPU, Warp's CPU graph on CPU); 0 = no capture.
-    #: The hash grid is refreshed between graphs, so typical swimmers should not drift the
-    #: drift tolerance within one.
+    #: A graph holds the list rebuilds (hash grid included) as a conditional node per step.
     graph_steps: int = 50
     #: Output frames kept on the device before they are copied to the host.
     frames_on_device: int = 64
@@ -386,7 +382,6 @@ class Config:
         _non_negative("performance.sort_every", pf.sort_every)
         if pf.budget_cap < 1.0 or not math.isfinite(pf.budget_cap):
             raise ConfigError("performance.budget_cap", f"must be >= 1, got {pf.budget_cap}")
-        _non_negative("performance.drift_tolerance", pf.drift_tolerance)
         _non_negative("performance.graph_steps", pf.graph_steps)
         _positive("performance.frames_on_device", pf.frames_on_device)
         if self.n_steps >= 2**31 - 1:

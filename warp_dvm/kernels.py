@@ -20,17 +20,13 @@ from .strategy import vertical_swimming_velocity
 # forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA
 wp.set_module_options({"enable_backward": False, "optimization_level": 3})
 
-#: Flags set on the device and read by the host between graph launches.
+#: Flags set on the device: FLAG_REBUILD is read by the graph's conditional node, the others by
+#: the host at the end of each advance.
 FLAG_REBUILD = 0  # some swimmer used up its displacement budget: rebuild the lists before the next step
 FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
 FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
 COUNT_LIST_BUILDS = 3  # how many neighbour-list builds there have been (a statistic)
-FLAG_DRIFT = 4  # farthest any swimmer had moved since the hash-grid build, at the last list build
-FLAG_DRIFTED = 5  # swimmers farther than the drift tolerance from where the grid filed them
-FLAG_DRIFTED_OVERFLOW = 6  # more of them than the drifted list holds (lists then built the slow, sure way)
-N_FLAGS = 7
-#: Fixed-point scale of FLAG_DRIFT [1 / sigma].
-DRIFT_SCALE = wp.constant(65536.0)
+N_FLAGS = 4
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
 
@@ -68,7 +64,6 @@ class ModelParams:
     budget_per_speed: float  # displacement budget per unit of a swimmer's top speed [tau_G]
     budget_max: float  # the largest budget of any swimmer [sigma]
     budget_cap: float  # no budget is larger [sigma]
-    drift_tolerance: float  # farther than this from where the grid filed it, a swimmer is "drifted" [sigma]
     grid_width: float  # cell width in grid coordinates
     replica_offset: float  # z shift in the grid from one replica to the next
     grid_rounding: float  # float32 rounding of the grid coordinates, added to every query radius
@@ -87,9 +82,7 @@ class Swarm:
     image: wp.array(dtype=wp.vec2i)  # periodic images crossed in x and y, for unwrapped positions
     w_down: wp.array(dtype=float)  # phenotype w_down,i
     swimmer: wp.array(dtype=int)  # global id of the swimmer in this slot
-    position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list build
-    position_at_grid: wp.array(dtype=wp.vec3)  # at the last hash-grid build
-    drifted: wp.array(dtype=int)  # 1: farther than the drift tolerance from its grid position
+    position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list (and hash-grid) build
     neighbour_count: wp.array(dtype=int)
     neighbours: wp.array2d(dtype=int)  # [capacity, slots], column-major for coalesced reads
 
@@ -116,12 +109,15 @@ def target_depth_at(step: int, params: ModelParams) -> float:
 def strategy_velocity(z: float, step: int, w_down: float, params: ModelParams) -> float:
     """The photokinetic velocity w of a swimmer at depth z and step ``step`` (Eqs. 1-3)."""
     light_rate = 0.0
-    if params.light_on != 0:
+    z_star = params.h
+    if params.light_on != 0:  # as target_depth_at, sharing the day phase
         theta = day_phase(step, params.dt, params.tau_day, params.phase)
         light_rate = light_intensity_rate(z, day_cycle_rate(theta, params.tau0, params.b, params.tau_day),
                                           params.i0, params.k_d)
-    return vertical_swimming_velocity(z, target_depth_at(step, params), light_rate, params.k_d, params.w_up,
-                                      w_down, params.sensitivity, params.rheobase)
+        z_star = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d,
+                              params.h)
+    return vertical_swimming_velocity(z, z_star, light_rate, params.k_d, params.w_up, w_down,
+                                      params.sensitivity, params.rheobase)
 
 
 @wp.func
@@ -162,14 +158,8 @@ def filed_at(p: wp.vec3, replica: int, params: ModelParams) -> wp.vec3:
 
 
 @wp.func
-def grid_drift(flags: wp.array(dtype=int)) -> float:
-    """How far a swimmer may lie from where the hash grid filed it, at the last list build."""
-    return float(flags[FLAG_DRIFT]) / DRIFT_SCALE
-
-
-@wp.func
 def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                    grid: wp.uint64, flags: wp.array(dtype=int), params: ModelParams) -> wp.vec3:
+                    grid: wp.uint64, params: ModelParams) -> wp.vec3:
     """F_i = -sum_j grad U_WCA(r_ij) over the neighbour list, or over the hash grid when the
     list overflowed at its last build. Both visit every pair within the cutoff."""
     total = vec3l()
@@ -178,11 +168,11 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
         for k in range(count):
             total += pair_force(p, positions[swarm.neighbours[k, i]], params)
     else:
-        # a neighbour within the cutoff now was filed in the grid within cutoff + its budget +
-        # the drift since the grid build of p
+        # the grid was built with the lists: a neighbour within the cutoff now was filed within
+        # cutoff + its budget of p
         r = replica_of(i, params.n_per_replica)
         query = wp.hash_grid_query(grid, filed_at(p, r, params),
-                                   params.cutoff + params.budget_max + grid_drift(flags) + params.grid_rounding)
+                                   params.cutoff + params.budget_max + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i and replica_of(j, params.n_per_replica) == r:
@@ -217,10 +207,11 @@ def step_kernel(
 
     force = wp.vec3()
     if params.interaction_on != 0:
-        force = wca_total_force(i, p, positions, swarm, grid, flags, params)
+        force = wca_total_force(i, p, positions, swarm, grid, params)
+    w_down = swarm.w_down[i]
     w = float(0.0)
     if params.strategy_on != 0:
-        w = strategy_velocity(p[2], step, swarm.w_down[i], params)
+        w = strategy_velocity(p[2], step, w_down, params)
 
     e = swarm.orientation[i]
     q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
@@ -275,7 +266,7 @@ def step_kernel(
 
     if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
         since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
-        budget = displacement_budget(swarm.w_down[i], params)
+        budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
             flags[FLAG_REBUILD] = 1
 
@@ -287,46 +278,10 @@ def advance_step_counter(step_counter: wp.array(dtype=int), steps: int):
 
 # ---------------------------------------------------------------------------- neighbours
 @wp.kernel
-def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                      points: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
-    """Points for a hash-grid build; records where each swimmer is filed."""
+def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), points: wp.array(dtype=wp.vec3)):
+    """Points for a hash-grid build (the first step of a list build)."""
     i = wp.tid()
-    p = positions[i]
-    points[i] = filed_at(p, replica_of(i, params.n_per_replica), params)
-    swarm.position_at_grid[i] = p
-    if i == 0:
-        flags[FLAG_DRIFT] = 0
-
-
-@wp.kernel
-def begin_list_build(flags: wp.array(dtype=int)):
-    flags[FLAG_REBUILD] = 0
-    flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
-    flags[FLAG_DRIFTED] = 0
-    flags[FLAG_DRIFTED_OVERFLOW] = 0
-
-
-@wp.kernel
-def mark_drifted(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                 drifted_list: wp.array(dtype=int), flags: wp.array(dtype=int)):
-    """Which swimmers lie farther than the drift tolerance from where the grid filed them (the
-    fast phenotypes, mostly), listed compactly; FLAG_DRIFT = the farthest of all."""
-    i = wp.tid()
-    p = positions[i]
-    drifted = int(0)
-    if p[2] <= params.lz:
-        d = wp.length(minimum_image(p - swarm.position_at_grid[i], params.lx, params.ly))
-        units = int(wp.ceil(d * DRIFT_SCALE))
-        if units > flags[FLAG_DRIFT]:
-            wp.atomic_max(flags, FLAG_DRIFT, units)
-        if d > params.drift_tolerance:
-            drifted = 1
-            k = wp.atomic_add(flags, FLAG_DRIFTED, 1)
-            if k < drifted_list.shape[0]:
-                drifted_list[k] = i
-            else:
-                flags[FLAG_DRIFTED_OVERFLOW] = 1
-    swarm.drifted[i] = drifted
+    points[i] = filed_at(positions[i], replica_of(i, params.n_per_replica), params)
 
 
 @wp.func
@@ -347,80 +302,31 @@ def within_reach(r2: float, b_i: float, j: int, swarm: Swarm, params: ModelParam
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
-    """Pairs closer than cutoff + b_i + b_j (the budgets), from the hash grid, with the partners
-    that lie near where the grid filed them; also records the positions at the build.
-
-    The grid is older than the lists: an undrifted partner j was filed within the drift
-    tolerance of where it is. Drifted partners are added by :func:`insert_drifted`. When the
-    drifted list overflowed, every partner is searched for within the farthest drift instead.
-    """
+    """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
+    positions; also records the positions at the build."""
     i = wp.tid()
+    if i == 0:
+        flags[FLAG_REBUILD] = 0
+        flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
     p = positions[i]
     swarm.position_at_build[i] = p
     count = int(0)
     if p[2] <= params.lz:
-        search_all = flags[FLAG_DRIFTED_OVERFLOW] != 0
-        slack = wp.where(search_all, grid_drift(flags), params.drift_tolerance)
         b_i = displacement_budget(swarm.w_down[i], params)
         r = replica_of(i, params.n_per_replica)
-        query = wp.hash_grid_query(grid, filed_at(p, r, params),
-                                   params.cutoff + b_i + params.budget_max + slack + params.grid_rounding)
         widest = params.cutoff + b_i + params.budget_max
+        query = wp.hash_grid_query(grid, filed_at(p, r, params), widest + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             r2 = separation2(p, positions[j], params)
             if r2 < widest * widest and j != i and replica_of(j, params.n_per_replica) == r:
-                if (search_all or swarm.drifted[j] == 0) and within_reach(r2, b_i, j, swarm, params):
+                if within_reach(r2, b_i, j, swarm, params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
-
-
-@wp.func
-def append_neighbour(swarm: Swarm, i: int, j: int, params: ModelParams, flags: wp.array(dtype=int)):
-    slot = wp.atomic_add(swarm.neighbour_count, i, 1)
-    if slot < params.neighbour_capacity:
-        swarm.neighbours[slot, i] = j
-    else:
-        flags[FLAG_OVERFLOW] = 1
-
-
-@wp.kernel
-def insert_drifted(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
-                   drifted_list: wp.array(dtype=int), flags: wp.array(dtype=int)):
-    """Each drifted swimmer j adds itself to the lists of the undrifted swimmers within reach
-    (found through the grid around where j is now), and adds to its own list the drifted
-    swimmers within reach (filed within the farthest drift of where they are). List order is
-    then arbitrary: the fixed-point force sums do not care."""
-    t = wp.tid()
-    n_drifted = wp.min(flags[FLAG_DRIFTED], drifted_list.shape[0])
-    if t >= n_drifted or flags[FLAG_DRIFTED_OVERFLOW] != 0:
-        return
-    j = drifted_list[t]
-    p = positions[j]
-    b_j = displacement_budget(swarm.w_down[j], params)
-    r = replica_of(j, params.n_per_replica)
-    at = filed_at(p, r, params)
-    query = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + params.drift_tolerance
-                               + params.grid_rounding)
-    widest = params.cutoff + b_j + params.budget_max
-    i = int(0)
-    while wp.hash_grid_query_next(query, i):
-        r2 = separation2(p, positions[i], params)
-        if r2 < widest * widest and i != j and replica_of(i, params.n_per_replica) == r:
-            if swarm.drifted[i] == 0 and within_reach(r2, b_j, i, swarm, params):
-                append_neighbour(swarm, i, j, params, flags)
-    far = wp.hash_grid_query(grid, at, params.cutoff + b_j + params.budget_max + grid_drift(flags)
-                             + params.grid_rounding)
-    k = int(0)
-    while wp.hash_grid_query_next(far, k):
-        r2 = separation2(p, positions[k], params)
-        if r2 < widest * widest and k != j and replica_of(k, params.n_per_replica) == r:
-            if swarm.drifted[k] != 0 and within_reach(r2, b_j, k, swarm, params):
-                append_neighbour(swarm, j, k, params, flags)
 
 
 @wp.kernel
@@ -619,10 +525,10 @@ def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec3), lx: floa
 
 @wp.kernel
 def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
-                      flags: wp.array(dtype=int), forces: wp.array(dtype=wp.vec3)):
+                      forces: wp.array(dtype=wp.vec3)):
     """The WCA force on every swimmer as the step kernel computes it (for checks)."""
     i = wp.tid()
     f = wp.vec3()
     if positions[i][2] <= params.lz:
-        f = wca_total_force(i, positions[i], positions, swarm, grid, flags, params)
+        f = wca_total_force(i, positions[i], positions, swarm, grid, params)
     forces[swarm.swimmer[i]] = f

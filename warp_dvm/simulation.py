@@ -127,7 +127,7 @@ class Simulation:
             if self._interacting:
                 self._set_budget_max()
                 if not self._sort_if_due():
-                    self._rebuild_grid(self._current)
+                    self._rebuild_lists(self._current)
             if self.step % config.output.every == 0:
                 self._observe()
 
@@ -149,7 +149,7 @@ class Simulation:
                 self._save_last_good()
             while self.step < target:
                 if self._interacting:
-                    self._refresh_grid()
+                    self._sort_if_due()
                 k = min(target, (self.step // every + 1) * every) - self.step
                 if chunk > 0:
                     k = min(k, chunk)
@@ -196,7 +196,7 @@ class Simulation:
                     self._rebuild_lists(self._current)
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(K.forces_by_swimmer, self.n_slots, inputs=[
-                    self._params, self._swarm, self._grid.id, self._positions[self._current], self._flags, out])
+                    self._params, self._swarm, self._grid.id, self._positions[self._current], out])
                 return self._shape(out.numpy())
         return self._shape(np.zeros((self.n_slots, 3), np.float32))
 
@@ -234,13 +234,10 @@ class Simulation:
         return int(self._flags.numpy()[K.COUNT_LIST_BUILDS])
 
     def engine_statistics(self) -> dict:
-        """The neighbour structures' state: list builds so far, swimmers drifted from where the
-        hash grid filed them at the last list build (and whether their list overflowed), the
-        farthest drift [sigma], the list capacity."""
-        f = self._flags.numpy()
-        return {"list_builds": int(f[K.COUNT_LIST_BUILDS]), "drifted": int(f[K.FLAG_DRIFTED]),
-                "drifted_overflow": bool(f[K.FLAG_DRIFTED_OVERFLOW]),
-                "max_drift": float(f[K.FLAG_DRIFT]) / float(K.DRIFT_SCALE), "neighbour_capacity": self._capacity}
+        """The neighbour structures' state: list builds so far, the list capacity and the
+        longest list at the last build."""
+        return {"list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
+                "longest_list": int(self._swarm.neighbour_count.numpy().max()) if self._interacting else 0}
 
     def memory_bytes(self) -> int:
         """Device memory held by the swarm's arrays and its neighbour structures."""
@@ -255,11 +252,10 @@ class Simulation:
         cfg, n = self.config, self.n_slots
         pf = cfg.performance
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
-        self._grid_every_build = pf.drift_tolerance == 0
         budget = 0.5 * pf.skin  # of a swimmer of the reference speed
         budget_cap = pf.budget_cap * budget
         # the query radius of a reference swimmer for its partners: 27 cells
-        cell = WCA_CUTOFF + budget + budget_cap + pf.drift_tolerance
+        cell = WCA_CUTOFF + budget + budget_cap
         nx = grid_cells(cfg.domain.lx, cell)
         ny = grid_cells(cfg.domain.ly, cell)
         park_depth = cfg.domain.lz + 3.0 * cell
@@ -298,7 +294,6 @@ class Simulation:
         p.budget_per_speed = budget / reference_speed
         p.budget_cap = budget_cap
         p.budget_max = budget  # set from the phenotypes once they are drawn
-        p.drift_tolerance = pf.drift_tolerance
         p.grid_width = cell
         p.replica_offset = offset_cells * cell
         deepest = (r - 1) * p.replica_offset + park_depth + cell
@@ -332,7 +327,6 @@ class Simulation:
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
         if self._grid is not None:
             self._grid.reserve(n)
-        self._drifted_list = wp.zeros(max(1024, n // 32), dtype=int) if self._interacting else None
         self._rebuild_flag = self._flags[K.FLAG_REBUILD:K.FLAG_REBUILD + 1]
 
         o = cfg.output
@@ -357,20 +351,18 @@ class Simulation:
         s.swimmer = wp.array(np.arange(n, dtype=np.int32), dtype=int)
         if with_neighbours:
             s.position_at_build = wp.zeros(n, dtype=wp.vec3)
-            s.position_at_grid = wp.zeros(n, dtype=wp.vec3)
-            s.drifted = wp.zeros(n, dtype=int)
             s.neighbour_count = wp.zeros(n, dtype=int)
             cap = self._capacity if self._interacting else 1
             s.neighbours = wp.zeros((cap, n) if self._interacting else (1, 1), dtype=int)
         else:
-            s.position_at_build = s.position_at_grid = s.drifted = s.neighbour_count = None
+            s.position_at_build = s.neighbour_count = None
             s.neighbours = None
         return s
 
     def _arrays(self) -> list:
         s = self._swarm
         arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer,
-                  s.position_at_build, s.position_at_grid, s.drifted, s.neighbour_count, s.neighbours]
+                  s.position_at_build, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
             arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer]
@@ -392,7 +384,7 @@ class Simulation:
                                                     attempt, int(layer), layer_sd])
             if not self._interacting:  # ideal swimmers may overlap
                 return
-            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, self._swarm, points, self._flags])
+            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
             self._grid.build(points, self._params.grid_width)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
@@ -444,47 +436,15 @@ class Simulation:
             wp.capture_launch(graph)
 
     def _rebuild_lists(self, buffer: int) -> None:
-        """Rebuild the neighbour lists from position buffer ``buffer``; what a graph's
-        conditional node holds.
+        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``.
 
-        With ``performance.drift_tolerance = 0`` the hash grid is rebuilt first, every time.
-        Otherwise the grid is older (rebuilt between graph launches, :meth:`_refresh_grid`):
-        swimmers still near where it filed them find their partners through it, and the drifted
-        ones (fast phenotypes) add themselves to their partners' lists.
+        What a graph's conditional node holds (the grid build and its sort capture into it);
+        the other position buffer serves as the grid's points, free until the next step.
         """
-        pos, p, n, flags = self._positions[buffer], self._params, self.n_slots, self._flags
-        if self._grid_every_build:
-            wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, self._positions[buffer ^ 1], flags])
-            self._grid.build(self._positions[buffer ^ 1], p.grid_width)
-            wp.launch(K.begin_list_build, 1, inputs=[flags])
-            wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, flags])
-            return
-        wp.launch(K.begin_list_build, 1, inputs=[flags])
-        wp.launch(K.mark_drifted, n, inputs=[p, pos, self._swarm, self._drifted_list, flags])
-        wp.launch(K.build_neighbour_list, n, inputs=[p, self._swarm, self._grid.id, pos, flags])
-        wp.launch(K.insert_drifted, self._drifted_list.shape[0],
-                  inputs=[p, self._swarm, self._grid.id, pos, self._drifted_list, flags])
-
-    def _rebuild_grid(self, buffer: int) -> None:
-        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``."""
-        if self._grid_every_build:
-            self._rebuild_lists(buffer)
-            return
-        pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        p, n = self._params, self.n_slots
-        wp.launch(K.write_grid_points, n, inputs=[p, pos, self._swarm, spare, self._flags])  # spare is free here
-        self._grid.build(spare, p.grid_width)
-        self._rebuild_lists(buffer)
-
-    def _refresh_grid(self) -> None:
-        """Between graph launches: sort when due; rebuild the grid when many swimmers have
-        drifted from where it filed them (each drifted one costs its own queries)."""
-        if self._sort_if_due() or self._grid_every_build:
-            return
-        flags = self._flags.numpy()
-        if (flags[K.FLAG_DRIFTED] > self._drifted_list.shape[0] // 4 or flags[K.FLAG_DRIFTED_OVERFLOW]
-                or flags[K.FLAG_DRIFT] > 2.0 * self._params.grid_width * float(K.DRIFT_SCALE)):
-            self._rebuild_grid(self._current)
+        pos, points, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
+        wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
+        self._grid.build(points, p.grid_width)
+        wp.launch(K.build_neighbour_list, self.n_slots, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
@@ -502,7 +462,7 @@ class Simulation:
             wp.launch(K.gather_swarm, n, inputs=[self._sort_order, pos, self._swarm, spare, self._scratch])
             wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
             self._sorted_at = self.step
-            self._rebuild_grid(cur)
+            self._rebuild_lists(cur)
         return due
 
     def _set_budget_max(self) -> None:
@@ -525,7 +485,7 @@ class Simulation:
             flags[K.FLAG_OVERFLOW] = 0
             self._flags.assign(flags)
             self._graphs.clear()
-            self._rebuild_grid(self._current)
+            self._rebuild_lists(self._current)
 
     def _save_last_good(self) -> None:
         if not hasattr(self, "_last_good"):

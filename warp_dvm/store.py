@@ -38,6 +38,7 @@ the other intact.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -48,7 +49,7 @@ import numpy as np
 import zarr
 
 from . import __version__
-from .config import Config
+from .config import Config, PerformanceConfig
 
 STORE_NAME = "run.zarr"
 #: Bytes aimed at per chunk.
@@ -161,7 +162,11 @@ class RunStore:
 
     @property
     def config(self) -> Config:
-        return Config.from_dict(self.group.attrs["config"])
+        stored = dict(self.group.attrs["config"])
+        # engine settings of older versions change no result: drop those this one lacks
+        known = {f.name for f in dataclasses.fields(PerformanceConfig)}
+        stored["performance"] = {k: v for k, v in stored.get("performance", {}).items() if k in known}
+        return Config.from_dict(stored)
 
     @property
     def status(self) -> str:

@@ -58,7 +58,7 @@ cfg = Config.from_dict({{"swarm": {{"n": {args.n}, "initial": "uniform"}},
     "domain": {{"lx": {args.lx}, "ly": {args.lx}, "lz": {args.lz}}},
     "motility": {{"pe": {args.pe}, "tau_g": None}}, "light": {{"enabled": False}},
     "strategy": {{"enabled": False, "h": 1.0}}, "run": {{"dt": {args.dt}, "device": "cpu"}},
-    "output": {{"every": {args.steps}, "tracks": 0}}}})
+    "output": {{"every": {args.steps}, "tracks": 0}}, "performance": {args.performance!r}}})
 sim = Simulation(cfg)
 sim.advance({args.steps})  # warm-up: compilation, graph capture, first rebuilds
 t = time.perf_counter(); sim.advance({args.steps}); seconds = time.perf_counter() - t
@@ -81,7 +81,9 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--core", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--performance", default="", help="warp_dvm engine settings, e.g. skin=0.3")
     args = ap.parse_args(argv)
+    args.performance = {k: float(v) for k, v in (kv.split("=") for kv in args.performance.split(",") if kv)}
     results = []
     for _ in range(args.repeats):
         results.append(run_lammps(args))
