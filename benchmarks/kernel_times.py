@@ -18,7 +18,6 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -63,6 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument("--perf", default="", help="performance settings, e.g. skin=0.3,budget_cap=3")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = ap.parse_args(argv)
+    if not args.device.startswith("cuda"):
+        ap.error("kernel times come from CUDA activity timing: --device cuda")
     args.out.mkdir(parents=True, exist_ok=True)
     wp.init()
     meta = {"card": describe_device(args.device), "commit": git_commit(), "date": time.strftime("%Y-%m-%d")}
@@ -73,7 +74,8 @@ def main(argv=None) -> int:
     for case in args.cases.split(","):
         r = profile_case(case, args.steps, args.device, perf)
         out.append(r)
-        (args.out / f"kernel_times{'_' + args.perf if args.perf else ''}.json").write_text(json.dumps({"meta": meta, "cases": out}, indent=1))
+        name = f"kernel_times{'_' + args.perf if args.perf else ''}.json"
+        (args.out / name).write_text(json.dumps({"meta": meta, "cases": out}, indent=1))
         print(f"\n{case} {args.perf}: N = {r['n']}, {r['steps']} steps, {r['list_builds']} list builds, "
               f"GPU {r['gpu_us_per_step']:.1f} us/step = {r['gpu_particle_steps_per_s']:.3g} particle-steps/s "
               f"(kernel time only)")
@@ -85,5 +87,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    np.seterr(all="ignore")
     sys.exit(main())
