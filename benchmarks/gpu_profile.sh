@@ -10,7 +10,8 @@ echo "== force and batch checks on CUDA"
 WARP_DVM_TEST_DEVICE=cuda timeout 150 python -m pytest -q -p no:cacheprovider -x tests/test_forces.py \
     tests/test_phase_diagram.py -k "not submitit and not batched_sweep" 2>&1 | tail -n 4 | tee "$OUT/tests_cuda.txt"
 echo "== kernel times ($(( $(date +%s) - t0 )) s in)"
-for perf in "" budget_cap=3; do
+for perf in ${PERFS:-default}; do  # PERFS: e.g. "default budget_cap=3"
+    [ "$perf" = default ] && perf=""
     timeout 100 python benchmarks/kernel_times.py --out "$OUT" --steps ${STEPS:-1000} ${CASES:+--cases $CASES} \
         ${perf:+--perf $perf} 2>&1 | grep -v '^{'
 done
