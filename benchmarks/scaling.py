@@ -94,7 +94,8 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
     out = {"n": n, "steps": steps, "seconds": elapsed, "steps_per_s": steps / elapsed,
            "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
            "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
-           "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity}
+           "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity,
+           "graphs": cfg.performance.graph_steps > 0 and not sim._graphs_failed}
     del sim
     gc.collect()
     return out

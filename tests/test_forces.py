@@ -120,3 +120,24 @@ def test_engine_settings_change_no_bit(device):
             np.testing.assert_array_equal(state[key], state0[key], err_msg=f"{perf} {key}")
         np.testing.assert_array_equal(frames.counts, frames0.counts, err_msg=str(perf))
     assert len({r[2] for r in runs}) > 2  # the settings did change how often lists were built
+
+
+def test_interleaved_simulations_equal_their_runs_alone(device):
+    """Two Simulations advanced in turn in one process: each equals its run alone, bit for bit.
+    On CUDA the graphs hold hash-grid builds whose descriptor Warp stages in one process-wide
+    host variable, so the other Simulation's builds (here its sorts) must not leak into them."""
+    def make(n, lx, seed):
+        return Simulation(Config.from_dict({
+            "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
+            "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0}, "light": {"enabled": False},
+            "run": {"device": device, "seed": seed}, "output": {"every": 1000, "tracks": 0},
+            "performance": {"graph_steps": 25, "sort_every": 50}}))
+
+    alone = make(300, 8.0, 1).advance(400).state()
+    a, b = make(300, 8.0, 1), make(500, 10.0, 2)
+    for _ in range(8):
+        a.advance(50)
+        b.advance(50)
+    assert a.rebuild_count() > 10
+    for key in ("position", "orientation", "image"):
+        np.testing.assert_array_equal(a.state()[key], alone[key], err_msg=key)

@@ -27,10 +27,17 @@ def crowded(device, **extra):
     return cfg.replace(**extra) if extra else cfg
 
 
-def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device):
-    cfg = crowded(device)
+@pytest.mark.parametrize("lz", [120.0, 2000.0])
+def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz):
+    """lz = 120: each replica has its own cells in the hash grid; lz = 2000: the grid is too
+    shallow for three whole columns, so replicas are filed less than a column apart and share
+    cells (as in the full sweep)."""
+    cfg = crowded(device, **{"domain.lz": lz})
     replicas = [Replica(0.1, 0.1, 3), Replica(10.0, 0.8, 4), Replica(10.0, 1.5, 5)]
-    batch = Simulation(cfg, replicas).advance(800)
+    batch = Simulation(cfg, replicas)
+    column = batch._nz_full * batch._params.grid_width
+    assert (batch._params.replica_offset < column) == (lz > 1000)
+    batch.advance(800)
     frames = batch.frames()
     state = batch.state()
     n = cfg.swarm.n

@@ -65,8 +65,8 @@ class ModelParams:
     budget_max: float  # the largest budget of any swimmer [sigma]
     budget_cap: float  # no budget is larger [sigma]
     grid_width: float  # cell width in grid coordinates
-    replica_offset: float  # z shift in the grid from one replica to the next
-    grid_rounding: float  # float32 rounding of the grid coordinates, added to every query radius
+    replica_offset: float  # z shift in the grid from one replica to the next [sigma]
+    grid_rounding: float  # float32 rounding of the grid coordinates, added to every reach [sigma]
     grid_scale_x: float
     grid_scale_y: float
     neighbour_capacity: int
@@ -152,6 +152,12 @@ def replica_of(slot: int, n_per_replica: int) -> int:
 
 
 @wp.func
+def in_slots(j: int, first: int, n_per_replica: int) -> bool:
+    """Whether slot j belongs to the replica whose slots start at ``first``."""
+    return j >= first and j < first + n_per_replica
+
+
+@wp.func
 def filed_at(p: wp.vec3, replica: int, params: ModelParams) -> wp.vec3:
     """Where a swimmer of ``replica`` at p is filed in the hash grid (and queried from)."""
     return grid_point(p, params.grid_scale_x, params.grid_scale_y, float(replica) * params.replica_offset)
@@ -171,11 +177,12 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
         # the grid was built with the lists: a neighbour within the cutoff now was filed within
         # cutoff + its budget of p
         r = replica_of(i, params.n_per_replica)
+        first = r * params.n_per_replica
         query = wp.hash_grid_query(grid, filed_at(p, r, params),
                                    params.cutoff + params.budget_max + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and replica_of(j, params.n_per_replica) == r:
+            if j != i and in_slots(j, first, params.n_per_replica):
                 total += pair_force(p, positions[j], params)
     return dequantize_force(total)
 
@@ -294,7 +301,7 @@ def separation2(p: wp.vec3, q: wp.vec3, params: ModelParams) -> float:
 @wp.func
 def within_reach(r2: float, b_i: float, j: int, swarm: Swarm, params: ModelParams) -> bool:
     """Whether j, at squared separation r2 from i, belongs in i's list: r < cutoff + b_i + b_j.
-    Callers first reject r >= cutoff + b_i + budget_max from the position alone."""
+    Callers first reject r >= cutoff + b_i + budget_max (+ rounding) from the position alone."""
     reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
     return r2 < reach * reach
 
@@ -314,13 +321,15 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
     if p[2] <= params.lz:
         b_i = displacement_budget(swarm.w_down[i], params)
         r = replica_of(i, params.n_per_replica)
-        widest = params.cutoff + b_i + params.budget_max
-        query = wp.hash_grid_query(grid, filed_at(p, r, params), widest + params.grid_rounding)
+        first = r * params.n_per_replica
+        # the longest reach of i, with the rounding of the grid and of the budgets
+        max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
+        query = wp.hash_grid_query(grid, filed_at(p, r, params), max_reach)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            r2 = separation2(p, positions[j], params)
-            if r2 < widest * widest and j != i and replica_of(j, params.n_per_replica) == r:
-                if within_reach(r2, b_i, j, swarm, params):
+            if j != i and in_slots(j, first, params.n_per_replica):
+                r2 = separation2(p, positions[j], params)
+                if r2 < max_reach * max_reach and within_reach(r2, b_i, j, swarm, params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
@@ -333,7 +342,8 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
 def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm, nx: int, ny: int,
                     nz: int, keys: wp.array(dtype=wp.int64), order: wp.array(dtype=int)):
     """Sort key (replica, cell) of each slot: replicas stay contiguous, each in cell order
-    (depth slowest, so a layer is contiguous too)."""
+    (depth slowest, so a layer is contiguous too). The cells are those of one replica's column,
+    unshifted and unaliased (nz = the column's cells), not the hash grid's."""
     i = wp.tid()
     g = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y, 0.0) / params.grid_width
     cx = wp.clamp(int(wp.floor(g[0])), 0, nx - 1)
@@ -417,11 +427,12 @@ def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions:
     p = positions[i]
     me = swarm.swimmer[i]
     r = replica_of(i, params.n_per_replica)
+    first = r * params.n_per_replica
     query = wp.hash_grid_query(grid, filed_at(p, r, params), params.grid_width)
     j = int(0)
     hit = int(0)
     while wp.hash_grid_query_next(query, j):
-        if swarm.swimmer[j] < me and replica_of(j, params.n_per_replica) == r:
+        if in_slots(j, first, params.n_per_replica) and swarm.swimmer[j] < me:
             d = minimum_image(p - positions[j], params.lx, params.ly)
             if wp.dot(d, d) < 1.0:
                 hit = 1

@@ -8,9 +8,10 @@ NumPy arrays out.
     z = sim.positions()[:, 2]
 
 A Simulation holds one or more independent *replicas* (same box, same N, each with its own
-Pe, W and seed). They share every Warp array and one grouped ``wp.HashGrid``, so a whole
-parameter sweep advances with one kernel launch per step. Replica r draws the random numbers
-of its solo run, and forces are summed in fixed point, so it reproduces that run bit for bit.
+Pe, W and seed). They share every Warp array and one ``wp.HashGrid`` (each replica filed at
+its own depth of it), so a whole parameter sweep advances with one kernel launch per step.
+Replica r draws the random numbers of its solo run, and forces are summed in fixed point, so it
+reproduces that run bit for bit.
 """
 
 from __future__ import annotations
@@ -34,6 +35,12 @@ log = logging.getLogger("warp_dvm")
 MAX_PLACEMENT_ROUNDS = 200
 #: Consecutive slots one observer thread sums before its atomics.
 OBSERVE_SLOTS_PER_THREAD = 64
+
+#: id of the hash grid whose descriptor Warp's last CUDA grid build left in its staging
+#: variable. Warp (1.19, hashgrid.cpp) stages every device build's descriptor in one
+#: process-wide host variable, and a graph holding a build copies from it when it replays: a
+#: graph may only replay while it holds its own grid's descriptor (see ``_launch_graph``).
+_staged_grid: int | None = None
 
 
 @dataclass(frozen=True)
@@ -259,14 +266,16 @@ class Simulation:
         nx = grid_cells(cfg.domain.lx, cell)
         ny = grid_cells(cfg.domain.ly, cell)
         park_depth = cfg.domain.lz + 3.0 * cell
+        # cells of one replica's column, from the surface to below the park depth
         self._nz_full = int(math.ceil(park_depth / cell)) + 3
         # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then
         # also holds swimmers of other depths or replicas, which the queries reject). Replica r
-        # is filed r * offset cells deeper: whole columns apart when they fit, else spread
-        # evenly over the grid's depth, so that the replicas' layers do not share cells.
-        r = self.n_replicas
-        nz = max(3, min(self._nz_full * r, max(4 * n, 1 << 16) // (nx * ny)))
-        offset_cells = self._nz_full if nz >= self._nz_full * r else max(1, nz // r)
+        # is filed r * offset cells deeper: whole columns apart when they fit, else with their
+        # surfaces spread evenly over the grid's depth (replicas then share cells, at a cost in
+        # speed only, where one's swimmers lie offset cells below another's).
+        n_replicas = self.n_replicas
+        nz = max(3, min(self._nz_full * n_replicas, max(4 * n, 1 << 16) // (nx * ny)))
+        offset_cells = self._nz_full if nz >= self._nz_full * n_replicas else max(1, nz // n_replicas)
         self._grid_dims = (nx, ny, nz)
         self._capacity = pf.neighbours
 
@@ -296,8 +305,9 @@ class Simulation:
         p.budget_max = budget  # set from the phenotypes once they are drawn
         p.grid_width = cell
         p.replica_offset = offset_cells * cell
-        deepest = (r - 1) * p.replica_offset + park_depth + cell
-        p.grid_rounding = float(4.0 * np.spacing(np.float32(deepest)))
+        # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
+        largest = max((n_replicas - 1) * p.replica_offset + park_depth + cell, cfg.domain.lx, cfg.domain.ly)
+        p.grid_rounding = float(4.0 * np.spacing(np.float32(largest)))
         p.grid_scale_x = cell / (cfg.domain.lx / nx)
         p.grid_scale_y = cell / (cfg.domain.ly / ny)
         p.neighbour_capacity = self._capacity
@@ -385,7 +395,7 @@ class Simulation:
             if not self._interacting:  # ideal swimmers may overlap
                 return
             wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
-            self._grid.build(points, self._params.grid_width)
+            self._build_grid(points)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
             if int(count.numpy()[0]) == 0:
@@ -433,6 +443,10 @@ class Simulation:
         if graph is None:
             self._launch_steps(k, self._current)
         else:
+            if self._grid is not None and self._grid.device.is_cuda and _staged_grid != id(self._grid):
+                # another grid was built since (another Simulation in this process): stage ours
+                # again by building it here, or the graph's builds would take the other's
+                self._rebuild_lists(self._current)
             wp.capture_launch(graph)
 
     def _rebuild_lists(self, buffer: int) -> None:
@@ -443,8 +457,14 @@ class Simulation:
         """
         pos, points, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
-        self._grid.build(points, p.grid_width)
+        self._build_grid(points)
         wp.launch(K.build_neighbour_list, self.n_slots, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
+
+    def _build_grid(self, points: wp.array) -> None:
+        global _staged_grid
+        self._grid.build(points, self._params.grid_width)
+        if self._grid.device.is_cuda:
+            _staged_grid = id(self._grid)
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
