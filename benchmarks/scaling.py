@@ -27,11 +27,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import warp as wp
+from omegaconf import OmegaConf
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 from warp_dvm import Config, Replica, Simulation  # noqa: E402
+from warp_dvm.phase_diagram import sweep_replicas  # noqa: E402
 
 AREAL_DENSITY = 6.25  # swimmers per sigma^2, as the paper scale (10^4 on 40 x 40)
 LAYER_SD = 5.0  # sigma
@@ -52,9 +54,9 @@ def case_config(n: int, layout: str, device: str, **perf) -> Config:
 
 
 def phase_grid_replicas() -> list[Replica]:
-    """The phase diagram's 120 (Pe, W) points, one replica each (the batch case)."""
-    return [Replica(pe, w, seed=k) for k, (pe, w) in enumerate(
-        (pe, w) for pe in np.logspace(-1, 2, 10) for w in np.linspace(0.1, 1.5, 12))]
+    """The phase diagram's 120 (Pe, W) points (conf/sweep/phase_diagram.yaml), one replica each."""
+    sweep = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "sweep" / "phase_diagram.yaml").sweep)
+    return sweep_replicas(Config(), sweep)
 
 
 def used_memory(device: str) -> int:
@@ -121,10 +123,7 @@ BANDWIDTH_FLOOR_H100 = 2e10
 
 def plot(results_path: Path, out: Path) -> Path:
     """Log-log particle-steps/s and bytes per swimmer against N, with the bandwidth floor."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from warp_dvm.figures import plt, save_figure  # pyplot on the Agg backend
 
     data = json.loads(Path(results_path).read_text())
     meta, rows = data["meta"], [r for r in data["results"] if r.get("kind") == "scaling" and "error" not in r]
@@ -145,10 +144,7 @@ def plot(results_path: Path, out: Path) -> Path:
     bx.set_xlabel("N")
     bx.set_ylabel("device memory per swimmer [bytes]")
     bx.legend(fontsize=7)
-    path = out / "scaling.png"
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "scaling.png")
 
 
 def main(argv=None) -> int:

@@ -11,6 +11,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app
+from warp_dvm.config import Config, ConfigError
 from warp_dvm.store import RunStore
 
 EXPERIMENTS = ["surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "single_swimmer_dark",
@@ -127,3 +128,16 @@ def test_bad_input_fails_in_one_line_naming_the_key(tmp_path, override, key):
     assert len(lines) == 1, res.stderr
     assert key in lines[0] and "Traceback" not in res.stderr
     assert not run_dir.exists()  # nothing left behind: no store, no Hydra folder
+
+
+def test_stored_configs_of_older_versions_load():
+    """A store's config may hold engine settings this version retired (they change no result):
+    they are dropped; anywhere else, and on the command line, an unknown key is an error."""
+    stored = Config().to_dict()
+    stored["performance"]["drift_tolerance"] = 0.5
+    assert Config.from_stored(stored) == Config()
+    with pytest.raises(ConfigError, match="performance.drift_tolerance"):
+        Config.from_dict(stored)
+    stored["swarm"]["colour"] = "red"
+    with pytest.raises(ConfigError, match="swarm.colour"):
+        Config.from_stored(stored)

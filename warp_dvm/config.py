@@ -234,6 +234,17 @@ class Config:
         """
         return _from_mapping(cls, data or {}, "")
 
+    @classmethod
+    def from_stored(cls, data: dict) -> "Config":
+        """A config saved by this or an older version: keys of the result-free sections that
+        this version no longer has (retired engine settings) are dropped, the rest checked."""
+        data = dict(data)
+        for f in dataclasses.fields(cls):
+            if f.name in RESULT_FREE_SECTIONS and isinstance(data.get(f.name), dict):
+                known = {g.name for g in dataclasses.fields(f.default_factory)}
+                data[f.name] = {k: v for k, v in data[f.name].items() if k in known}
+        return cls.from_dict(data)
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 

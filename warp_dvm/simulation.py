@@ -251,7 +251,8 @@ class Simulation:
         total = sum(a.capacity for a in self._arrays())
         if self._interacting:
             cells = self._grid_dims[0] * self._grid_dims[1] * self._grid_dims[2]
-            total += 8 * cells + 40 * self.n_slots  # cell ranges; point cells, ids, keys, sort buffers
+            # the grid's cell ranges; its point cells and ids, and their radix-sort double buffers
+            total += 8 * cells + 16 * self.n_slots
         return total
 
     # ------------------------------------------------------------------ set-up
@@ -375,7 +376,7 @@ class Simulation:
                   s.position_at_build, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
-            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer]
+            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, self._sort_keys, self._sort_order]
         return arrays
 
     def _draw_initial_state(self) -> None:

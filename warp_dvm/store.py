@@ -38,7 +38,6 @@ the other intact.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import shutil
@@ -49,7 +48,7 @@ import numpy as np
 import zarr
 
 from . import __version__
-from .config import Config, PerformanceConfig
+from .config import Config
 
 STORE_NAME = "run.zarr"
 #: Bytes aimed at per chunk.
@@ -162,11 +161,7 @@ class RunStore:
 
     @property
     def config(self) -> Config:
-        stored = dict(self.group.attrs["config"])
-        # engine settings of older versions change no result: drop those this one lacks
-        known = {f.name for f in dataclasses.fields(PerformanceConfig)}
-        stored["performance"] = {k: v for k, v in stored.get("performance", {}).items() if k in known}
-        return Config.from_dict(stored)
+        return Config.from_stored(self.group.attrs["config"])
 
     @property
     def status(self) -> str:
