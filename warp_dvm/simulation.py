@@ -78,6 +78,10 @@ class Frames:
     def __len__(self) -> int:
         return len(self.step)
 
+    def c_h(self, lx: float, ly: float, lz: float) -> np.ndarray:
+        """C_h(z, t), the horizontally averaged concentration: swimmers per depth bin / (lx ly dz), sigma^-3."""
+        return self.counts / (lx * ly * lz / self.counts.shape[-1])
+
     @staticmethod
     def concatenate(parts: Sequence["Frames"]) -> "Frames":
         fields = [f.name for f in dataclasses.fields(Frames)]

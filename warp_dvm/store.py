@@ -190,8 +190,7 @@ class RunStore:
             raise StoreError("frames are not consecutive output frames")
         sl = slice(first, first + n)
         g = self.group
-        lz, bins = config.domain.lz, config.output.bins
-        density = frames.counts / (config.domain.lx * config.domain.ly * lz / bins)
+        domain = config.domain
         batched = self.batched
 
         def put(name, values):  # values lead with the replica axis; a solo store has none
@@ -203,7 +202,7 @@ class RunStore:
         g["time"][sl] = frames.step * config.run.dt
         g["step"][sl] = frames.step
         g["z_star"][sl] = frames.z_star
-        put("C_h", density.astype(np.float32))
+        put("C_h", frames.c_h(domain.lx, domain.ly, domain.lz).astype(np.float32))
         put("n_active", frames.n_active.astype(np.int32))
         put("p_up_mean", frames.p_up_mean.astype(np.float32))
         put("tracks/position", frames.track_position)
