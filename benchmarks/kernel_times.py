@@ -21,7 +21,7 @@ from pathlib import Path
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from scaling import case_config, describe_device, git_commit, phase_grid_replicas  # noqa: E402
+from scaling import case_config, describe_device, git_commit, parse_settings, phase_grid_replicas  # noqa: E402
 
 from warp_dvm import Simulation  # noqa: E402
 
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     wp.init()
     meta = {"card": describe_device(args.device), "commit": git_commit(), "date": time.strftime("%Y-%m-%d")}
     print(json.dumps(meta), flush=True)
-    perf = {k: float(v) for k, v in (kv.split("=") for kv in args.perf.split(",") if kv)}
+    perf = parse_settings(args.perf)
     meta["performance"] = perf
     out = []
     for case in args.cases.split(","):

@@ -59,6 +59,11 @@ def phase_grid_replicas() -> list[Replica]:
     return sweep_replicas(Config(), sweep)
 
 
+def parse_settings(text: str) -> dict:
+    """Engine settings from the command line, "skin=0.3,budget_cap=3" -> {"skin": 0.3, "budget_cap": 3.0}."""
+    return {k: float(v) for k, v in (kv.split("=") for kv in text.split(",") if kv)}
+
+
 def used_memory(device: str) -> int:
     if device.startswith("cuda"):
         wp.synchronize_device(device)
@@ -97,7 +102,7 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
            "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
            "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
            "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity,
-           "graphs": cfg.performance.graph_steps > 0 and not sim._graphs_failed}
+           "graphs": sim.engine_statistics()["graphs"]}
     del sim
     gc.collect()
     return out

@@ -152,9 +152,9 @@ def replica_of(slot: int, n_per_replica: int) -> int:
 
 
 @wp.func
-def in_slots(j: int, first: int, n_per_replica: int) -> bool:
-    """Whether slot j belongs to the replica whose slots start at ``first``."""
-    return j >= first and j < first + n_per_replica
+def in_replica(j: int, replica: int, n_per_replica: int) -> bool:
+    """Whether slot j belongs to ``replica`` (slots [replica n, (replica + 1) n))."""
+    return j >= replica * n_per_replica and j < (replica + 1) * n_per_replica
 
 
 @wp.func
@@ -177,12 +177,11 @@ def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swar
         # the grid was built with the lists: a neighbour within the cutoff now was filed within
         # cutoff + its budget of p
         r = replica_of(i, params.n_per_replica)
-        first = r * params.n_per_replica
         query = wp.hash_grid_query(grid, filed_at(p, r, params),
                                    params.cutoff + params.budget_max + params.grid_rounding)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and in_slots(j, first, params.n_per_replica):
+            if j != i and in_replica(j, r, params.n_per_replica):
                 total += pair_force(p, positions[j], params)
     return dequantize_force(total)
 
@@ -321,13 +320,12 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
     if p[2] <= params.lz:
         b_i = displacement_budget(swarm.w_down[i], params)
         r = replica_of(i, params.n_per_replica)
-        first = r * params.n_per_replica
         # the longest reach of i, with the rounding of the grid and of the budgets
         max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
         query = wp.hash_grid_query(grid, filed_at(p, r, params), max_reach)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
-            if j != i and in_slots(j, first, params.n_per_replica):
+            if j != i and in_replica(j, r, params.n_per_replica):
                 r2 = separation2(p, positions[j], params)
                 if r2 < max_reach * max_reach and within_reach(r2, b_i, j, swarm, params):
                     if count < params.neighbour_capacity:
@@ -427,12 +425,11 @@ def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions:
     p = positions[i]
     me = swarm.swimmer[i]
     r = replica_of(i, params.n_per_replica)
-    first = r * params.n_per_replica
     query = wp.hash_grid_query(grid, filed_at(p, r, params), params.grid_width)
     j = int(0)
     hit = int(0)
     while wp.hash_grid_query_next(query, j):
-        if in_slots(j, first, params.n_per_replica) and swarm.swimmer[j] < me:
+        if in_replica(j, r, params.n_per_replica) and swarm.swimmer[j] < me:
             d = minimum_image(p - positions[j], params.lx, params.ly)
             if wp.dot(d, d) < 1.0:
                 hit = 1

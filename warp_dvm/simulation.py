@@ -245,9 +245,10 @@ class Simulation:
         return int(self._flags.numpy()[K.COUNT_LIST_BUILDS])
 
     def engine_statistics(self) -> dict:
-        """The neighbour structures' state: list builds so far, the list capacity and the
-        longest list at the last build."""
-        return {"list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
+        """The engine's state: whether steps run in captured graphs, list builds so far, the
+        list capacity and the longest list at the last build."""
+        graphs = self.config.performance.graph_steps > 0 and not self._graphs_failed
+        return {"graphs": graphs, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
                 "longest_list": int(self._swarm.neighbour_count.numpy().max()) if self._interacting else 0}
 
     def memory_bytes(self) -> int:

@@ -26,6 +26,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 VENV = HERE / ".venv"
 ROOT = HERE.parents[2]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from scaling import parse_settings  # noqa: E402
 
 
 def ensure_lammps() -> Path:
@@ -83,7 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--performance", default="", help="warp_dvm engine settings, e.g. skin=0.3")
     args = ap.parse_args(argv)
-    args.performance = {k: float(v) for k, v in (kv.split("=") for kv in args.performance.split(",") if kv)}
+    args.performance = parse_settings(args.performance)
     results = []
     for _ in range(args.repeats):
         results.append(run_lammps(args))
