@@ -113,3 +113,30 @@ def test_same_seed_same_numbers_other_seed_not(device):
         np.testing.assert_array_equal(sa[key], sb[key])
     assert not np.array_equal(sa["position"], sc["position"])
     assert not np.array_equal(fa.p_up_mean, fc.p_up_mean)
+
+
+def test_day_cache_changes_no_bit(device):
+    """Thread 0 of every step computes z_*(t) and d tau / dt of the next step once for all
+    swimmers. A run whose cache is emptied before every step (every swimmer then computes them
+    itself) must give the same bits. A cache one step off would not: with a 4 tau_G day, d tau / dt
+    changes by ~0.3 % a step, and the dim light (I0 = 1e-3) keeps the tanh response of Eq. 3 off
+    its plateaus, so the strategy of every swimmer below z_* changes with it."""
+    import warp as wp
+
+    from warp_dvm import kernels as K
+
+    def config(**performance):
+        return Config.from_dict({"swarm": {"n": 400}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
+                                 "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4}, "strategy": {"h": 20.0},
+                                 "run": {"device": device}, "output": {"every": 100, "tracks": 0},
+                                 "performance": performance})
+
+    cached = Simulation(config()).advance(300).state()
+    sim = Simulation(config(graph_steps=0))
+    empty = wp.array([Simulation._no_day(), Simulation._no_day()], dtype=K.DayState, device=sim.device)
+    for _ in range(300):
+        sim._days.assign(empty)
+        sim.advance(1)
+    for key in ("position", "orientation", "image"):
+        np.testing.assert_array_equal(cached[key], sim.state()[key])
+    assert sim.step in sim._days.numpy()["step"]  # the last step cached the next one

@@ -96,27 +96,49 @@ class Replicas:
 
 
 # ---------------------------------------------------------------------------- physics glue
+@wp.struct
+class DayState:
+    """The light field's quantities at one step that every swimmer shares: z_*(t) (Eq. 2) and
+    d tau / dt (Eq. 1). ``step`` says which step they belong to."""
+
+    step: int
+    z_star: float
+    tau_rate: float
+
+
 @wp.func
-def target_depth_at(step: int, params: ModelParams) -> float:
-    """z_*(t) at t = step dt (Eq. 2); H in permanent night."""
+def day_state_at(step: int, params: ModelParams) -> DayState:
+    """z_*(t) and d tau / dt at t = step dt (Eqs. 1-2); H and 0 in permanent night."""
+    day = DayState()
+    day.step = step
+    day.z_star = params.h
+    day.tau_rate = 0.0
     if params.light_on != 0:
         theta = day_phase(step, params.dt, params.tau_day, params.phase)
-        return target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d, params.h)
-    return params.h
+        day.tau_rate = day_cycle_rate(theta, params.tau0, params.b, params.tau_day)
+        day.z_star = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d,
+                                  params.h)
+    return day
 
 
 @wp.func
-def strategy_velocity(z: float, step: int, w_down: float, params: ModelParams) -> float:
-    """The photokinetic velocity w of a swimmer at depth z and step ``step`` (Eqs. 1-3)."""
+def day_state_cached(step: int, days: wp.array(dtype=DayState), params: ModelParams) -> DayState:
+    """The DayState of ``step`` from the two-entry cache ``days`` (entry step % 2), or computed
+    when the cache holds another step. The values are a pure function of the step, so a cached
+    entry is always right: the cache only saves every swimmer the same sines, powers and log."""
+    day = days[step % 2]
+    if day.step != step:
+        day = day_state_at(step, params)
+    return day
+
+
+@wp.func
+def strategy_velocity(z: float, w_down: float, day: DayState, params: ModelParams) -> float:
+    """The photokinetic velocity w of a swimmer at depth z (Eqs. 1-3), on the day ``day``."""
     light_rate = 0.0
-    z_star = params.h
-    if params.light_on != 0:  # as target_depth_at, sharing the day phase
-        theta = day_phase(step, params.dt, params.tau_day, params.phase)
-        light_rate = light_intensity_rate(z, day_cycle_rate(theta, params.tau0, params.b, params.tau_day),
-                                          params.i0, params.k_d)
-        z_star = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d,
-                              params.h)
-    return vertical_swimming_velocity(z, z_star, light_rate, params.k_d, params.w_up, w_down,
+    if params.light_on != 0:
+        light_rate = light_intensity_rate(z, day.tau_rate, params.i0, params.k_d)
+    return vertical_swimming_velocity(z, day.z_star, light_rate, params.k_d, params.w_up, w_down,
                                       params.sensitivity, params.rheobase)
 
 
@@ -195,19 +217,23 @@ def step_kernel(
     grid: wp.uint64,
     step_counter: wp.array(dtype=int),
     step_offset: int,
+    days: wp.array(dtype=DayState),
     positions: wp.array(dtype=wp.vec3),
     new_positions: wp.array(dtype=wp.vec3),
     flags: wp.array(dtype=int),
     fault: wp.array(dtype=wp.int64),
 ):
     """One Euler-Maruyama step of every swimmer: forces, strategy, self-propulsion,
-    rotational noise, gyrotaxis, the surface and the open bottom."""
+    rotational noise, gyrotaxis, the surface and the open bottom. Thread 0 also fills the
+    day cache for the next step (the other entry than the one this step reads)."""
     i = wp.tid()
+    step = step_counter[0] + step_offset
+    if i == 0 and params.strategy_on != 0:
+        days[(step + 1) % 2] = day_state_at(step + 1, params)
     p = positions[i]
     if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
         new_positions[i] = p
         return
-    step = step_counter[0] + step_offset
     r = replica_of(i, params.n_per_replica)
     swimmer = swarm.swimmer[i]
 
@@ -217,7 +243,7 @@ def step_kernel(
     w_down = swarm.w_down[i]
     w = float(0.0)
     if params.strategy_on != 0:
-        w = strategy_velocity(p[2], step, w_down, params)
+        w = strategy_velocity(p[2], w_down, day_state_cached(step, days, params), params)
 
     e = swarm.orientation[i]
     q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
@@ -463,8 +489,9 @@ def observe(
     before one atomic: slots are in cell order, so a crowded layer costs few atomics.
     """
     t = wp.tid()
+    day = day_state_at(step, params)
     if t == 0:
-        z_star[frame] = target_depth_at(step, params)
+        z_star[frame] = day.z_star
     bins = histogram.shape[2]
     n = positions.shape[0]
     run_replica = int(-1)
@@ -507,7 +534,7 @@ def observe(
             track_orientation[frame, r, local] = e
             w = float(0.0)
             if params.strategy_on != 0 and inside:
-                w = strategy_velocity(p[2], step, swarm.w_down[i], params)
+                w = strategy_velocity(p[2], swarm.w_down[i], day, params)
             track_w[frame, r, local] = w
     if run_count > 0:
         wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)

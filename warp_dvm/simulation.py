@@ -338,6 +338,7 @@ class Simulation:
         self._replicas = reps
         self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
         self._step_counter = wp.zeros(1, dtype=int)
+        self._days = wp.array([self._no_day(), self._no_day()], dtype=K.DayState)
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
@@ -358,6 +359,13 @@ class Simulation:
         self._track_w = wp.zeros((f, r, t), dtype=float)
         self._z_star = wp.zeros(f, dtype=float)
         self._frame_slot = 0
+
+    @staticmethod
+    def _no_day() -> K.DayState:
+        """An empty entry of the day cache (of no step)."""
+        day = K.DayState()
+        day.step = -1
+        return day
 
     def _new_swarm(self, n: int, with_neighbours: bool) -> K.Swarm:
         s = K.Swarm()
@@ -431,7 +439,7 @@ class Simulation:
             if self._interacting:
                 wp.capture_if(self._rebuild_flag, on_true=self._rebuild_lists, buffer=cur)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
-                p, s, reps, grid_id, self._step_counter, offset,
+                p, s, reps, grid_id, self._step_counter, offset, self._days,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
         wp.launch(K.advance_step_counter, 1, inputs=[self._step_counter, k])
 
