@@ -6,8 +6,9 @@
 # log then says exit 124), and checkpoints are also written every 10 frames; running the
 # script again with the same settings resumes the unfinished parts (python -m
 # warp_dvm.phase_diagram refuses to aggregate parts made with other settings).
-# EXTRA adds overrides, e.g. a smaller swarm at the same areal density. Aggregate with
-# python -m warp_dvm.phase_diagram $PD_DIR.
+# EXTRA adds overrides, e.g. a smaller swarm at the same areal density. PACK=DIR also writes
+# every complete part, its log and wall time as DIR/part$K.tgz (to carry parts away from a
+# machine one by one). Aggregate with python -m warp_dvm.phase_diagram $PD_DIR.
 #   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
 #   PARTS=2 SCALE=small benchmarks/gpu_phase_diagram.sh
 set -u
@@ -45,6 +46,7 @@ for ((k = 0; k < PARTS; k++)); do
   if [ "$(status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
     done_parts=$((done_parts + 1))
+    [ -n "${PACK:-}" ] && tar czf "$PACK/part$k.tgz" -C "$PD_DIR" "part$k" "part$k.log" "part$k.wall_seconds"
   fi
 done
 echo "$done_parts of $PARTS parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
