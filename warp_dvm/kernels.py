@@ -20,13 +20,11 @@ from .strategy import vertical_swimming_velocity
 # forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA
 wp.set_module_options({"enable_backward": False, "optimization_level": 3})
 
-#: Flags set on the device: FLAG_REBUILD is read by the graph's conditional node, the others by
-#: the host at the end of each advance.
-FLAG_REBUILD = 0  # some swimmer used up its displacement budget: rebuild the lists before the next step
-FLAG_OVERFLOW = 1  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
-FLAG_FAULT = 2  # a non-finite state or a step longer than the fault distance
-COUNT_LIST_BUILDS = 3  # how many neighbour-list builds there have been (a statistic)
-N_FLAGS = 4
+#: Flags set on the device and read by the host at the end of each advance.
+FLAG_OVERFLOW = 0  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
+FLAG_FAULT = 1  # a non-finite state or a step longer than the fault distance
+COUNT_LIST_BUILDS = 2  # how many neighbour-list builds there have been (a statistic)
+N_FLAGS = 3
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
 
@@ -217,6 +215,7 @@ def step_kernel(
     grid: wp.uint64,
     step_counter: wp.array(dtype=int),
     step_offset: int,
+    stops: wp.array(dtype=int),
     days: wp.array(dtype=DayState),
     positions: wp.array(dtype=wp.vec3),
     new_positions: wp.array(dtype=wp.vec3),
@@ -225,8 +224,19 @@ def step_kernel(
 ):
     """One Euler-Maruyama step of every swimmer: forces, strategy, self-propulsion,
     rotational noise, gyrotaxis, the surface and the open bottom. Thread 0 also fills the
-    day cache for the next step (the other entry than the one this step reads)."""
+    day cache for the next step (the other entry than the one this step reads).
+
+    Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
+    group. A step whose swimmer used up its displacement budget sets ``stops[step_offset]``;
+    every later step of the group then does nothing but pass the stop on, and the host rebuilds
+    the lists before the next group.
+    """
     i = wp.tid()
+    if step_offset > 0:
+        if stops[step_offset - 1] != 0:
+            if i == 0:
+                stops[step_offset] = 1
+            return
     step = step_counter[0] + step_offset
     if i == 0 and params.strategy_on != 0:
         days[(step + 1) % 2] = day_state_at(step + 1, params)
@@ -300,7 +310,7 @@ def step_kernel(
         since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
         budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
-            flags[FLAG_REBUILD] = 1
+            stops[step_offset] = 1
 
 
 @wp.kernel
@@ -338,7 +348,6 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
     positions; also records the positions at the build."""
     i = wp.tid()
     if i == 0:
-        flags[FLAG_REBUILD] = 0
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
     p = positions[i]
     swarm.position_at_build[i] = p

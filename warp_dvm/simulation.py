@@ -36,11 +36,10 @@ MAX_PLACEMENT_ROUNDS = 200
 #: Consecutive slots one observer thread sums before its atomics.
 OBSERVE_SLOTS_PER_THREAD = 64
 
-#: id of the hash grid whose descriptor Warp's last CUDA grid build left in its staging
-#: variable. Warp (1.19, hashgrid.cpp) stages every device build's descriptor in one
-#: process-wide host variable, and a graph holding a build copies from it when it replays: a
-#: graph may only replay while it holds its own grid's descriptor (see ``_launch_graph``).
-_staged_grid: int | None = None
+#: Steps per launch group when graphs are off (``performance.graph_steps`` = 0).
+UNCAPTURED_GROUP = 50
+#: The length of a group once it has outlasted the last interval between list builds.
+LATE_GROUP = 4
 
 
 @dataclass(frozen=True)
@@ -127,7 +126,7 @@ class Simulation:
         self.step = 0
         self._keep_last_good = keep_last_good
         self._graphs: dict = {}
-        self._graphs_failed = False
+        self._graphs_off = False
         with wp.ScopedDevice(self.device):
             self._allocate()
             if state is None:
@@ -153,7 +152,6 @@ class Simulation:
         if steps < 0:
             raise ValueError("steps must be >= 0")
         every = self.config.output.every
-        chunk = self.config.performance.graph_steps
         target = self.step + steps
         with wp.ScopedDevice(self.device):
             if self._keep_last_good:
@@ -162,13 +160,12 @@ class Simulation:
                 if self._interacting:
                     self._sort_if_due()
                 k = min(target, (self.step // every + 1) * every) - self.step
-                if chunk > 0:
-                    k = min(k, chunk)
-                    self._launch_graph(k)
-                else:
-                    self._launch_steps(k, self._current)
-                self._current ^= k & 1
-                self.step += k
+                done, stopped = self._run_group(min(k, self._group_length()))
+                self._current ^= done & 1
+                self.step += done
+                self._steps_since_build += done
+                if stopped:  # the last step used up a swimmer's budget
+                    self._rebuild_lists(self._current)
                 if self.step % every == 0:
                     self._observe()
             self._check_flags()
@@ -203,8 +200,6 @@ class Simulation:
         """The WCA force on each swimmer at the current positions, as the step kernel sums it."""
         with wp.ScopedDevice(self.device):
             if self._interacting:
-                if self._flags.numpy()[K.FLAG_REBUILD]:  # as the next step would
-                    self._rebuild_lists(self._current)
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(K.forces_by_swimmer, self.n_slots, inputs=[
                     self._params, self._swarm, self._grid.id, self._positions[self._current], out])
@@ -247,7 +242,7 @@ class Simulation:
     def engine_statistics(self) -> dict:
         """The engine's state: whether steps run in captured graphs, list builds so far, the
         list capacity and the longest list at the last build."""
-        graphs = self.config.performance.graph_steps > 0 and not self._graphs_failed
+        graphs = self.config.performance.graph_steps > 0 and not self._graphs_off
         return {"graphs": graphs, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
                 "longest_list": int(self._swarm.neighbour_count.numpy().max()) if self._interacting else 0}
 
@@ -344,7 +339,11 @@ class Simulation:
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
         if self._grid is not None:
             self._grid.reserve(n)
-        self._rebuild_flag = self._flags[K.FLAG_REBUILD:K.FLAG_REBUILD + 1]
+        self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
+        self._stops = wp.zeros(self._group_max, dtype=int)
+        self._stops_host = wp.zeros(self._group_max, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
+        self._build_interval = self._group_max  # steps between the last two list builds
+        self._steps_since_build = 0
 
         o = cfg.output
         f, r, t = pf.frames_on_device, self.n_replicas, max(o.tracks, 1)
@@ -409,7 +408,7 @@ class Simulation:
             if not self._interacting:  # ideal swimmers may overlap
                 return
             wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
-            self._build_grid(points)
+            self._grid.build(points, self._params.grid_width)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
             if int(count.numpy()[0]) == 0:
@@ -430,55 +429,83 @@ class Simulation:
         self._step_counter.assign(np.array([self.step], np.int32))
 
     # ------------------------------------------------------------------ stepping
+    def _group_length(self) -> int:
+        """Steps to launch in the next group: as many as the last interval between list builds
+        leaves (a group stops at the step that calls for a build, and the skipped rest of it
+        costs launches), then LATE_GROUP at a time."""
+        if not self._interacting:
+            return self._group_max
+        left = self._build_interval - self._steps_since_build
+        return min(self._group_max, left if left > 0 else LATE_GROUP)
+
+    def _run_group(self, k: int) -> tuple[int, bool]:
+        """Run up to k steps, as one graph where graphs serve; stop after a step in which a
+        swimmer used up its displacement budget. Returns the steps done and whether they stopped
+        so (the lists must then be rebuilt before the next step)."""
+        parity = self._current
+        if self._interacting:
+            self._stops.zero_()
+        graph = self._graph(k, parity)
+        if graph is not None:
+            try:  # a graph is instantiated at its first launch, which fails before anything runs
+                wp.capture_launch(graph)
+            except RuntimeError as err:
+                self._graphs_failed(err)
+                graph = None
+        if graph is None:
+            self._launch_steps(k, parity)
+        done, stopped = k, False
+        if self._interacting:
+            wp.copy(self._stops_host, self._stops, count=k)
+            wp.synchronize_device()
+            stops = self._stops_host.numpy()[:k]
+            if stops.any():
+                done, stopped = int(np.argmax(stops)) + 1, True
+        wp.launch(K.advance_step_counter, 1, inputs=[self._step_counter, done])
+        return done, stopped
+
     def _launch_steps(self, k: int, parity: int) -> None:
         """Launch k steps starting on position buffer ``parity`` (also what a graph records)."""
         p, s, reps, flags = self._params, self._swarm, self._replicas, self._flags
         grid_id = self._grid.id if self._grid is not None else 0
         for offset in range(k):
             cur = parity ^ (offset & 1)
-            if self._interacting:
-                wp.capture_if(self._rebuild_flag, on_true=self._rebuild_lists, buffer=cur)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
-                p, s, reps, grid_id, self._step_counter, offset, self._days,
+                p, s, reps, grid_id, self._step_counter, offset, self._stops, self._days,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
-        wp.launch(K.advance_step_counter, 1, inputs=[self._step_counter, k])
 
-    def _launch_graph(self, k: int) -> None:
-        key = (k, self._current)
+    def _graph(self, k: int, parity: int):
+        """The captured graph of k steps from buffer ``parity`` (captured and instantiated on
+        first use), or None where graphs are off or failed (steps are then launched one by one).
+        Graphs hold step kernels only: the list rebuilds run between them (Warp's hash-grid
+        build copies from pageable host memory, which CUDA allows in no conditional node)."""
+        if self.config.performance.graph_steps <= 0 or self._graphs_off:
+            return None
+        key = (k, parity)
         graph = self._graphs.get(key)
-        if graph is None and not self._graphs_failed:
+        if graph is None:
             try:
                 with wp.ScopedCapture() as capture:
-                    self._launch_steps(k, self._current)
-                graph = self._graphs[key] = capture.graph
-            except Exception as err:  # noqa: BLE001 - a device without conditional graph nodes
-                log.warning("graph capture failed (%s): stepping without graphs", err)
-                self._graphs_failed = True
-        if graph is None:
-            self._launch_steps(k, self._current)
-        else:
-            if self._grid is not None and self._grid.device.is_cuda and _staged_grid != id(self._grid):
-                # another grid was built since (another Simulation in this process): stage ours
-                # again by building it here, or the graph's builds would take the other's
-                self._rebuild_lists(self._current)
-            wp.capture_launch(graph)
+                    self._launch_steps(k, parity)
+            except Exception as err:  # noqa: BLE001 - a device or driver without graph support
+                self._graphs_failed(err)
+                return None
+            graph = self._graphs[key] = capture.graph
+        return graph
+
+    def _graphs_failed(self, err: Exception) -> None:
+        log.warning("graph capture failed (%s): stepping without graphs", err)
+        self._graphs_off = True
+        self._graphs.clear()
 
     def _rebuild_lists(self, buffer: int) -> None:
-        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``.
-
-        What a graph's conditional node holds (the grid build and its sort capture into it);
-        the other position buffer serves as the grid's points, free until the next step.
-        """
+        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (the
+        other position buffer serves as the grid's points, free until the next step)."""
         pos, points, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
-        self._build_grid(points)
+        self._grid.build(points, p.grid_width)
         wp.launch(K.build_neighbour_list, self.n_slots, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
-
-    def _build_grid(self, points: wp.array) -> None:
-        global _staged_grid
-        self._grid.build(points, self._params.grid_width)
-        if self._grid.device.is_cuda:
-            _staged_grid = id(self._grid)
+        self._build_interval, self._steps_since_build = max(self._steps_since_build, 1), 0
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
