@@ -81,8 +81,8 @@ def test_forces_do_not_depend_on_slot_order(device):
 @pytest.mark.parametrize("graph_steps", [23, 0])
 def test_forces_stay_exact_between_list_builds(device, graph_steps):
     """A crowded layer with fast Poisson phenotypes (per-swimmer budgets up to the cap), checked
-    at odd moments between list builds, inside graphs (the grid rebuilt in a conditional node)
-    and without."""
+    at odd moments between list builds, with steps in graphs (groups that stop where a build is
+    due) and without."""
     n, lx = 600, 9.0
     cfg = Config.from_dict({
         "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
@@ -123,9 +123,8 @@ def test_engine_settings_change_no_bit(device):
 
 
 def test_interleaved_simulations_equal_their_runs_alone(device):
-    """Two Simulations advanced in turn in one process: each equals its run alone, bit for bit.
-    On CUDA the graphs hold hash-grid builds whose descriptor Warp stages in one process-wide
-    host variable, so the other Simulation's builds (here its sorts) must not leak into them."""
+    """Two Simulations advanced in turn in one process: each equals its run alone, bit for bit
+    (no state of one, such as its graphs or its grid builds, leaks into the other)."""
     def make(n, lx, seed):
         return Simulation(Config.from_dict({
             "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},

@@ -205,8 +205,8 @@ class PerformanceConfig:
     neighbours: int = 32
     #: Steps between re-sorts of the swimmer data into cell order (memory locality); 0 = never.
     sort_every: int = 1000
-    #: Steps per captured graph (CUDA graph on GPU, Warp's CPU graph on CPU); 0 = no capture.
-    #: A graph holds the list rebuilds (hash grid included) as a conditional node per step.
+    #: Most steps per captured graph (CUDA graph on GPU, Warp's CPU graph on CPU); 0 = no capture.
+    #: A graph's steps stop at the one that calls for a list rebuild, which runs between graphs.
     graph_steps: int = 50
     #: Output frames kept on the device before they are copied to the host.
     frames_on_device: int = 64
