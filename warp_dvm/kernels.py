@@ -314,8 +314,11 @@ def step_kernel(
 
 
 @wp.kernel
-def advance_step_counter(step_counter: wp.array(dtype=int), steps: int):
+def end_group(step_counter: wp.array(dtype=int), steps: int, stops: wp.array(dtype=int)):
+    """After a group of steps: count the steps done and clear the stops for the next group."""
     step_counter[0] = step_counter[0] + steps
+    for k in range(stops.shape[0]):
+        stops[k] = 0
 
 
 # ---------------------------------------------------------------------------- neighbours

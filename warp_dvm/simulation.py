@@ -443,8 +443,6 @@ class Simulation:
         swimmer used up its displacement budget. Returns the steps done and whether they stopped
         so (the lists must then be rebuilt before the next step)."""
         parity = self._current
-        if self._interacting:
-            self._stops.zero_()
         graph = self._graph(k, parity)
         if graph is not None:
             try:  # a graph is instantiated at its first launch, which fails before anything runs
@@ -461,7 +459,7 @@ class Simulation:
             stops = self._stops_host.numpy()[:k]
             if stops.any():
                 done, stopped = int(np.argmax(stops)) + 1, True
-        wp.launch(K.advance_step_counter, 1, inputs=[self._step_counter, done])
+        wp.launch(K.end_group, 1, inputs=[self._step_counter, done, self._stops])
         return done, stopped
 
     def _launch_steps(self, k: int, parity: int) -> None:
