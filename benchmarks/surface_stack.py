@@ -1,13 +1,14 @@
 """Is a time step stable in the Surface Accumulation stack at the paper scale?
 
-    python benchmarks/surface_stack.py [--device cuda] [--dt 0.002,0.001] [--days 1] [--seed 108]
+    python benchmarks/surface_stack.py [--device cuda] [--dt 0.002,0.001] [--days 1] [--seed 0]
 
 Runs the phase diagram's point (Pe = 100, W = 0.1) alone, at the paper scale (10^4 swimmers on
 40 x 40) with the calibrated shared set, for each time step, and reports the step of a
 numerical fault (a swimmer moving more than sigma in one step) or that there was none, with
-the largest WCA force and the closest pair seen at each day fraction. Seed 108 is the seed of
-that point in the batched phase diagram (run.seed + its index). A replica of a batch equals
-its solo run bit for bit on one device, so a fault of the batch shows here at the same step.
+the largest WCA force seen at each check. Seed 0 is the seed of that point in the batched
+phase diagram (run.seed + the replicate, 0 with one replicate per point). A replica of a batch
+equals its solo run bit for bit on one device, so a fault of the batch shows here at the same
+step.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
     ap.add_argument("--device", default="cuda")
     ap.add_argument("--dt", default="0.002,0.001")
     ap.add_argument("--days", type=float, default=1.0)
-    ap.add_argument("--seed", type=int, default=108)
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--checks", type=int, default=20)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
