@@ -165,6 +165,7 @@ class Simulation:
                 self.step += done
                 self._steps_since_build += done
                 if stopped:  # the last step used up a swimmer's budget
+                    self._build_interval = max(self._steps_since_build, 1)
                     self._rebuild_lists(self._current)
                 if self.step % every == 0:
                     self._observe()
@@ -342,7 +343,7 @@ class Simulation:
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
         self._stops = wp.zeros(self._group_max, dtype=int)
         self._stops_host = wp.zeros(self._group_max, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
-        self._build_interval = self._group_max  # steps between the last two list builds
+        self._build_interval = self._group_max  # steps between the last two builds called for
         self._steps_since_build = 0
 
         o = cfg.output
@@ -473,8 +474,9 @@ class Simulation:
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
 
     def _graph(self, k: int, parity: int):
-        """The captured graph of k steps from buffer ``parity`` (captured and instantiated on
-        first use), or None where graphs are off or failed (steps are then launched one by one).
+        """The graph of k steps from buffer ``parity`` (captured on first use, instantiated at
+        its first launch), or None where graphs are off or failed (steps are then launched one by
+        one).
         Graphs hold step kernels only: the list rebuilds run between them (Warp's hash-grid
         build copies from pageable host memory, which CUDA allows in no conditional node)."""
         if self.config.performance.graph_steps <= 0 or self._graphs_off:
@@ -503,7 +505,7 @@ class Simulation:
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
         self._grid.build(points, p.grid_width)
         wp.launch(K.build_neighbour_list, self.n_slots, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
-        self._build_interval, self._steps_since_build = max(self._steps_since_build, 1), 0
+        self._steps_since_build = 0  # every budget starts again
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
