@@ -115,28 +115,37 @@ def test_same_seed_same_numbers_other_seed_not(device):
     assert not np.array_equal(fa.p_up_mean, fc.p_up_mean)
 
 
-def test_day_cache_changes_no_bit(device):
-    """Thread 0 of every step computes z_*(t) and d tau / dt of the next step once for all
-    swimmers. A run whose cache is emptied before every step (every swimmer then computes them
-    itself) must give the same bits. A cache one step off would not: with a 4 tau_G day, d tau / dt
-    changes by ~0.3 % a step, and the dim light (I0 = 1e-3) keeps the tanh response of Eq. 3 off
-    its plateaus, so the strategy of every swimmer below z_* changes with it."""
-    import warp as wp
+def test_day_of_each_step_is_the_light_field_then(ideal):
+    """Before each group of steps one small kernel computes z_*(t) and d tau / dt of each of its
+    steps, which every swimmer of that step reads. Against the formulas of docs/model.md
+    (tests/reference.py) at t = (step + offset) dt. With a 4 tau_G day d tau / dt changes by about
+    0.3 % a step, so a day one step off fails by ~1e-2 relative; the tolerance, 2e-5 relative,
+    is float32 rounding of the phase and of the powers."""
+    cfg = ideal(**{"light.enabled": True, "strategy.enabled": True, "light.tau_day": 4.0,
+                   "strategy.h": 5.0, "light.k_d": 0.01, "output.every": 1000})
+    # ideal swimmers: no rebuild stops a group, so the groups are 8 x 50 steps, then 30 (t = 0.8
+    # to 0.86, late morning: z_* rises from 6 to 12)
+    sim = Simulation(cfg).advance(430)
+    days = sim._days.numpy()[:30]
+    t = (400 + np.arange(30)) * cfg.run.dt
+    np.testing.assert_allclose(days["tau_rate"], ref.day_cycle_rate(t, 4.0), rtol=2e-5)
+    np.testing.assert_allclose(days["z_star"], ref.target_depth(t, 4.0, 0.01, 5.0), rtol=2e-5)
+    assert np.ptp(days["z_star"]) > 4.0  # the target depth does move over these steps
 
-    from warp_dvm import kernels as K
 
-    def config(**performance):
+def test_groups_of_any_length_change_no_bit(device):
+    """The same run advanced in one call (groups of up to 50 steps) and one step at a time (groups
+    of one step): the same bits. With a 4 tau_G day and dim light (I0 = 1e-3, so that the tanh
+    response of Eq. 3 stays off its plateaus) every swimmer below z_* feels each step's own day."""
+
+    def config():
         return Config.from_dict({"swarm": {"n": 400}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
                                  "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4}, "strategy": {"h": 20.0},
-                                 "run": {"device": device}, "output": {"every": 100, "tracks": 0},
-                                 "performance": performance})
+                                 "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
 
-    cached = Simulation(config()).advance(300).state()
-    sim = Simulation(config(graph_steps=0))
-    empty = wp.array([Simulation._no_day(), Simulation._no_day()], dtype=K.DayState, device=sim.device)
+    whole = Simulation(config()).advance(300).state()
+    sim = Simulation(config())
     for _ in range(300):
-        sim._days.assign(empty)
         sim.advance(1)
     for key in ("position", "orientation", "image"):
-        np.testing.assert_array_equal(cached[key], sim.state()[key])
-    assert sim.step in sim._days.numpy()["step"]  # the last step cached the next one
+        np.testing.assert_array_equal(whole[key], sim.state()[key])

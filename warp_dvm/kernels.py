@@ -97,9 +97,8 @@ class Replicas:
 @wp.struct
 class DayState:
     """The light field's quantities at one step that every swimmer shares: z_*(t) (Eq. 2) and
-    d tau / dt (Eq. 1). ``step`` says which step they belong to."""
+    d tau / dt (Eq. 1)."""
 
-    step: int
     z_star: float
     tau_rate: float
 
@@ -108,7 +107,6 @@ class DayState:
 def day_state_at(step: int, params: ModelParams) -> DayState:
     """z_*(t) and d tau / dt at t = step dt (Eqs. 1-2); H and 0 in permanent night."""
     day = DayState()
-    day.step = step
     day.z_star = params.h
     day.tau_rate = 0.0
     if params.light_on != 0:
@@ -116,17 +114,6 @@ def day_state_at(step: int, params: ModelParams) -> DayState:
         day.tau_rate = day_cycle_rate(theta, params.tau0, params.b, params.tau_day)
         day.z_star = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d,
                                   params.h)
-    return day
-
-
-@wp.func
-def day_state_cached(step: int, days: wp.array(dtype=DayState), params: ModelParams) -> DayState:
-    """The DayState of ``step`` from the two-entry cache ``days`` (entry step % 2), or computed
-    when the cache holds another step. The values are a pure function of the step, so a cached
-    entry is always right: the cache only saves every swimmer the same sines, powers and log."""
-    day = days[step % 2]
-    if day.step != step:
-        day = day_state_at(step, params)
     return day
 
 
@@ -223,11 +210,10 @@ def step_kernel(
     fault: wp.array(dtype=wp.int64),
 ):
     """One Euler-Maruyama step of every swimmer: forces, strategy, self-propulsion,
-    rotational noise, gyrotaxis, the surface and the open bottom. Thread 0 also fills the
-    day cache for the next step (the other entry than the one this step reads).
+    rotational noise, gyrotaxis, the surface and the open bottom.
 
     Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
-    group. A step whose swimmer used up its displacement budget sets ``stops[step_offset]``;
+    group, and ``days[step_offset]`` its day (``day_states``). A step whose swimmer used up its displacement budget sets ``stops[step_offset]``;
     every later step of the group then does nothing but pass the stop on, and the host rebuilds
     the lists before the next group.
     """
@@ -238,8 +224,6 @@ def step_kernel(
                 stops[step_offset] = 1
             return
     step = step_counter[0] + step_offset
-    if i == 0 and params.strategy_on != 0:
-        days[(step + 1) % 2] = day_state_at(step + 1, params)
     p = positions[i]
     if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
         new_positions[i] = p
@@ -253,7 +237,7 @@ def step_kernel(
     w_down = swarm.w_down[i]
     w = float(0.0)
     if params.strategy_on != 0:
-        w = strategy_velocity(p[2], w_down, day_state_cached(step, days, params), params)
+        w = strategy_velocity(p[2], w_down, days[step_offset], params)
 
     e = swarm.orientation[i]
     q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
@@ -311,6 +295,13 @@ def step_kernel(
         budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
             stops[step_offset] = 1
+
+
+@wp.kernel
+def day_states(params: ModelParams, step_counter: wp.array(dtype=int), days: wp.array(dtype=DayState)):
+    """Before a group of steps: the day of each of its steps, once for all swimmers."""
+    offset = wp.tid()
+    days[offset] = day_state_at(step_counter[0] + offset, params)
 
 
 @wp.kernel

@@ -334,7 +334,6 @@ class Simulation:
         self._replicas = reps
         self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
         self._step_counter = wp.zeros(1, dtype=int)
-        self._days = wp.array([self._no_day(), self._no_day()], dtype=K.DayState)
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
@@ -342,6 +341,7 @@ class Simulation:
             self._grid.reserve(n)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
         self._stops = wp.zeros(self._group_max, dtype=int)
+        self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
         self._stops_host = wp.zeros(self._group_max, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._build_interval = self._group_max  # steps between the last two builds called for
         self._steps_since_build = 0
@@ -359,13 +359,6 @@ class Simulation:
         self._track_w = wp.zeros((f, r, t), dtype=float)
         self._z_star = wp.zeros(f, dtype=float)
         self._frame_slot = 0
-
-    @staticmethod
-    def _no_day() -> K.DayState:
-        """An empty entry of the day cache (of no step)."""
-        day = K.DayState()
-        day.step = -1
-        return day
 
     def _new_swarm(self, n: int, with_neighbours: bool) -> K.Swarm:
         s = K.Swarm()
@@ -467,6 +460,8 @@ class Simulation:
         """Launch k steps starting on position buffer ``parity`` (also what a graph records)."""
         p, s, reps, flags = self._params, self._swarm, self._replicas, self._flags
         grid_id = self._grid.id if self._grid is not None else 0
+        if self.config.strategy.enabled:
+            wp.launch(K.day_states, k, inputs=[p, self._step_counter, self._days])
         for offset in range(k):
             cur = parity ^ (offset & 1)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
