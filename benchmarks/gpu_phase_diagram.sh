@@ -19,7 +19,7 @@ LIMIT=${LIMIT:-86400}
 CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
 t0=$(date +%s)
-mkdir -p "$PD_DIR"
+mkdir -p "$PD_DIR" ${PACK:+"$PACK"}
 status() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('status'))" "$1" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc

@@ -123,9 +123,9 @@ def test_day_of_each_step_is_the_light_field_then(ideal):
     is float32 rounding of the phase and of the powers."""
     cfg = ideal(**{"light.enabled": True, "strategy.enabled": True, "light.tau_day": 4.0,
                    "strategy.h": 5.0, "light.k_d": 0.01, "output.every": 1000})
-    # ideal swimmers: no rebuild stops a group, so the groups are 8 x 50 steps, then 30 (t = 0.8
-    # to 0.86, late morning: z_* rises from 6 to 12)
-    sim = Simulation(cfg).advance(430)
+    # ideal swimmers: no rebuild stops a group, so the last advance is one group of 30 steps
+    # (t = 0.8 to 0.86, late morning: z_* rises from 6 to 12)
+    sim = Simulation(cfg).advance(400).advance(30)
     days = sim._days.numpy()[:30]
     t = (400 + np.arange(30)) * cfg.run.dt
     np.testing.assert_allclose(days["tau_rate"], ref.day_cycle_rate(t, 4.0), rtol=2e-5)
@@ -143,7 +143,9 @@ def test_groups_of_any_length_change_no_bit(device):
                                  "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4}, "strategy": {"h": 20.0},
                                  "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
 
-    whole = Simulation(config()).advance(300).state()
+    first = Simulation(config()).advance(300)
+    whole = first.state()
+    assert first.rebuild_count() > 8  # groups did stop at rebuilds along the way
     sim = Simulation(config())
     for _ in range(300):
         sim.advance(1)

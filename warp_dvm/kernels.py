@@ -213,9 +213,9 @@ def step_kernel(
     rotational noise, gyrotaxis, the surface and the open bottom.
 
     Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
-    group, and ``days[step_offset]`` its day (``day_states``). A step whose swimmer used up its displacement budget sets ``stops[step_offset]``;
-    every later step of the group then does nothing but pass the stop on, and the host rebuilds
-    the lists before the next group.
+    group, and ``days[step_offset]`` its day (``day_states``). A step in which a swimmer used up
+    its displacement budget sets ``stops[step_offset]``; every later step of the group then does
+    nothing but pass the stop on, and the host rebuilds the lists before the next group.
     """
     i = wp.tid()
     if step_offset > 0:

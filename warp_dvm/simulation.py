@@ -36,8 +36,12 @@ MAX_PLACEMENT_ROUNDS = 200
 #: Consecutive slots one observer thread sums before its atomics.
 OBSERVE_SLOTS_PER_THREAD = 64
 
-#: Steps per launch group when graphs are off (``performance.graph_steps`` = 0).
+#: Steps per launch group when graphs are off (``performance.graph_steps`` = 0); a fixed size,
+#: not tied to the graph_steps default.
 UNCAPTURED_GROUP = 50
+#: Steps a group runs beyond the expected next rebuild: a skipped step costs a launch, a group
+#: that ends one step short costs a host read and a launch more.
+GROUP_MARGIN = 2
 #: The length of a group once it has outlasted the last interval between list builds.
 LATE_GROUP = 4
 
@@ -126,6 +130,7 @@ class Simulation:
         self.step = 0
         self._keep_last_good = keep_last_good
         self._graphs: dict = {}
+        self._graphs_launched: set = set()  # keys of graphs instantiated (launched once)
         self._graphs_off = False
         with wp.ScopedDevice(self.device):
             self._allocate()
@@ -243,8 +248,7 @@ class Simulation:
     def engine_statistics(self) -> dict:
         """The engine's state: whether steps run in captured graphs, list builds so far, the
         list capacity and the longest list at the last build."""
-        graphs = self.config.performance.graph_steps > 0 and not self._graphs_off
-        return {"graphs": graphs, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
+        return {"graphs": self._graphs_on, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
                 "longest_list": int(self._swarm.neighbour_count.numpy().max()) if self._interacting else 0}
 
     def memory_bytes(self) -> int:
@@ -343,7 +347,7 @@ class Simulation:
         self._stops = wp.zeros(self._group_max, dtype=int)
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
         self._stops_host = wp.zeros(self._group_max, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
-        self._build_interval = self._group_max  # steps between the last two builds called for
+        self._build_interval = self._group_max  # steps from a list build to the next stop
         self._steps_since_build = 0
 
         o = cfg.output
@@ -430,7 +434,7 @@ class Simulation:
         if not self._interacting:
             return self._group_max
         left = self._build_interval - self._steps_since_build
-        return min(self._group_max, left if left > 0 else LATE_GROUP)
+        return min(self._group_max, left + GROUP_MARGIN if left > 0 else LATE_GROUP)
 
     def _run_group(self, k: int) -> tuple[int, bool]:
         """Run up to k steps, as one graph where graphs serve; stop after a step in which a
@@ -439,17 +443,21 @@ class Simulation:
         parity = self._current
         graph = self._graph(k, parity)
         if graph is not None:
-            try:  # a graph is instantiated at its first launch, which fails before anything runs
+            if (k, parity) in self._graphs_launched:
                 wp.capture_launch(graph)
-            except RuntimeError as err:
-                self._graphs_failed(err)
-                graph = None
+            else:
+                try:  # a graph is instantiated at its first launch, which fails before anything runs
+                    wp.capture_launch(graph)
+                    self._graphs_launched.add((k, parity))
+                except RuntimeError as err:
+                    self._graphs_failed(err)
+                    graph = None
         if graph is None:
             self._launch_steps(k, parity)
         done, stopped = k, False
         if self._interacting:
             wp.copy(self._stops_host, self._stops, count=k)
-            wp.synchronize_device()
+            wp.synchronize_stream()
             stops = self._stops_host.numpy()[:k]
             if stops.any():
                 done, stopped = int(np.argmax(stops)) + 1, True
@@ -457,7 +465,8 @@ class Simulation:
         return done, stopped
 
     def _launch_steps(self, k: int, parity: int) -> None:
-        """Launch k steps starting on position buffer ``parity`` (also what a graph records)."""
+        """Launch the day table and k steps starting on position buffer ``parity`` (also what a
+        graph records)."""
         p, s, reps, flags = self._params, self._swarm, self._replicas, self._flags
         grid_id = self._grid.id if self._grid is not None else 0
         if self.config.strategy.enabled:
@@ -474,7 +483,7 @@ class Simulation:
         one).
         Graphs hold step kernels only: the list rebuilds run between them (Warp's hash-grid
         build copies from pageable host memory, which CUDA allows in no conditional node)."""
-        if self.config.performance.graph_steps <= 0 or self._graphs_off:
+        if not self._graphs_on:
             return None
         key = (k, parity)
         graph = self._graphs.get(key)
@@ -489,9 +498,18 @@ class Simulation:
         return graph
 
     def _graphs_failed(self, err: Exception) -> None:
-        log.warning("graph capture failed (%s): stepping without graphs", err)
+        log.warning("graph capture or instantiation failed (%s): stepping without graphs", err)
         self._graphs_off = True
+        self._drop_graphs()
+
+    def _drop_graphs(self) -> None:
+        """Forget every graph (they hold the engine's arrays and parameters by value)."""
         self._graphs.clear()
+        self._graphs_launched.clear()
+
+    @property
+    def _graphs_on(self) -> bool:
+        return self.config.performance.graph_steps > 0 and not self._graphs_off
 
     def _rebuild_lists(self, buffer: int) -> None:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (the
@@ -540,7 +558,7 @@ class Simulation:
             self._swarm.neighbours = wp.zeros((self._capacity, self.n_slots), dtype=int)
             flags[K.FLAG_OVERFLOW] = 0
             self._flags.assign(flags)
-            self._graphs.clear()
+            self._drop_graphs()
             self._rebuild_lists(self._current)
 
     def _save_last_good(self) -> None:
