@@ -25,6 +25,8 @@ FLAG_OVERFLOW = 0  # a neighbour list overflowed its capacity (the grid fallback
 FLAG_FAULT = 1  # a non-finite state or a step longer than the fault distance
 COUNT_LIST_BUILDS = 2  # how many neighbour-list builds there have been (a statistic)
 N_FLAGS = 3
+#: ``stop`` of a group of steps that no step has stopped (see ``step_kernel``).
+NO_STOP = wp.constant(2147483647)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
 
@@ -202,7 +204,7 @@ def step_kernel(
     grid: wp.uint64,
     step_counter: wp.array(dtype=int),
     step_offset: int,
-    stops: wp.array(dtype=int),
+    stop: wp.array(dtype=int),
     days: wp.array(dtype=DayState),
     positions: wp.array(dtype=wp.vec3),
     new_positions: wp.array(dtype=wp.vec3),
@@ -214,15 +216,13 @@ def step_kernel(
 
     Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
     group, and ``days[step_offset]`` its day (``day_states``). A step in which a swimmer used up
-    its displacement budget sets ``stops[step_offset]``; every later step of the group then does
-    nothing but pass the stop on, and the host rebuilds the lists before the next group.
+    its displacement budget writes its offset to ``stop[0]`` (every writer writes the same
+    value); every later step of the group then does nothing, and the host rebuilds the lists
+    before the next group.
     """
     i = wp.tid()
-    if step_offset > 0:
-        if stops[step_offset - 1] != 0:
-            if i == 0:
-                stops[step_offset] = 1
-            return
+    if stop[0] < step_offset:
+        return
     step = step_counter[0] + step_offset
     p = positions[i]
     if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
@@ -294,7 +294,7 @@ def step_kernel(
         since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
         budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
-            stops[step_offset] = 1
+            stop[0] = step_offset
 
 
 @wp.kernel
@@ -305,11 +305,10 @@ def day_states(params: ModelParams, step_counter: wp.array(dtype=int), days: wp.
 
 
 @wp.kernel
-def end_group(step_counter: wp.array(dtype=int), steps: int, stops: wp.array(dtype=int)):
-    """After a group of steps: count the steps done and clear the stops for the next group."""
+def end_group(step_counter: wp.array(dtype=int), steps: int, stop: wp.array(dtype=int)):
+    """After a group of steps: count the steps done and clear the stop for the next group."""
     step_counter[0] = step_counter[0] + steps
-    for k in range(stops.shape[0]):
-        stops[k] = 0
+    stop[0] = NO_STOP
 
 
 # ---------------------------------------------------------------------------- neighbours

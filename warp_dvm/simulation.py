@@ -344,9 +344,9 @@ class Simulation:
         if self._grid is not None:
             self._grid.reserve(n)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
-        self._stops = wp.zeros(self._group_max, dtype=int)
+        self._stop = wp.full(1, K.NO_STOP, dtype=int)  # the offset of the step that stopped a group
+        self._stop_host = wp.zeros(1, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
-        self._stops_host = wp.zeros(self._group_max, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._build_interval = self._group_max  # steps from a list build to the next stop
         self._steps_since_build = 0
 
@@ -456,12 +456,12 @@ class Simulation:
             self._launch_steps(k, parity)
         done, stopped = k, False
         if self._interacting:
-            wp.copy(self._stops_host, self._stops, count=k)
+            wp.copy(self._stop_host, self._stop)
             wp.synchronize_stream()
-            stops = self._stops_host.numpy()[:k]
-            if stops.any():
-                done, stopped = int(np.argmax(stops)) + 1, True
-        wp.launch(K.end_group, 1, inputs=[self._step_counter, done, self._stops])
+            stop = int(self._stop_host.numpy()[0])
+            if stop < k:
+                done, stopped = stop + 1, True
+        wp.launch(K.end_group, 1, inputs=[self._step_counter, done, self._stop])
         return done, stopped
 
     def _launch_steps(self, k: int, parity: int) -> None:
@@ -474,7 +474,7 @@ class Simulation:
         for offset in range(k):
             cur = parity ^ (offset & 1)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
-                p, s, reps, grid_id, self._step_counter, offset, self._stops, self._days,
+                p, s, reps, grid_id, self._step_counter, offset, self._stop, self._days,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
 
     def _graph(self, k: int, parity: int):
