@@ -8,7 +8,10 @@
 # warp_dvm.phase_diagram refuses to aggregate parts made with other settings).
 # EXTRA adds overrides, e.g. a smaller swarm at the same areal density. PACK=DIR also writes
 # every complete part, its log and wall time as DIR/part$K.tgz (to carry parts away from a
-# machine one by one). Aggregate with python -m warp_dvm.phase_diagram $PD_DIR.
+# machine one by one). SAVE=DIR writes every unfinished part with its last checkpoint (the other
+# slot left out) as DIR/part$K.resume.tar.00, .01, ... (15 MiB pieces); RESTORE=DIR unpacks such
+# pieces into $PD_DIR for parts it does not hold yet, so a run can go on on another machine.
+# Aggregate with python -m warp_dvm.phase_diagram $PD_DIR.
 #   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
 #   PARTS=2 SCALE=small benchmarks/gpu_phase_diagram.sh
 set -u
@@ -19,7 +22,7 @@ LIMIT=${LIMIT:-86400}
 CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
 t0=$(date +%s)
-mkdir -p "$PD_DIR" ${PACK:+"$PACK"}
+mkdir -p "$PD_DIR" ${PACK:+"$PACK"} ${SAVE:+"$SAVE"}
 status() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('status'))" "$1" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc
@@ -35,6 +38,12 @@ run_part() {
   echo "part $k: exit $rc, $(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$start") s" \
       | tee -a "$PD_DIR/part$k.wall_seconds"
 }
+checkpoint_slot() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('checkpoint'))" "$1" 2>/dev/null; }
+for ((k = 0; k < PARTS; k++)); do
+  if [ -n "${RESTORE:-}" ] && [ ! -e "$PD_DIR/part$k" ] && [ -e "$RESTORE/part$k.resume.tar.00" ]; then
+    cat "$RESTORE/part$k.resume.tar."* | tar xf - -C "$PD_DIR" && echo "part $k: restored from $RESTORE"
+  fi
+done
 for ((k = 0; k < PARTS; k++)); do
   [ "$(status "$PD_DIR/part$k/run.zarr")" = "complete" ] && continue
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
@@ -47,6 +56,13 @@ for ((k = 0; k < PARTS; k++)); do
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
     done_parts=$((done_parts + 1))
     [ -n "${PACK:-}" ] && tar czf "$PACK/part$k.tgz" -C "$PD_DIR" "part$k" "part$k.log" "part$k.wall_seconds"
+  elif [ -n "${SAVE:-}" ] && [ -e "$PD_DIR/part$k/run.zarr" ]; then
+    slot=$(checkpoint_slot "$PD_DIR/part$k/run.zarr")
+    other=$([ "$slot" = a ] && echo b || echo a)
+    rm -f "$SAVE/part$k.resume.tar."*
+    tar cf - -C "$PD_DIR" --exclude="part$k/run.zarr/checkpoint/$other" "part$k" "part$k.log" "part$k.wall_seconds" \
+        | split -b 15M -d - "$SAVE/part$k.resume.tar."
+    echo "part $k: saved at checkpoint $slot, $(du -cb "$SAVE/part$k.resume.tar."* | tail -n 1 | cut -f 1) bytes"
   fi
 done
 echo "$done_parts of $PARTS parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
