@@ -399,14 +399,12 @@ class Simulation:
         count = wp.zeros(1, dtype=int)
         pos = self._positions[0]
         layer_sd = sw.layer_width * cfg.strategy.h
-        points = self._positions[1]
         for attempt in range(MAX_PLACEMENT_ROUNDS):
             wp.launch(K.draw_placements, n, inputs=[self._params, self._swarm, self._replicas, pos, redraw,
                                                     attempt, int(layer), layer_sd])
             if not self._interacting:  # ideal swimmers may overlap
                 return
-            wp.launch(K.write_grid_points, n, inputs=[self._params, pos, points])
-            self._grid.build(points, self._params.grid_width)
+            self._build_grid(0)
             count.zero_()
             wp.launch(K.find_overlaps, n, inputs=[self._params, self._swarm, self._grid.id, pos, redraw, count])
             if int(count.numpy()[0]) == 0:
@@ -514,11 +512,17 @@ class Simulation:
     def _rebuild_lists(self, buffer: int) -> None:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (the
         other position buffer serves as the grid's points, free until the next step)."""
+        self._build_grid(buffer)
+        wp.launch(K.build_neighbour_list, self.n_slots,
+                  inputs=[self._params, self._swarm, self._grid.id, self._positions[buffer], self._flags])
+        self._steps_since_build = 0  # every budget starts again
+
+    def _build_grid(self, buffer: int) -> None:
+        """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth);
+        the other position buffer holds the filed points."""
         pos, points, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
         self._grid.build(points, p.grid_width)
-        wp.launch(K.build_neighbour_list, self.n_slots, inputs=[p, self._swarm, self._grid.id, pos, self._flags])
-        self._steps_since_build = 0  # every budget starts again
 
     def _sort_if_due(self) -> bool:
         """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
