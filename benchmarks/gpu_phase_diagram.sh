@@ -23,7 +23,8 @@ CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
 t0=$(date +%s)
 mkdir -p "$PD_DIR" ${PACK:+"$PACK"} ${SAVE:+"$SAVE"}
-status() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('status'))" "$1" 2>/dev/null; }
+# store_attr NAME STORE: one attribute of a run store (its status, the slot of its last checkpoint)
+store_attr() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[2], mode='r').attrs.get(sys.argv[1]))" "$1" "$2" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc
   start=$(date +%s.%N)
@@ -38,26 +39,25 @@ run_part() {
   echo "part $k: exit $rc, $(python -c "import sys, time; print(f'{time.time() - float(sys.argv[1]):.1f}')" "$start") s" \
       | tee -a "$PD_DIR/part$k.wall_seconds"
 }
-checkpoint_slot() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[1], mode='r').attrs.get('checkpoint'))" "$1" 2>/dev/null; }
 for ((k = 0; k < PARTS; k++)); do
   if [ -n "${RESTORE:-}" ] && [ ! -e "$PD_DIR/part$k" ] && [ -e "$RESTORE/part$k.resume.tar.00" ]; then
     cat "$RESTORE/part$k.resume.tar."* | tar xf - -C "$PD_DIR" && echo "part $k: restored from $RESTORE"
   fi
 done
 for ((k = 0; k < PARTS; k++)); do
-  [ "$(status "$PD_DIR/part$k/run.zarr")" = "complete" ] && continue
+  [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ] && continue
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
 done
 wait
 done_parts=0
 for ((k = 0; k < PARTS; k++)); do
   grep -v "^Warp CUDA" "$PD_DIR/part$k.log" | tail -n 2
-  if [ "$(status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
+  if [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
     done_parts=$((done_parts + 1))
     [ -n "${PACK:-}" ] && tar czf "$PACK/part$k.tgz" -C "$PD_DIR" "part$k" "part$k.log" "part$k.wall_seconds"
   elif [ -n "${SAVE:-}" ] && [ -e "$PD_DIR/part$k/run.zarr" ]; then
-    slot=$(checkpoint_slot "$PD_DIR/part$k/run.zarr")
+    slot=$(store_attr checkpoint "$PD_DIR/part$k/run.zarr")
     other=$([ "$slot" = a ] && echo b || echo a)
     rm -f "$SAVE/part$k.resume.tar."*
     tar cf - -C "$PD_DIR" --exclude="part$k/run.zarr/checkpoint/$other" "part$k" "part$k.log" "part$k.wall_seconds" \

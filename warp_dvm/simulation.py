@@ -479,6 +479,7 @@ class Simulation:
         """The graph of k steps from buffer ``parity`` (captured on first use, instantiated at
         its first launch), or None where graphs are off or failed (steps are then launched one by
         one).
+
         Graphs hold step kernels only: the list rebuilds run between them (Warp's hash-grid
         build copies from pageable host memory, which CUDA allows in no conditional node)."""
         if not self._graphs_on:
