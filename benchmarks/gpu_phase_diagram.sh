@@ -11,6 +11,7 @@
 # machine one by one). SAVE=DIR writes every unfinished part with its last checkpoint (the other
 # slot left out) as DIR/part$K.resume.tar.00, .01, ... (15 MiB pieces); RESTORE=DIR unpacks such
 # pieces into $PD_DIR for parts it does not hold yet, so a run can go on on another machine.
+# ONLY="K ..." runs only those parts (the rest of a diagram whose other parts are done elsewhere).
 # Aggregate with python -m warp_dvm.phase_diagram $PD_DIR.
 #   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
 #   PARTS=2 SCALE=small benchmarks/gpu_phase_diagram.sh
@@ -45,12 +46,14 @@ for ((k = 0; k < PARTS; k++)); do
   fi
 done
 for ((k = 0; k < PARTS; k++)); do
+  [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $k "* ]] && continue
   [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ] && continue
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
 done
 wait
-done_parts=0
+done_parts=0 parts=$PARTS
 for ((k = 0; k < PARTS; k++)); do
+  [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $k "* ]] && { parts=$((parts - 1)); continue; }
   grep -v "^Warp CUDA" "$PD_DIR/part$k.log" | tail -n 2
   if [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
@@ -65,6 +68,6 @@ for ((k = 0; k < PARTS; k++)); do
     echo "part $k: saved at checkpoint $slot, $(du -cb "$SAVE/part$k.resume.tar."* | tail -n 1 | cut -f 1) bytes"
   fi
 done
-echo "$done_parts of $PARTS parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
+echo "$done_parts of $parts parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
 command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name --format=csv,noheader
-[ "$done_parts" = "$PARTS" ]
+[ "$done_parts" = "$parts" ]
