@@ -232,9 +232,9 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
     written = []
     original = RunStore.write_checkpoint
 
-    def record(self, state, frames_written):
+    def record(self, state, frames_written, **attrs):
         written.append((int(state["step"]), frames_written))
-        original(self, state, frames_written)
+        original(self, state, frames_written, **attrs)
 
     monkeypatch.setattr(RunStore, "write_checkpoint", record)
     run_experiment(cfg, tmp_path / "timed", progress=False)
@@ -250,3 +250,49 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
     with pytest.raises(StoreError, match="run.overwrite"):
         run_experiment(Config.from_dict({**cfg.to_dict(), "run": {**cfg.to_dict()["run"], "resume": True}}),
                        run_dir, progress=False)
+
+
+def test_stepping_seconds_count_each_kept_step_once_over_a_crash_and_resume(tmp_path, monkeypatch, caplog):
+    """summary.json's timing adds the seconds spent advancing over every process that ran the
+    store, counting the steps lost in a crash (after the last checkpoint) not at all. A clock
+    that advances 1 s per sim.advance call makes the expected sum an exact count of calls.
+    Without a progress bar the log has progress lines with the rate and time left."""
+    from types import SimpleNamespace
+
+    from warp_dvm import runner
+
+    clock = {"now": 0.0, "calls": 0, "kept_at_checkpoint": None, "crash_at": 1500}
+    monkeypatch.setattr(runner, "time", SimpleNamespace(perf_counter=lambda: clock["now"], monotonic=time.monotonic))
+    advance = Simulation.advance
+
+    def timed_advance(self, steps):
+        if clock["crash_at"] is not None and self.step >= clock["crash_at"]:
+            raise RuntimeError("crash")
+        advance(self, steps)
+        clock["now"] += 1.0
+        clock["calls"] += 1
+        if self.step == 1000:
+            clock["kept_at_checkpoint"] = clock["calls"]
+
+    monkeypatch.setattr(Simulation, "advance", timed_advance)
+    cfg = {"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0}, "run": {"steps": 3000, "device": "cpu"},
+           "output": {"every": 500, "checkpoint_every": 1000, "checkpoint_minutes": 0, "figures": False}}
+    with pytest.raises(RuntimeError, match="crash"):
+        run_experiment(Config.from_dict(cfg), tmp_path, progress=False)
+    lost = clock["calls"] - clock["kept_at_checkpoint"]
+    assert lost > 0  # steps past the checkpoint at 1000 were advanced, then lost
+    clock["crash_at"] = None
+    cfg["run"]["resume"] = True
+    monkeypatch.setattr(runner, "LOG_SECONDS", 0.0)
+    with caplog.at_level("INFO", logger="warp_dvm"):
+        result = run_experiment(Config.from_dict(cfg), tmp_path, progress=False)
+    # 50 steps a call (the graph granule) at 1 s a call: 60 swimmers x 50 steps/s, and the last
+    # 50 steps left take 1 s
+    progress = [r.getMessage() for r in caplog.records if "left" in r.getMessage()]
+    assert progress[-1] == "day 0.00393 of 0.004 (step 2950 of 3000), 3e+03 particle-steps/s, about 1 s left"
+    assert caplog.records[-1].getMessage().startswith("3000 steps of 60 swimmers in")
+    timing = result.summary["timing"]
+    assert timing["steps"] == 3000
+    assert timing["stepping_seconds"] == clock["calls"] - lost
+    assert timing["particle_steps_per_second"] == pytest.approx(60 * 3000 / timing["stepping_seconds"], rel=1e-12)
+    assert json.loads((tmp_path / "summary.json").read_text())["timing"] == timing

@@ -27,6 +27,8 @@ log = logging.getLogger("warp_dvm")
 BLOCK_SECONDS = 0.5
 #: Seconds between two writes of buffered frames (also written when a chunk is full).
 FLUSH_SECONDS = 10.0
+#: Seconds between two progress lines in the log when there is no progress bar (batch jobs).
+LOG_SECONDS = 60.0
 
 
 class RunInterrupted(Exception):
@@ -162,11 +164,17 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
         pending, last_flush = [], time.monotonic()
 
     last_checkpoint = time.monotonic()
+    # seconds spent in sim.advance on the steps up to the last checkpoint, over every process
+    # that ran this store: steps redone after a kill are counted once
+    # (a store from before this bookkeeping counts from where this process resumed it)
+    counted_from = 0 if "stepping_seconds" in store.attrs or sim.step == 0 else sim.step
+    stepping = float(store.attrs.get("stepping_seconds", 0.0))
+    start_step, start_stepping, last_log = sim.step, stepping, time.monotonic()
 
     def checkpoint(state: dict):
         nonlocal last_checkpoint
         flush()
-        store.write_checkpoint(state, store.frames_written)
+        store.write_checkpoint(state, store.frames_written, stepping_seconds=stepping)
         store.consolidate()
         last_checkpoint = time.monotonic()
 
@@ -195,6 +203,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 store.set_attrs(status="failed")
                 raise
             elapsed = time.perf_counter() - began
+            stepping += elapsed
             pending.append(sim.frames())
             # aim each block at BLOCK_SECONDS of work, in whole granules
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
@@ -204,7 +213,19 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 checkpoint(sim.state())
             bar.set_postfix_str(f"{sim.n_slots * steps / max(elapsed, 1e-9):.3g} particle-steps/s", refresh=False)
             bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
+            if bar.disable and sim.step < total and time.monotonic() - last_log > LOG_SECONDS:
+                last_log = time.monotonic()
+                steps_per_second = (sim.step - start_step) / max(stepping - start_stepping, 1e-9)
+                log.info("day %.3g of %.3g (step %d of %d), %.3g particle-steps/s, about %.0f s left",
+                         sim.step * config.run.dt / config.light.tau_day, bar.total, sim.step, total,
+                         sim.n_slots * steps_per_second, (total - sim.step) / steps_per_second)
     checkpoint(sim.state())
+    steps = total - counted_from
+    rate = sim.n_slots * steps / max(stepping, 1e-9)
+    store.set_attrs(timing={"steps": steps, "stepping_seconds": stepping, "particle_steps_per_second": rate,
+                            "device": str(sim.device)})
+    log.info("%d steps of %d swimmers in %.1f s of stepping: %.3g particle-steps/s", steps, sim.n_slots,
+             stepping, rate)
 
 
 def analyze_run(run_dir: str | Path) -> dict:
@@ -225,6 +246,8 @@ def analyze_run(run_dir: str | Path) -> dict:
     else:
         result = {"pe": config.motility.pe, "w": config.motility.w, **summaries[0].to_dict()}
     result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
+    if "timing" in store.attrs:
+        result["timing"] = store.attrs["timing"]
     if not running:
         store.set_attrs(analysis=result)
     out_dir = store.path.parent

@@ -276,8 +276,9 @@ class RunStore:
         return problems
 
     # ------------------------------------------------------------------ checkpoints
-    def write_checkpoint(self, state: dict, frames_written: int) -> None:
-        """Write the full state into the slot not holding the last checkpoint, then point at it."""
+    def write_checkpoint(self, state: dict, frames_written: int, **attrs) -> None:
+        """Write the full state into the slot not holding the last checkpoint, then point at it;
+        ``attrs`` (the run's bookkeeping at that step) go into the same write as the pointer."""
         last = self.group.attrs.get("checkpoint")
         slot = "b" if last == "a" else "a"
         cg = self.group.require_group("checkpoint")
@@ -296,7 +297,7 @@ class RunStore:
         sg.create_array("unwrapped_xy", shape=unwrapped.shape, chunks=(max(1, min(n, CHUNK_BYTES // 16)), 2),
                         dtype="float64", dimension_names=["swimmer", "xy"])[...] = unwrapped
         sg.attrs.update({"step": int(state["step"]), "frames_written": int(frames_written), "complete": True})
-        self.group.attrs["checkpoint"] = slot
+        self.group.attrs.update(json.loads(json.dumps({"checkpoint": slot, **attrs}, default=_jsonable)))
 
     def read_checkpoint(self) -> tuple[dict, int] | None:
         """The last complete checkpoint as (state, frames_written), or None."""
