@@ -25,6 +25,8 @@ EVERY=${EVERY:-15000}
 t0=$(date +%s)
 mkdir -p "$PD_DIR" ${PACK:+"$PACK"} ${SAVE:+"$SAVE"}
 # store_attr NAME STORE: one attribute of a run store (its status, the slot of its last checkpoint)
+# wanted K: part K is to run here (every part, or those in ONLY)
+wanted() { [ -z "${ONLY:-}" ] || [[ " $ONLY " == *" $1 "* ]]; }
 store_attr() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[2], mode='r').attrs.get(sys.argv[1]))" "$1" "$2" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc
@@ -46,14 +48,14 @@ for ((k = 0; k < PARTS; k++)); do
   fi
 done
 for ((k = 0; k < PARTS; k++)); do
-  [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $k "* ]] && continue
+  wanted "$k" || continue
   [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ] && continue
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
 done
 wait
 done_parts=0 parts=$PARTS
 for ((k = 0; k < PARTS; k++)); do
-  [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $k "* ]] && { parts=$((parts - 1)); continue; }
+  wanted "$k" || { parts=$((parts - 1)); continue; }
   grep -v "^Warp CUDA" "$PD_DIR/part$k.log" | tail -n 2
   if [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
