@@ -23,10 +23,13 @@ LIMIT=${LIMIT:-86400}
 CONCURRENT=${CONCURRENT:-1}
 EVERY=${EVERY:-15000}
 t0=$(date +%s)
+for k in ${ONLY:-}; do
+  [[ "$k" =~ ^[0-9]+$ ]] && [ "$k" -lt "$PARTS" ] || { echo "ONLY: '$k' is not a part in 0..$((PARTS - 1)) (list them with spaces)" >&2; exit 2; }
+done
 mkdir -p "$PD_DIR" ${PACK:+"$PACK"} ${SAVE:+"$SAVE"}
-# store_attr NAME STORE: one attribute of a run store (its status, the slot of its last checkpoint)
 # wanted K: part K is to run here (every part, or those in ONLY)
 wanted() { [ -z "${ONLY:-}" ] || [[ " $ONLY " == *" $1 "* ]]; }
+# store_attr NAME STORE: one attribute of a run store (its status, the slot of its last checkpoint)
 store_attr() { python -c "import sys, zarr; print(zarr.open_group(sys.argv[2], mode='r').attrs.get(sys.argv[1]))" "$1" "$2" 2>/dev/null; }
 run_part() {
   local k=$1 start left rc
@@ -43,6 +46,7 @@ run_part() {
       | tee -a "$PD_DIR/part$k.wall_seconds"
 }
 for ((k = 0; k < PARTS; k++)); do
+  wanted "$k" || continue
   if [ -n "${RESTORE:-}" ] && [ ! -e "$PD_DIR/part$k" ] && [ -e "$RESTORE/part$k.resume.tar.00" ]; then
     cat "$RESTORE/part$k.resume.tar."* | tar xf - -C "$PD_DIR" && echo "part $k: restored from $RESTORE"
   fi
@@ -53,9 +57,9 @@ for ((k = 0; k < PARTS; k++)); do
   if [ "$CONCURRENT" = 1 ]; then run_part "$k" & else run_part "$k"; fi
 done
 wait
-done_parts=0 parts=$PARTS
+done_parts=0 wanted_parts=$PARTS
 for ((k = 0; k < PARTS; k++)); do
-  wanted "$k" || { parts=$((parts - 1)); continue; }
+  wanted "$k" || { wanted_parts=$((wanted_parts - 1)); continue; }
   grep -v "^Warp CUDA" "$PD_DIR/part$k.log" | tail -n 2
   if [ "$(store_attr status "$PD_DIR/part$k/run.zarr")" = "complete" ]; then
     rm -rf "$PD_DIR/part$k/run.zarr/checkpoint"
@@ -70,6 +74,6 @@ for ((k = 0; k < PARTS; k++)); do
     echo "part $k: saved at checkpoint $slot, $(du -cb "$SAVE/part$k.resume.tar."* | tail -n 1 | cut -f 1) bytes"
   fi
 done
-echo "$done_parts of $parts parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
+echo "$done_parts of $wanted_parts parts complete; wall time of this call: $(( $(date +%s) - t0 )) s"
 command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name --format=csv,noheader
-[ "$done_parts" = "$parts" ]
+[ "$done_parts" = "$wanted_parts" ]

@@ -3,6 +3,7 @@ composes, a tiny sweep runs through submitit_local and aggregates to the per-run
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -12,7 +13,7 @@ from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app  # registers the schema
 from warp_dvm import Config, Replica, Simulation
-from warp_dvm.phase_diagram import aggregate, sweep_replicas
+from warp_dvm.phase_diagram import aggregate, main, sweep_replicas
 
 FIELDS = ("counts", "n_active", "p_up_mean", "track_position", "track_orientation", "track_w", "z_star")
 
@@ -96,9 +97,15 @@ def test_tiny_sweep_through_submitit_local_completes_and_aggregates(tmp_path):
         assert p["mu_over_lz"] == pytest.approx(s["mu_over_lz"], rel=1e-12)
         assert p["alpha"] == pytest.approx(s["alpha"], rel=1e-9, abs=1e-12)
         assert p["regime"] == s["regime"]
+    assert aggregate(sweep_dir).missing == []
+    # a job that did not complete is named: its point is missing from the grid of multirun.yaml
+    left_out = json.loads(runs[0].read_text())
+    shutil.rmtree(runs[0].parent / "run.zarr")
+    phase = aggregate(sweep_dir)
+    assert phase.missing == [(left_out["pe"], left_out["w"])] and phase.grid_points == 4
 
 
-def test_batched_sweep_store_aggregates_like_its_summary(tmp_path):
+def test_batched_sweep_store_aggregates_like_its_summary(tmp_path, capsys):
     run_dir = tmp_path / "batched"
     res = subprocess.run([sys.executable, "-m", "warp_dvm", "+sweep=phase_diagram", "sweep.mode=batched",
                           "sweep.pe=[0.1,10]", "sweep.w=[0.8,1.2]", *TINY, f"hydra.run.dir={run_dir}"],
@@ -112,11 +119,22 @@ def test_batched_sweep_store_aggregates_like_its_summary(tmp_path):
         assert phase.mu[k] / 4000.0 == pytest.approx(s["mu_over_lz"], rel=1e-12)
         assert phase.alpha[k] == pytest.approx(s["alpha"], rel=1e-9, abs=1e-12)
     assert (run_dir / "phase.zarr").exists()
+    assert phase.missing == [] and phase.grid_points == 4
+
+    # one part of two: the store records the whole grid, so the other part's points are named
+    parts_dir = tmp_path / "parts"
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+sweep=phase_diagram", "sweep.mode=batched",
+                          "sweep.pe=[0.1,10]", "sweep.w=[0.8,1.2]", "sweep.parts=2", "sweep.part=0", *TINY,
+                          f"hydra.run.dir={parts_dir / 'part0'}"], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    half = aggregate(parts_dir)
+    assert half.missing == [(0.1, 1.2), (10.0, 1.2)] and half.missing_parts == [1]  # part 1: every other point
+    assert main([str(parts_dir)]) == 0
+    note = "warning: 2 of the sweep's 4 (Pe, W) points have no complete run (part 1 not found)"
+    assert note in capsys.readouterr().err
 
 
     # the runs of two sweeps are not mixed: a point twice, or another column, is refused
-    import shutil
-
     from warp_dvm.store import RunStore, StoreError
 
     mixed = tmp_path / "mixed"

@@ -252,47 +252,79 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
                        run_dir, progress=False)
 
 
+class SteppingClock:
+    """A clock that advances 1 s per sim.advance call, and a crash when a run reaches a step:
+    the seconds a run must report are then an exact count of the calls whose steps it kept."""
+
+    def __init__(self, monkeypatch):
+        from types import SimpleNamespace
+
+        from warp_dvm import runner
+
+        self.now, self.calls, self.crash_at, self.calls_at = 0.0, 0, None, {}
+        monkeypatch.setattr(runner, "time", SimpleNamespace(perf_counter=lambda: self.now, monotonic=time.monotonic))
+        advance = Simulation.advance
+
+        def timed_advance(sim, steps):
+            if self.crash_at is not None and sim.step >= self.crash_at:
+                raise RuntimeError("crash")
+            advance(sim, steps)
+            self.now += 1.0
+            self.calls += 1
+            self.calls_at[sim.step] = self.calls
+
+        monkeypatch.setattr(Simulation, "advance", timed_advance)
+
+    def run(self, path, crash_at=None, resume=False):
+        """3000 steps of 60 swimmers, 50 steps a call (the graph granule; 1 s a call keeps the
+        block at one granule), a checkpoint every 1000 steps."""
+        self.crash_at = crash_at
+        cfg = {"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0},
+               "run": {"steps": 3000, "device": "cpu", "resume": resume}, "performance": {"graph_steps": 50},
+               "output": {"every": 500, "checkpoint_every": 1000, "checkpoint_minutes": 0, "figures": False}}
+        if crash_at is None:
+            return run_experiment(Config.from_dict(cfg), path, progress=False)
+        with pytest.raises(RuntimeError, match="crash"):
+            run_experiment(Config.from_dict(cfg), path, progress=False)
+
+
 def test_stepping_seconds_count_each_kept_step_once_over_a_crash_and_resume(tmp_path, monkeypatch, caplog):
     """summary.json's timing adds the seconds spent advancing over every process that ran the
-    store, counting the steps lost in a crash (after the last checkpoint) not at all. A clock
-    that advances 1 s per sim.advance call makes the expected sum an exact count of calls.
-    Without a progress bar the log has progress lines with the rate and time left."""
-    from types import SimpleNamespace
-
+    store, counting the steps lost in a crash (after the last checkpoint) not at all. Without a
+    progress bar the log has progress lines with the rate and the time left."""
     from warp_dvm import runner
 
-    clock = {"now": 0.0, "calls": 0, "kept_at_checkpoint": None, "crash_at": 1500}
-    monkeypatch.setattr(runner, "time", SimpleNamespace(perf_counter=lambda: clock["now"], monotonic=time.monotonic))
-    advance = Simulation.advance
-
-    def timed_advance(self, steps):
-        if clock["crash_at"] is not None and self.step >= clock["crash_at"]:
-            raise RuntimeError("crash")
-        advance(self, steps)
-        clock["now"] += 1.0
-        clock["calls"] += 1
-        if self.step == 1000:
-            clock["kept_at_checkpoint"] = clock["calls"]
-
-    monkeypatch.setattr(Simulation, "advance", timed_advance)
-    cfg = {"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0}, "run": {"steps": 3000, "device": "cpu"},
-           "output": {"every": 500, "checkpoint_every": 1000, "checkpoint_minutes": 0, "figures": False}}
-    with pytest.raises(RuntimeError, match="crash"):
-        run_experiment(Config.from_dict(cfg), tmp_path, progress=False)
-    lost = clock["calls"] - clock["kept_at_checkpoint"]
+    clock = SteppingClock(monkeypatch)
+    clock.run(tmp_path, crash_at=1500)
+    lost = clock.calls - clock.calls_at[1000]
     assert lost > 0  # steps past the checkpoint at 1000 were advanced, then lost
-    clock["crash_at"] = None
-    cfg["run"]["resume"] = True
     monkeypatch.setattr(runner, "LOG_SECONDS", 0.0)
     with caplog.at_level("INFO", logger="warp_dvm"):
-        result = run_experiment(Config.from_dict(cfg), tmp_path, progress=False)
-    # 50 steps a call (the graph granule) at 1 s a call: 60 swimmers x 50 steps/s, and the last
-    # 50 steps left take 1 s
+        result = clock.run(tmp_path, resume=True)
+    # 60 swimmers x 50 steps per 1-s call, and the last 50 steps left take 1 s
     progress = [r.getMessage() for r in caplog.records if "left" in r.getMessage()]
-    assert progress[-1] == "day 0.00393 of 0.004 (step 2950 of 3000), 3e+03 particle-steps/s, about 1 s left"
+    assert progress[-1] == "day 0.00393 of 0.004 (step 2950 of 3000), 3e+03 particle-steps/s, about 00:01 left"
     assert caplog.records[-1].getMessage().startswith("3000 steps of 60 swimmers in")
     timing = result.summary["timing"]
     assert timing["steps"] == 3000
-    assert timing["stepping_seconds"] == clock["calls"] - lost
+    assert timing["stepping_seconds"] == clock.calls - lost
     assert timing["particle_steps_per_second"] == pytest.approx(60 * 3000 / timing["stepping_seconds"], rel=1e-12)
+    assert timing["device"].startswith("cpu")
     assert json.loads((tmp_path / "summary.json").read_text())["timing"] == timing
+
+
+def test_a_store_from_before_the_timing_is_timed_from_its_first_resume(tmp_path, monkeypatch):
+    """A store whose checkpoints carry no stepping seconds (written before they existed) is
+    timed from the step it was first resumed at, through any further crash and resume."""
+    clock = SteppingClock(monkeypatch)
+    clock.run(tmp_path, crash_at=1500)
+    group = RunStore.open(tmp_path / "run.zarr", mode="r+").group
+    for key in ("stepping_seconds", "timed_from_step"):
+        del group.attrs[key]
+    first_resume = clock.calls
+    clock.run(tmp_path, crash_at=2500, resume=True)  # from the checkpoint at 1000; kept up to 2000
+    kept = clock.calls_at[2000] - first_resume
+    second_resume = clock.calls
+    timing = clock.run(tmp_path, resume=True).summary["timing"]
+    assert timing["steps"] == 2000
+    assert timing["stepping_seconds"] == kept + clock.calls - second_resume

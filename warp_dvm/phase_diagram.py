@@ -40,12 +40,8 @@ def grid_values(text) -> list[float]:
     return [float(v) for v in text]
 
 
-def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
-    """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k.
-
-    ``sweep.parts`` > 1 splits the grid into that many interleaved parts and keeps part
-    ``sweep.part`` (0-based): one part per GPU, each in its own process.
-    """
+def sweep_grid(sweep: dict) -> dict:
+    """The grid of ``sweep`` alone: {"pe": [...], "w": [...], "replicates": k}, as floats."""
     try:
         pes, ws = grid_values(sweep["pe"]), grid_values(sweep["w"])
     except (KeyError, ValueError) as err:
@@ -53,6 +49,17 @@ def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
     replicates = int(sweep.get("replicates", 1))
     if replicates < 1:
         raise ConfigError("sweep.replicates", f"must be >= 1, got {replicates}")
+    return {"pe": pes, "w": ws, "replicates": replicates}
+
+
+def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
+    """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k.
+
+    ``sweep.parts`` > 1 splits the grid into that many interleaved parts and keeps part
+    ``sweep.part`` (0-based): one part per GPU, each in its own process.
+    """
+    grid = sweep_grid(sweep)
+    pes, ws, replicates = grid["pe"], grid["w"], grid["replicates"]
     parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
     if parts < 1:
         raise ConfigError("sweep.parts", f"must be >= 1, got {parts}")
@@ -68,7 +75,10 @@ def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool
 
     replicas = sweep_replicas(config, sweep)
     log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
-    result = run_experiment(config, run_dir, replicas=replicas, progress=progress)
+    # the whole grid goes into the store, so that the aggregation can tell missing parts
+    result = run_experiment(config, run_dir, replicas=replicas, progress=progress,
+                            attrs={"sweep": {**sweep_grid(sweep), "parts": int(sweep.get("parts", 1)),
+                                             "part": int(sweep.get("part", 0))}})
     if int(sweep.get("parts", 1)) == 1:  # a part of the grid waits for python -m warp_dvm.phase_diagram
         phase = aggregate(run_dir)
         write_phase(phase, run_dir)
@@ -92,6 +102,11 @@ class PhaseData:
     regime: np.ndarray  # codes into REGIMES
     config: Config
     sources: list
+    #: (pe, w) points of the sweep's grid with fewer runs than its replicates (empty when the
+    #: grid is unknown: runs without the sweep's record), and the batched parts not found
+    missing: list
+    missing_parts: list
+    grid_points: int | None  # (pe, w) points of the sweep's grid, if known
 
     def grid(self) -> tuple[np.ndarray, np.ndarray]:
         return np.unique(self.pe), np.unique(self.w)
@@ -120,6 +135,40 @@ def find_stores(sweep_dir: Path) -> list[Path]:
     return sorted(p.parent for p in sweep_dir.glob(f"**/{STORE_NAME}/zarr.json"))
 
 
+def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> tuple[dict | None, list]:
+    """The grid the sweep asked for and the parts of it found: from the batched stores' record,
+    else from Hydra's multirun.yaml of a job sweep; (None, []) when neither is there."""
+    records = [s.attrs["sweep"] for s in stores if "sweep" in s.attrs]
+    if not records:
+        multirun = sweep_dir / "multirun.yaml"
+        if not multirun.exists():
+            return None, []
+        from omegaconf import OmegaConf
+
+        recorded = OmegaConf.to_container(OmegaConf.load(multirun))
+        params = recorded.get("hydra", {}).get("sweeper", {}).get("params") or {}
+        # the grid is sweep.pe x sweep.w only where the sweeper's params still say so
+        from_sweep = all("sweep." + k in str(params.get("motility." + k)) for k in ("pe", "w"))
+        sweep = recorded.get("sweep")
+        return (sweep_grid(sweep), []) if from_sweep and isinstance(sweep, dict) else (None, [])
+    grids = {json.dumps(sweep_grid(r), sort_keys=True) for r in records}
+    if len(grids) > 1:
+        raise StoreError(f"{sweep_dir}: stores of different sweep grids: not one phase diagram")
+    parts = {int(r.get("parts", 1)) for r in records}
+    return {**sweep_grid(records[0]), "parts": max(parts)}, sorted({int(r.get("part", 0)) for r in records})
+
+
+def _missing(grid: dict, pes: list, ws: list) -> list[tuple[float, float]]:
+    """The (pe, w) of ``grid`` with fewer runs among (pes, ws) than its replicates."""
+    def key(pe, w):
+        return f"{float(pe):.6g}", f"{float(w):.6g}"
+
+    found: dict = {}
+    for pe, w in zip(pes, ws):
+        found[key(pe, w)] = found.get(key(pe, w), 0) + 1
+    return [(pe, w) for pe in grid["pe"] for w in grid["w"] if found.get(key(pe, w), 0) < grid["replicates"]]
+
+
 def aggregate(sweep_dir: str | Path) -> PhaseData:
     """Stack the n(z) of every run under ``sweep_dir`` and analyse them in one pass."""
     stores = find_stores(Path(sweep_dir))
@@ -127,11 +176,13 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
         raise StoreError(f"{sweep_dir}: no {STORE_NAME} found")
     profiles, pes, ws, seeds, p_up, sources = [], [], [], [], [], []
     config = None
+    complete = []
     for path in stores:
         store = RunStore.open(path)
         if store.status != "complete":
             log.warning("%s: status %s, left out", path, store.status)
             continue
+        complete.append(store)
         cfg = store.config
         if config is None:
             config, first = cfg, path
@@ -169,9 +220,23 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
     z = RunStore.open(stores[0]).read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
     codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
+    grid, parts_found = _recorded_grid(Path(sweep_dir), complete)
+    missing = _missing(grid, pes, ws) if grid else []
+    missing_parts = [k for k in range(grid.get("parts", 1)) if k not in parts_found] if parts_found else []
     return PhaseData(pe=np.asarray(pes, float), w=np.asarray(ws, float), seed=np.asarray(seeds, int), n_z=n_z,
                      z=z, p_up=np.asarray(p_up, float), mu=mu.numpy(), alpha=alpha.numpy(),
-                     regime=codes.numpy(), config=config, sources=sources)
+                     regime=codes.numpy(), config=config, sources=sources, missing=missing,
+                     missing_parts=missing_parts, grid_points=len(grid["pe"]) * len(grid["w"]) if grid else None)
+
+
+def missing_note(phase: PhaseData) -> str | None:
+    """One line on what of the sweep's grid is not there, or None when all of it is."""
+    if not phase.missing:
+        return None
+    parts = (f" (part{'s' if len(phase.missing_parts) > 1 else ''} "
+             f"{', '.join(map(str, phase.missing_parts))} not found)") if phase.missing_parts else ""
+    return (f"{len(phase.missing)} of the sweep's {phase.grid_points} (Pe, W) points have no complete "
+            f"run{parts}; the diagram shows the {len(phase.pe)} runs found")
 
 
 def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
@@ -203,7 +268,8 @@ def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
     put("alpha", phase.on_grid(phase.alpha), ["pe", "w"], gg)
     put("regime", phase.regime_grid().astype(np.int32), ["pe", "w"], gg)
     g.attrs.update({"regimes": list(REGIMES), "runs": runs, "config": phase.config.to_dict(),
-                    "sources": phase.sources})
+                    "sources": phase.sources, "missing_points": [list(p) for p in phase.missing],
+                    "missing_parts": phase.missing_parts})
     consolidate(path)
     return path
 
@@ -342,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
                zip(phase.pe, phase.w, phase.seed, phase.mu, phase.alpha, phase.regime)]
     (args.sweep_dir / "phase_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(f"{len(summary)} runs -> {out}; figures {', '.join(str(f) for f in figures)}")
+    if (note := missing_note(phase)) is not None:
+        print(f"warp_dvm: warning: {note}", file=sys.stderr)
     return 0
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import warp as wp
 
 from .analysis import summarize
 from .config import Config, ConfigError, first_difference
@@ -89,8 +90,10 @@ def _check_resumable(store: RunStore, config: Config) -> None:
                          f"(use run.overwrite=true)")
 
 
-def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStore, dict | None, int]:
-    """Make the store, or reopen it to resume. Returns (store, checkpoint state or None, frames written)."""
+def prepare_store(config: Config, run_dir: Path, replicas=None,
+                  attrs: dict | None = None) -> tuple[RunStore, dict | None, int]:
+    """Make the store (with the further attributes ``attrs``), or reopen it to resume. Returns
+    (store, checkpoint state or None, frames written)."""
     path = run_dir / STORE_NAME
     if path.exists():
         try:
@@ -116,16 +119,18 @@ def prepare_store(config: Config, run_dir: Path, replicas=None) -> tuple[RunStor
             resumable = status not in ("complete", "unreadable") and not config.run.resume
             raise StoreError(f"run.overwrite: {path} exists (status {status}); set run.overwrite=true to "
                              f"replace it" + (" or run.resume=true to continue it" if resumable else ""))
-    return RunStore.create(path, config, replicas=replicas, attrs={"scale": config.run.scale}), None, 0
+    return RunStore.create(path, config, replicas=replicas, attrs={"scale": config.run.scale, **(attrs or {})}), None, 0
 
 
-def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progress: bool = True) -> RunResult:
-    """Run ``config`` into ``run_dir``: ``run.zarr``, ``summary.json`` and the figures."""
+def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progress: bool = True,
+                   attrs: dict | None = None) -> RunResult:
+    """Run ``config`` into ``run_dir``: ``run.zarr`` (with the further attributes ``attrs``),
+    ``summary.json`` and the figures."""
     config.validate()
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     replicas = [Replica(**r) if isinstance(r, dict) else r for r in replicas] if replicas else None
-    store, state, written = prepare_store(config, run_dir, replicas)
+    store, state, written = prepare_store(config, run_dir, replicas, attrs)
     try:
         sim = Simulation(config, replicas, state=state, keep_last_good=True)
     except ConfigError:
@@ -164,17 +169,13 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
         pending, last_flush = [], time.monotonic()
 
     last_checkpoint = time.monotonic()
-    # seconds spent in sim.advance on the steps up to the last checkpoint, over every process
-    # that ran this store: steps redone after a kill are counted once
-    # (a store from before this bookkeeping counts from where this process resumed it)
-    counted_from = 0 if "stepping_seconds" in store.attrs or sim.step == 0 else sim.step
-    stepping = float(store.attrs.get("stepping_seconds", 0.0))
-    start_step, start_stepping, last_log = sim.step, stepping, time.monotonic()
+    clock = _SteppingClock.from_store(store, sim.step)
+    last_log = time.monotonic()
 
     def checkpoint(state: dict):
         nonlocal last_checkpoint
         flush()
-        store.write_checkpoint(state, store.frames_written, stepping_seconds=stepping)
+        store.write_checkpoint(state, store.frames_written, **clock.attrs())
         store.consolidate()
         last_checkpoint = time.monotonic()
 
@@ -203,7 +204,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 store.set_attrs(status="failed")
                 raise
             elapsed = time.perf_counter() - began
-            stepping += elapsed
+            clock.seconds += elapsed
             pending.append(sim.frames())
             # aim each block at BLOCK_SECONDS of work, in whole granules
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
@@ -211,21 +212,51 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 flush()
             if sim.step < total and ((ckpt and sim.step % ckpt == 0) or (checkpoint_due() and sim.step % every == 0)):
                 checkpoint(sim.state())
-            bar.set_postfix_str(f"{sim.n_slots * steps / max(elapsed, 1e-9):.3g} particle-steps/s", refresh=False)
+            bar.set_postfix_str(f"{_rate(sim.n_slots, steps, elapsed):.3g} particle-steps/s", refresh=False)
             bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
-            if bar.disable and sim.step < total and time.monotonic() - last_log > LOG_SECONDS:
+            if bar.disable and sim.step < total and time.monotonic() - last_log >= LOG_SECONDS:
                 last_log = time.monotonic()
-                steps_per_second = (sim.step - start_step) / max(stepping - start_stepping, 1e-9)
-                log.info("day %.3g of %.3g (step %d of %d), %.3g particle-steps/s, about %.0f s left",
+                done, seconds = sim.step - clock.process_step, clock.seconds - clock.process_seconds
+                log.info("day %.3g of %.3g (step %d of %d), %.3g particle-steps/s, about %s left",
                          sim.step * config.run.dt / config.light.tau_day, bar.total, sim.step, total,
-                         sim.n_slots * steps_per_second, (total - sim.step) / steps_per_second)
+                         _rate(sim.n_slots, done, seconds), bar.format_interval((total - sim.step) * seconds / done))
     checkpoint(sim.state())
-    steps = total - counted_from
-    rate = sim.n_slots * steps / max(stepping, 1e-9)
-    store.set_attrs(timing={"steps": steps, "stepping_seconds": stepping, "particle_steps_per_second": rate,
-                            "device": str(sim.device)})
-    log.info("%d steps of %d swimmers in %.1f s of stepping: %.3g particle-steps/s", steps, sim.n_slots,
-             stepping, rate)
+    timed_steps = total - clock.from_step
+    rate = _rate(sim.n_slots, timed_steps, clock.seconds)
+    store.set_attrs(timing={"steps": timed_steps, "stepping_seconds": clock.seconds, "particle_steps_per_second": rate,
+                            "device": f"{sim.device} ({wp.get_device(sim.device).name})"})
+    log.info("%d steps of %d swimmers in %.1f s of stepping: %.3g particle-steps/s", timed_steps, sim.n_slots,
+             clock.seconds, rate)
+
+
+def _rate(swimmers: int, steps: int, seconds: float) -> float:
+    """Particle-steps per second."""
+    return swimmers * steps / max(seconds, 1e-9)
+
+
+@dataclass
+class _SteppingClock:
+    """Seconds spent in ``sim.advance`` on the steps kept, over every process that ran a store:
+    saved with each checkpoint (``stepping_seconds``), so steps redone after a kill count once.
+    A store from before this bookkeeping is timed from the step where it was first resumed
+    (``timed_from_step``)."""
+
+    seconds: float
+    from_step: int
+    process_step: int  # where this process began, and the seconds counted by then
+    process_seconds: float
+
+    @classmethod
+    def from_store(cls, store: RunStore, step: int) -> "_SteppingClock":
+        attrs = store.attrs
+        if "stepping_seconds" in attrs:
+            seconds, from_step = float(attrs["stepping_seconds"]), int(attrs.get("timed_from_step", 0))
+        else:
+            seconds, from_step = 0.0, step
+        return cls(seconds, from_step, step, seconds)
+
+    def attrs(self) -> dict:
+        return {"stepping_seconds": self.seconds, "timed_from_step": self.from_step}
 
 
 def analyze_run(run_dir: str | Path) -> dict:

@@ -168,7 +168,7 @@ class RunStore:
         return self.group.attrs.get("status", "unknown")
 
     def set_attrs(self, **attrs) -> None:
-        self.group.attrs.update(json.loads(json.dumps(attrs, default=_jsonable)))
+        self.group.attrs.update(_json_attrs(attrs))
         self.consolidate()
 
     @property
@@ -297,7 +297,7 @@ class RunStore:
         sg.create_array("unwrapped_xy", shape=unwrapped.shape, chunks=(max(1, min(n, CHUNK_BYTES // 16)), 2),
                         dtype="float64", dimension_names=["swimmer", "xy"])[...] = unwrapped
         sg.attrs.update({"step": int(state["step"]), "frames_written": int(frames_written), "complete": True})
-        self.group.attrs.update(json.loads(json.dumps({"checkpoint": slot, **attrs}, default=_jsonable)))
+        self.group.attrs.update(_json_attrs({"checkpoint": slot, **attrs}))
 
     def read_checkpoint(self) -> tuple[dict, int] | None:
         """The last complete checkpoint as (state, frames_written), or None."""
@@ -310,6 +310,11 @@ class RunStore:
         state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down")}
         state["step"] = int(sg.attrs["step"])
         return state, int(sg.attrs["frames_written"])
+
+
+def _json_attrs(attrs: dict) -> dict:
+    """``attrs`` as plain JSON values (numpy scalars and arrays included)."""
+    return json.loads(json.dumps(attrs, default=_jsonable))
 
 
 def _jsonable(value):
