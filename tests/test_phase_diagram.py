@@ -14,6 +14,7 @@ from hydra import compose, initialize_config_dir
 import warp_dvm.app as app  # registers the schema
 from warp_dvm import Config, Replica, Simulation
 from warp_dvm.phase_diagram import aggregate, main, sweep_replicas
+from warp_dvm.store import RunStore, StoreError
 
 FIELDS = ("counts", "n_active", "p_up_mean", "track_position", "track_orientation", "track_w", "z_star")
 
@@ -130,13 +131,19 @@ def test_batched_sweep_store_aggregates_like_its_summary(tmp_path, capsys):
     half = aggregate(parts_dir)
     assert half.missing == [(0.1, 1.2), (10.0, 1.2)] and half.missing_parts == [1]  # part 1: every other point
     assert main([str(parts_dir)]) == 0
-    note = "warning: 2 of the sweep's 4 (Pe, W) points have no complete run (part 1 not found)"
+    note = "warning: 2 of the sweep's 4 (Pe, W) points have no complete run (in part 1)"
     assert note in capsys.readouterr().err
+    # the other part, beside one made by a version that kept no record of the grid: all found
+    del RunStore.open(parts_dir / "part0" / "run.zarr", mode="r+").group.attrs["sweep"]
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+sweep=phase_diagram", "sweep.mode=batched",
+                          "sweep.pe=[0.1,10]", "sweep.w=[0.8,1.2]", "sweep.parts=2", "sweep.part=1", *TINY,
+                          f"hydra.run.dir={parts_dir / 'part1'}"], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    whole = aggregate(parts_dir)
+    assert (whole.missing, whole.missing_parts, len(whole.pe)) == ([], [], 4)
 
 
     # the runs of two sweeps are not mixed: a point twice, or another column, is refused
-    from warp_dvm.store import RunStore, StoreError
-
     mixed = tmp_path / "mixed"
     for part in ("a", "b"):
         shutil.copytree(run_dir / "run.zarr", mixed / part / "run.zarr")

@@ -103,7 +103,7 @@ class PhaseData:
     config: Config
     sources: list
     #: (pe, w) points of the sweep's grid with fewer runs than its replicates (empty when the
-    #: grid is unknown: runs without the sweep's record), and the batched parts not found
+    #: grid is unknown: runs without the sweep's record), and the batched parts that hold them
     missing: list
     missing_parts: list
     grid_points: int | None  # (pe, w) points of the sweep's grid, if known
@@ -135,14 +135,14 @@ def find_stores(sweep_dir: Path) -> list[Path]:
     return sorted(p.parent for p in sweep_dir.glob(f"**/{STORE_NAME}/zarr.json"))
 
 
-def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> tuple[dict | None, list]:
-    """The grid the sweep asked for and the parts of it found: from the batched stores' record,
-    else from Hydra's multirun.yaml of a job sweep; (None, []) when neither is there."""
+def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> dict | None:
+    """The grid the sweep asked for (with its ``parts``): from the batched stores' record, else
+    from Hydra's multirun.yaml of a job sweep; None when neither is there."""
     records = [s.attrs["sweep"] for s in stores if "sweep" in s.attrs]
     if not records:
         multirun = sweep_dir / "multirun.yaml"
         if not multirun.exists():
-            return None, []
+            return None
         from omegaconf import OmegaConf
 
         recorded = OmegaConf.to_container(OmegaConf.load(multirun))
@@ -150,23 +150,27 @@ def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> tuple[dict | None
         # the grid is sweep.pe x sweep.w only where the sweeper's params still say so
         from_sweep = all("sweep." + k in str(params.get("motility." + k)) for k in ("pe", "w"))
         sweep = recorded.get("sweep")
-        return (sweep_grid(sweep), []) if from_sweep and isinstance(sweep, dict) else (None, [])
+        return sweep_grid(sweep) if from_sweep and isinstance(sweep, dict) else None
     grids = {json.dumps(sweep_grid(r), sort_keys=True) for r in records}
     if len(grids) > 1:
         raise StoreError(f"{sweep_dir}: stores of different sweep grids: not one phase diagram")
-    parts = {int(r.get("parts", 1)) for r in records}
-    return {**sweep_grid(records[0]), "parts": max(parts)}, sorted({int(r.get("part", 0)) for r in records})
+    return {**sweep_grid(records[0]), "parts": max(int(r.get("parts", 1)) for r in records)}
 
 
-def _missing(grid: dict, pes: list, ws: list) -> list[tuple[float, float]]:
-    """The (pe, w) of ``grid`` with fewer runs among (pes, ws) than its replicates."""
+def _missing(grid: dict, pes: list, ws: list) -> tuple[list[tuple[float, float]], list[int]]:
+    """The (pe, w) of ``grid`` with fewer runs among (pes, ws) than its replicates, and the
+    parts (as ``sweep_replicas`` deals them out) that hold any of them."""
     def key(pe, w):
         return f"{float(pe):.6g}", f"{float(w):.6g}"
 
     found: dict = {}
     for pe, w in zip(pes, ws):
         found[key(pe, w)] = found.get(key(pe, w), 0) + 1
-    return [(pe, w) for pe in grid["pe"] for w in grid["w"] if found.get(key(pe, w), 0) < grid["replicates"]]
+    short = {(pe, w) for pe in grid["pe"] for w in grid["w"] if found.get(key(pe, w), 0) < grid["replicates"]}
+    flat = [(pe, w) for pe in grid["pe"] for w in grid["w"] for _ in range(grid["replicates"])]
+    parts = grid.get("parts", 1)
+    return ([p for p in dict.fromkeys(flat) if p in short],
+            sorted({i % parts for i, p in enumerate(flat) if p in short}) if parts > 1 else [])
 
 
 def aggregate(sweep_dir: str | Path) -> PhaseData:
@@ -220,9 +224,8 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
     z = RunStore.open(stores[0]).read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
     codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
-    grid, parts_found = _recorded_grid(Path(sweep_dir), complete)
-    missing = _missing(grid, pes, ws) if grid else []
-    missing_parts = [k for k in range(grid.get("parts", 1)) if k not in parts_found] if parts_found else []
+    grid = _recorded_grid(Path(sweep_dir), complete)
+    missing, missing_parts = _missing(grid, pes, ws) if grid else ([], [])
     return PhaseData(pe=np.asarray(pes, float), w=np.asarray(ws, float), seed=np.asarray(seeds, int), n_z=n_z,
                      z=z, p_up=np.asarray(p_up, float), mu=mu.numpy(), alpha=alpha.numpy(),
                      regime=codes.numpy(), config=config, sources=sources, missing=missing,
@@ -233,8 +236,8 @@ def missing_note(phase: PhaseData) -> str | None:
     """One line on what of the sweep's grid is not there, or None when all of it is."""
     if not phase.missing:
         return None
-    parts = (f" (part{'s' if len(phase.missing_parts) > 1 else ''} "
-             f"{', '.join(map(str, phase.missing_parts))} not found)") if phase.missing_parts else ""
+    parts = (f" (in part{'s' if len(phase.missing_parts) > 1 else ''} "
+             f"{', '.join(map(str, phase.missing_parts))})") if phase.missing_parts else ""
     return (f"{len(phase.missing)} of the sweep's {phase.grid_points} (Pe, W) points have no complete "
             f"run{parts}; the diagram shows the {len(phase.pe)} runs found")
 
