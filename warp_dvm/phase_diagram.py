@@ -137,7 +137,7 @@ def find_stores(sweep_dir: Path) -> list[Path]:
 
 def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> dict | None:
     """The grid the sweep asked for (with its ``parts``): from the batched stores' record, else
-    from Hydra's multirun.yaml of a job sweep; None when neither is there."""
+    from Hydra's multirun.yaml of a job sweep; None when neither is there, or several are."""
     records = [s.attrs["sweep"] for s in stores if "sweep" in s.attrs]
     if not records:
         multirun = sweep_dir / "multirun.yaml"
@@ -152,8 +152,9 @@ def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> dict | None:
         sweep = recorded.get("sweep")
         return sweep_grid(sweep) if from_sweep and isinstance(sweep, dict) else None
     grids = {json.dumps(sweep_grid(r), sort_keys=True) for r in records}
-    if len(grids) > 1:
-        raise StoreError(f"{sweep_dir}: stores of different sweep grids: not one phase diagram")
+    if len(grids) > 1:  # e.g. a coarse sweep and its refinement side by side: no one grid to check
+        log.info("%s: stores of %d sweep grids: their completeness is not checked", sweep_dir, len(grids))
+        return None
     return {**sweep_grid(records[0]), "parts": max(int(r.get("parts", 1)) for r in records)}
 
 
