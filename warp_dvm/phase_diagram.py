@@ -15,6 +15,7 @@ import json
 import logging
 import math
 import sys
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,12 +75,12 @@ def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool
     from .runner import run_experiment
 
     replicas = sweep_replicas(config, sweep)
+    parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
     log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
     # the whole grid goes into the store, so that the aggregation can tell missing parts
     result = run_experiment(config, run_dir, replicas=replicas, progress=progress,
-                            attrs={"sweep": {**sweep_grid(sweep), "parts": int(sweep.get("parts", 1)),
-                                             "part": int(sweep.get("part", 0))}})
-    if int(sweep.get("parts", 1)) == 1:  # a part of the grid waits for python -m warp_dvm.phase_diagram
+                            attrs={"sweep": {**sweep_grid(sweep), "parts": parts, "part": part}})
+    if parts == 1:  # a part of the grid waits for python -m warp_dvm.phase_diagram
         phase = aggregate(run_dir)
         write_phase(phase, run_dir)
         make_phase_figures(phase, run_dir)
@@ -158,20 +159,19 @@ def _recorded_grid(sweep_dir: Path, stores: list[RunStore]) -> dict | None:
     return {**sweep_grid(records[0]), "parts": max(int(r.get("parts", 1)) for r in records)}
 
 
-def _missing(grid: dict, pes: list, ws: list) -> tuple[list[tuple[float, float]], list[int]]:
+def _missing(config: Config, grid: dict, pes: list, ws: list) -> tuple[list[tuple[float, float]], list[int]]:
     """The (pe, w) of ``grid`` with fewer runs among (pes, ws) than its replicates, and the
-    parts (as ``sweep_replicas`` deals them out) that hold any of them."""
+    parts of the grid (as ``sweep_replicas`` deals them out) that hold any of them."""
     def key(pe, w):
         return f"{float(pe):.6g}", f"{float(w):.6g}"
 
-    found: dict = {}
-    for pe, w in zip(pes, ws):
-        found[key(pe, w)] = found.get(key(pe, w), 0) + 1
-    short = {(pe, w) for pe in grid["pe"] for w in grid["w"] if found.get(key(pe, w), 0) < grid["replicates"]}
-    flat = [(pe, w) for pe in grid["pe"] for w in grid["w"] for _ in range(grid["replicates"])]
+    found = Counter(key(pe, w) for pe, w in zip(pes, ws))
+    missing = [(pe, w) for pe in grid["pe"] for w in grid["w"] if found[key(pe, w)] < grid["replicates"]]
+    short = {key(pe, w) for pe, w in missing}
     parts = grid.get("parts", 1)
-    return ([p for p in dict.fromkeys(flat) if p in short],
-            sorted({i % parts for i, p in enumerate(flat) if p in short}) if parts > 1 else [])
+    holders = [k for k in range(parts) if parts > 1 and any(
+        key(r.pe, r.w) in short for r in sweep_replicas(config, {**grid, "parts": parts, "part": k}))]
+    return missing, holders
 
 
 def aggregate(sweep_dir: str | Path) -> PhaseData:
@@ -226,7 +226,7 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
     codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
     grid = _recorded_grid(Path(sweep_dir), complete)
-    missing, missing_parts = _missing(grid, pes, ws) if grid else ([], [])
+    missing, missing_parts = _missing(config, grid, pes, ws) if grid else ([], [])
     return PhaseData(pe=np.asarray(pes, float), w=np.asarray(ws, float), seed=np.asarray(seeds, int), n_z=n_z,
                      z=z, p_up=np.asarray(p_up, float), mu=mu.numpy(), alpha=alpha.numpy(),
                      regime=codes.numpy(), config=config, sources=sources, missing=missing,
