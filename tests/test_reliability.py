@@ -224,7 +224,7 @@ def test_fuzzed_configs_validate_and_run_or_name_their_key(values):
 
 def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypatch):
     """output.checkpoint_minutes checkpoints at output frames; a store with frames but no
-    checkpoint is not silently restarted by run.resume."""
+    checkpoint is started over by run.resume, to the same numbers."""
     cfg = Config.from_dict({"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0},
                             "run": {"steps": 3000, "device": "cpu"},
                             "output": {"every": 500, "checkpoint_every": 0, "checkpoint_minutes": 1e-9,
@@ -243,13 +243,18 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
     assert steps == list(range(500, 3001, 500)), written
     assert all(frames == s // 500 + 1 for s, frames in written)
 
-    # a store whose run died before any checkpoint: resume refuses to drop its frames
+    # a store whose run died before any checkpoint: resume starts over from step 0, and the
+    # frames it held (here a garbled one) are written again as the uninterrupted run wrote them
     run_dir = tmp_path / "nockpt"
     store = RunStore.create(run_dir / "run.zarr", cfg)
+    store.group["C_h"][:3] = 7.0
     store.set_attrs(frames_written=3)
-    with pytest.raises(StoreError, match="run.overwrite"):
-        run_experiment(Config.from_dict({**cfg.to_dict(), "run": {**cfg.to_dict()["run"], "resume": True}}),
-                       run_dir, progress=False)
+    monkeypatch.setattr(RunStore, "write_checkpoint", original)
+    run_experiment(cfg.replace(**{"run.resume": True}), run_dir, progress=False)
+    resumed, timed = RunStore.open(run_dir / "run.zarr"), RunStore.open(tmp_path / "timed" / "run.zarr")
+    assert resumed.status == "complete" and resumed.frames_written == timed.frames_written == 7
+    for name in ARRAYS:
+        np.testing.assert_array_equal(resumed.read(name), timed.read(name), err_msg=name)
 
 
 class SteppingClock:

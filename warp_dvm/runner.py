@@ -109,10 +109,10 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
                 old.set_attrs(status="running", frames_written=written)
                 log.info("resuming %s from step %d (%d frames kept)", path, state["step"], written)
                 return old, state, written
-            if old.frames_written > 1 and not config.run.overwrite:
-                raise StoreError(f"run.resume: {path} holds {old.frames_written} frames but no checkpoint; "
-                                 f"set run.overwrite=true to start over")
-            log.info("no checkpoint in %s: starting over", path)
+            # killed before its first checkpoint: the same config from step 0 writes the same
+            # frames again, bit for bit, so starting over loses nothing (a requeued job resumes)
+            log.info("no checkpoint in %s: starting over from step 0 (%d frames written again)", path,
+                     old.frames_written)
         elif config.run.resume and status == "complete":
             raise StoreError(f"run.resume: {path} is already complete")
         elif not config.run.overwrite:
