@@ -37,12 +37,12 @@ def cli(run_dir, *args, wait=True):
     return proc
 
 
-def wait_for_frames(run_dir, proc, timeout=120):
-    """Wait until the run has written frames (the run loop is going)."""
+def wait_for_frames(run_dir, proc, timeout=120, frames=1):
+    """Wait until the run has written ``frames`` frames (the run loop is going)."""
     t0 = time.time()
     while time.time() - t0 < timeout:
         try:
-            if RunStore.open(Path(run_dir) / "run.zarr").frames_written > 0:
+            if RunStore.open(Path(run_dir) / "run.zarr").frames_written >= frames:
                 return
         except (StoreError, Exception):  # noqa: BLE001 - not there yet
             pass
@@ -99,10 +99,12 @@ def test_sigkill_at_random_moments_then_resume(tmp_path, reference):
     run_dir = tmp_path / "run"
     rng = random.Random(11)
     first = True
-    for _ in range(3):
+    # the first kill lands after frames beyond the initial one but before the first checkpoint
+    # (frame 10, some 0.5 s later)
+    for frames, pause in ((2, 0.0), (1, rng.uniform(0.2, 2.0)), (1, rng.uniform(0.2, 2.0))):
         proc = cli(run_dir, *([] if first else ["run.resume=true"]), wait=False)
-        wait_for_frames(run_dir, proc)
-        time.sleep(rng.uniform(0.2, 2.0))
+        wait_for_frames(run_dir, proc, frames=frames)
+        time.sleep(pause)
         proc.kill()
         proc.communicate()
         first = False

@@ -106,13 +106,16 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
             checkpoint = old.read_checkpoint()
             if checkpoint is not None:
                 state, written = checkpoint
-                old.set_attrs(status="running", frames_written=written)
                 log.info("resuming %s from step %d (%d frames kept)", path, state["step"], written)
-                return old, state, written
-            # killed before its first checkpoint: the same config from step 0 writes the same
-            # frames again, bit for bit, so starting over loses nothing (a requeued job resumes)
-            log.info("no checkpoint in %s: starting over from step 0 (%d frames written again)", path,
-                     old.frames_written)
+            else:
+                # killed before its first checkpoint: the same config from step 0 writes the same
+                # frames again, bit for bit, so starting over loses nothing (a requeued job resumes).
+                # The store is kept, not made anew, so a kill now still leaves it resumable.
+                state, written = None, 0
+                log.info("no checkpoint in %s: starting over from step 0 (%d frames written again)", path,
+                         old.frames_written)
+            old.set_attrs(status="running", frames_written=written)
+            return old, state, written
         elif config.run.resume and status == "complete":
             raise StoreError(f"run.resume: {path} is already complete")
         elif not config.run.overwrite:
