@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zarr
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -257,6 +258,12 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
     assert resumed.status == "complete" and resumed.frames_written == timed.frames_written == 7
     for name in ARRAYS:
         np.testing.assert_array_equal(resumed.read(name), timed.read(name), err_msg=name)
+
+    # a store killed while being made (its group written, not yet its attributes): resume makes it anew
+    run_dir = tmp_path / "unmade"
+    zarr.open_group(str(run_dir / "run.zarr"), mode="w").create_array("time", shape=(3,), dtype="float64")
+    run_experiment(cfg.replace(**{"run.resume": True}), run_dir, progress=False)
+    np.testing.assert_array_equal(RunStore.open(run_dir / "run.zarr").read("C_h"), timed.read("C_h"))
 
 
 class SteppingClock:
