@@ -261,8 +261,9 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
 
     # a store killed while being made (its group written, not yet its attributes): resume makes it anew
     run_dir = tmp_path / "unmade"
-    zarr.open_group(str(run_dir / "run.zarr"), mode="w").create_array("time", shape=(3,), dtype="float64")
+    zarr.open_group(str(run_dir / "run.zarr.making"), mode="w").create_array("time", shape=(3,), dtype="float64")
     run_experiment(cfg.replace(**{"run.resume": True}), run_dir, progress=False)
+    assert not (run_dir / "run.zarr.making").exists()
     np.testing.assert_array_equal(RunStore.open(run_dir / "run.zarr").read("C_h"), timed.read("C_h"))
 
 

@@ -169,7 +169,9 @@ def _missing(config: Config, grid: dict, pes: list, ws: list) -> tuple[list[tupl
     missing = [(pe, w) for pe in grid["pe"] for w in grid["w"] if found[key(pe, w)] < grid["replicates"]]
     short = {key(pe, w) for pe, w in missing}
     parts = grid.get("parts", 1)
-    holders = [k for k in range(parts) if parts > 1 and any(
+    if parts == 1:
+        return missing, []
+    holders = [k for k in range(parts) if any(
         key(r.pe, r.w) in short for r in sweep_replicas(config, {**grid, "parts": parts, "part": k}))]
     return missing, holders
 

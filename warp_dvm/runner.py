@@ -98,12 +98,10 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
     if path.exists():
         try:
             old = RunStore.open(path, mode="r+")
-            status = old.status if "config" in old.attrs else "unstarted"  # killed while being made
+            status = old.status
         except StoreError:
             old, status = None, "unreadable"
-        if config.run.resume and status == "unstarted":
-            log.info("%s was never completely made: starting over", path)
-        elif config.run.resume and old is not None and status != "complete":
+        if config.run.resume and old is not None and status != "complete":
             _check_resumable(old, config)
             checkpoint = old.read_checkpoint()
             if checkpoint is not None:

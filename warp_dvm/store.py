@@ -83,11 +83,16 @@ class RunStore:
     # ------------------------------------------------------------------ creation
     @classmethod
     def create(cls, path: str | Path, config: Config, replicas=None, attrs: dict | None = None) -> "RunStore":
-        """Make a new store for ``config``; ``replicas`` (a batch) adds the replica dimension."""
+        """Make a new store for ``config``; ``replicas`` (a batch) adds the replica dimension.
+
+        The store is made beside ``path`` and moved there once whole, so a kill while it is
+        made leaves no half-made store (only a ``.making`` folder, cleared by the next create).
+        """
         path = Path(path)
-        if path.exists():
-            shutil.rmtree(path)
-        g = zarr.open_group(str(path), mode="w")
+        making = path.with_name(path.name + ".making")
+        if making.exists():
+            shutil.rmtree(making)
+        g = zarr.open_group(str(making), mode="w")
         n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
         lead = (len(replicas),) if replicas else ()
         lead_dims = ["replica"] if replicas else []
@@ -134,9 +139,11 @@ class RunStore:
             "batched": bool(replicas),
             **(attrs or {}),
         })
-        store = cls(path, g)
-        store.consolidate()
-        return store
+        consolidate(making)
+        if path.exists():
+            shutil.rmtree(path)
+        making.rename(path)
+        return cls.open(path, mode="r+")
 
     @classmethod
     def open(cls, path: str | Path, mode: str = "r") -> "RunStore":
