@@ -17,8 +17,12 @@ from .motion import UP, gyrotactic_torque, rotational_diffusion_step, swimming_v
 from .random import STREAM_MOTION, STREAM_PHENOTYPE, STREAM_PLACEMENT, rayleigh, stream_state, unit_disk_point
 from .strategy import vertical_swimming_velocity
 
-# forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA
-wp.set_module_options({"enable_backward": False, "optimization_level": 3})
+# forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA.
+# fast_math (CUDA only; the CPU build ignores it): hardware sin, cos, exp and log, approximate
+# division and square root, denormals flushed to zero. Still float32, still deterministic, and
+# NaN and infinity are kept (the fault check needs them). It pays 7-20 % on an H100
+# (docs/performance.md); the physics tests pass with it on CUDA.
+wp.set_module_options({"enable_backward": False, "optimization_level": 3, "fast_math": True})
 
 #: Flags set on the device and read by the host at the end of each advance.
 FLAG_OVERFLOW = 0  # a neighbour list overflowed its capacity (the grid fallback kept forces exact)
