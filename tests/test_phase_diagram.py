@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app  # registers the schema
@@ -141,6 +142,24 @@ def test_batched_sweep_store_aggregates_like_its_summary(tmp_path, capsys):
     assert res.returncode == 0, res.stderr[-3000:]
     whole = aggregate(parts_dir)
     assert (whole.missing, whole.missing_parts, len(whole.pe)) == ([], [], 4)
+
+    # part 1's store with part 0's phase summary (written by main above): the whole diagram,
+    # as from both stores, but for the n(z) and <up.p> of part 0's points (unknown)
+    summary_0 = parts_dir / "phase_summary.json"
+    assert len(aggregate(parts_dir / "part1").missing) == 2
+    joined = aggregate(parts_dir / "part1", [summary_0])
+    assert (joined.missing, len(joined.pe)) == ([], 4)
+    where = {(pe, w): k for k, (pe, w) in enumerate(zip(whole.pe, whole.w))}
+    for k, point in enumerate(zip(joined.pe, joined.w)):
+        assert joined.mu[k] == pytest.approx(whole.mu[where[point]], rel=1e-12)
+        assert joined.alpha[k] == pytest.approx(whole.alpha[where[point]], rel=1e-9, abs=1e-12)
+        assert joined.regime[k] == whole.regime[where[point]]
+    assert np.isnan(joined.p_up).sum() == 2 and int(torch.isnan(joined.n_z).all(dim=1).sum()) == 2
+    assert main([str(parts_dir / "part1"), "--points", str(summary_0)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    (tmp_path / "other.json").write_text('{"points": [{"pe": 1}]}')
+    assert main([str(parts_dir / "part1"), "--points", str(tmp_path / "other.json")]) == 1
+    assert "not a list of points with alpha, mu_over_lz, pe, seed, w" in capsys.readouterr().err
 
 
     # the runs of two sweeps are not mixed: a point twice, or another column, is refused

@@ -1,11 +1,14 @@
 """The phase diagram over (Pe, W): the batched sweep, the aggregation in torch and Fig. 5.
 
-    python -m warp_dvm.phase_diagram SWEEP_DIR
+    python -m warp_dvm.phase_diagram SWEEP_DIR [--points PHASE_SUMMARY.json ...]
 
 reads every run under SWEEP_DIR (the ``run.zarr`` of each Hydra job of
 ``-m +sweep=phase_diagram``, or the one store of ``sweep.mode=batched``), stacks their n(z)
 into one tensor, computes mu / Lz, alpha and the regime of every point in one pass, and
-writes ``phase.zarr`` and the panels of the paper's Fig. 5 into SWEEP_DIR.
+writes ``phase.zarr``, ``phase_summary.json`` and the panels of the paper's Fig. 5 into
+SWEEP_DIR. ``--points`` adds points whose stores are elsewhere, from the
+``phase_summary.json`` of their own aggregation: their mu / Lz and alpha join the diagram
+(their n(z) and <up.p> are unknown, NaN).
 """
 
 from __future__ import annotations
@@ -176,8 +179,24 @@ def _missing(config: Config, grid: dict, pes: list, ws: list) -> tuple[list[tupl
     return missing, holders
 
 
-def aggregate(sweep_dir: str | Path) -> PhaseData:
-    """Stack the n(z) of every run under ``sweep_dir`` and analyse them in one pass."""
+def recorded_points(path: str | Path) -> list[dict]:
+    """The points of a ``phase_summary.json`` (as :func:`main` writes it: a list of {pe, w, seed,
+    mu_over_lz, alpha, regime}), or of a JSON object holding such a list under "points"."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise StoreError(f"{path}: cannot be read as JSON ({err})") from err
+    points = data.get("points") if isinstance(data, dict) else data
+    keys = {"pe", "w", "seed", "mu_over_lz", "alpha"}
+    if not isinstance(points, list) or not all(isinstance(p, dict) and keys <= p.keys() for p in points):
+        raise StoreError(f"{path}: not a list of points with {', '.join(sorted(keys))}")
+    return points
+
+
+def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseData:
+    """Stack the n(z) of every run under ``sweep_dir`` and analyse them in one pass; add the
+    points of the ``recorded`` phase summaries (see :func:`recorded_points`), whose n(z) and
+    <up.p> are NaN. They are taken to be of the same model as the runs: nothing records more."""
     stores = find_stores(Path(sweep_dir))
     if not stores:
         raise StoreError(f"{sweep_dir}: no {STORE_NAME} found")
@@ -218,6 +237,12 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
             sources.append(str(path))
     if not profiles:
         raise StoreError(f"{sweep_dir}: no complete {STORE_NAME}")
+    extra = [(path, k, p) for path in recorded for k, p in enumerate(recorded_points(path))]
+    pes += [float(p["pe"]) for _, _, p in extra]
+    ws += [float(p["w"]) for _, _, p in extra]
+    seeds += [int(p["seed"]) for _, _, p in extra]
+    p_up += [math.nan] * len(extra)
+    sources += [f"{path}#{k}" for path, k, _ in extra]
     points = list(zip(pes, ws, seeds))
     if len(set(points)) < len(points):
         twice = next(p for p in points if points.count(p) > 1)
@@ -226,6 +251,11 @@ def aggregate(sweep_dir: str | Path) -> PhaseData:
     n_z = torch.cat(profiles)
     z = RunStore.open(stores[0]).read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
+    if extra:
+        lz = config.domain.lz
+        n_z = torch.cat([n_z, torch.full((len(extra), n_z.shape[1]), math.nan, dtype=n_z.dtype)])
+        mu = torch.cat([mu, torch.tensor([p["mu_over_lz"] * lz for _, _, p in extra], dtype=mu.dtype)])
+        alpha = torch.cat([alpha, torch.tensor([p["alpha"] for _, _, p in extra], dtype=alpha.dtype)])
     codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
     grid = _recorded_grid(Path(sweep_dir), complete)
     missing, missing_parts = _missing(config, grid, pes, ws) if grid else ([], [])
@@ -400,9 +430,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m warp_dvm.phase_diagram", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sweep_dir", type=Path)
+    parser.add_argument("--points", type=Path, action="append", default=[], metavar="PHASE_SUMMARY",
+                        help="add the points of another aggregation's phase_summary.json (repeatable)")
     args = parser.parse_args(argv)
     try:
-        phase = aggregate(args.sweep_dir)
+        phase = aggregate(args.sweep_dir, args.points)
     except (StoreError, ConfigError) as err:
         print(f"warp_dvm: error: {err}", file=sys.stderr)
         return 1
