@@ -56,6 +56,17 @@ def sweep_grid(sweep: dict) -> dict:
     return {"pe": pes, "w": ws, "replicates": replicates}
 
 
+def sweep_part(sweep: dict) -> tuple[int, int]:
+    """(``sweep.parts``, ``sweep.part``): the grid is split into that many interleaved parts,
+    and this run keeps the one numbered ``part`` (0-based)."""
+    parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
+    if parts < 1:
+        raise ConfigError("sweep.parts", f"must be >= 1, got {parts}")
+    if not 0 <= part < parts:
+        raise ConfigError("sweep.part", f"must lie in [0, sweep.parts = {parts}), got {part}")
+    return parts, part
+
+
 def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
     """The grid points of ``sweep`` (pe x w x replicates) as replicas, seeds run.seed + k.
 
@@ -64,11 +75,7 @@ def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
     """
     grid = sweep_grid(sweep)
     pes, ws, replicates = grid["pe"], grid["w"], grid["replicates"]
-    parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
-    if parts < 1:
-        raise ConfigError("sweep.parts", f"must be >= 1, got {parts}")
-    if not 0 <= part < parts:
-        raise ConfigError("sweep.part", f"must lie in [0, sweep.parts = {parts}), got {part}")
+    parts, part = sweep_part(sweep)
     grid = [Replica(pe, w, config.run.seed + k) for pe in pes for w in ws for k in range(replicates)]
     return grid[part::parts]
 
@@ -78,7 +85,7 @@ def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool
     from .runner import run_experiment
 
     replicas = sweep_replicas(config, sweep)
-    parts, part = int(sweep.get("parts", 1)), int(sweep.get("part", 0))
+    parts, part = sweep_part(sweep)
     log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
     # the whole grid goes into the store, so that the aggregation can tell missing parts
     result = run_experiment(config, run_dir, replicas=replicas, progress=progress,
@@ -237,25 +244,25 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
             sources.append(str(path))
     if not profiles:
         raise StoreError(f"{sweep_dir}: no complete {STORE_NAME}")
-    extra = [(path, k, p) for path in recorded for k, p in enumerate(recorded_points(path))]
-    pes += [float(p["pe"]) for _, _, p in extra]
-    ws += [float(p["w"]) for _, _, p in extra]
-    seeds += [int(p["seed"]) for _, _, p in extra]
+    extra = [(f"{path}#{k}", p) for path in recorded for k, p in enumerate(recorded_points(path))]
+    pes += [float(p["pe"]) for _, p in extra]
+    ws += [float(p["w"]) for _, p in extra]
+    seeds += [int(p["seed"]) for _, p in extra]
     p_up += [math.nan] * len(extra)
-    sources += [f"{path}#{k}" for path, k, _ in extra]
+    sources += [source for source, _ in extra]
     points = list(zip(pes, ws, seeds))
     if len(set(points)) < len(points):
         twice = next(p for p in points if points.count(p) > 1)
         raise StoreError(f"{sweep_dir}: the point Pe = {twice[0]:g}, W = {twice[1]:g} with seed {twice[2]} "
                          f"is there twice (runs of two sweeps?)")
     n_z = torch.cat(profiles)
-    z = RunStore.open(stores[0]).read("z")
+    z = complete[0].read("z")
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
     if extra:
         lz = config.domain.lz
         n_z = torch.cat([n_z, torch.full((len(extra), n_z.shape[1]), math.nan, dtype=n_z.dtype)])
-        mu = torch.cat([mu, torch.tensor([p["mu_over_lz"] * lz for _, _, p in extra], dtype=mu.dtype)])
-        alpha = torch.cat([alpha, torch.tensor([p["alpha"] for _, _, p in extra], dtype=alpha.dtype)])
+        mu = torch.cat([mu, torch.tensor([p["mu_over_lz"] * lz for _, p in extra], dtype=mu.dtype)])
+        alpha = torch.cat([alpha, torch.tensor([p["alpha"] for _, p in extra], dtype=alpha.dtype)])
     codes = classify(mu, alpha, config.domain.lz, config.strategy.h, config.analysis)
     grid = _recorded_grid(Path(sweep_dir), complete)
     missing, missing_parts = _missing(config, grid, pes, ws) if grid else ([], [])

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import warp as wp
 
 from .analysis import summarize
 from .config import Config, ConfigError, first_difference
@@ -227,7 +226,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
     timed_steps = total - clock.from_step
     rate = _rate(sim.n_slots, timed_steps, clock.seconds)
     store.set_attrs(timing={"steps": timed_steps, "stepping_seconds": clock.seconds, "particle_steps_per_second": rate,
-                            "device": f"{sim.device} ({wp.get_device(sim.device).name})"})
+                            "device": sim.device_name})
     log.info("%d steps of %d swimmers in %.1f s of stepping: %.3g particle-steps/s", timed_steps, sim.n_slots,
              clock.seconds, rate)
 

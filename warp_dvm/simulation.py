@@ -238,6 +238,11 @@ class Simulation:
             return {"step": step, **{key: a.numpy()[slots] for key, a in arrays.items()}}
 
     @property
+    def device_name(self) -> str:
+        """The device and its name, e.g. ``cuda:0 (NVIDIA H100 80GB HBM3)``."""
+        return f"{self.device} ({wp.get_device(self.device).name})"
+
+    @property
     def neighbour_capacity(self) -> int:
         return self._capacity
 
