@@ -177,12 +177,11 @@ def filed_at(p: wp.vec3, replica: int, params: ModelParams) -> wp.vec3:
 
 
 @wp.func
-def wca_total_force(i: int, p: wp.vec3, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+def wca_total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
                     grid: wp.uint64, params: ModelParams) -> wp.vec3:
-    """F_i = -sum_j grad U_WCA(r_ij) over the neighbour list, or over the hash grid when the
-    list overflowed at its last build. Both visit every pair within the cutoff."""
+    """F_i = -sum_j grad U_WCA(r_ij) over i's neighbour list (``count`` long at its last build),
+    or over the hash grid when the list overflowed. Both visit every pair within the cutoff."""
     total = vec3l()
-    count = swarm.neighbour_count[i]
     if count <= params.neighbour_capacity:
         for k in range(count):
             total += pair_force(p, positions[swarm.neighbours[k, i]], params)
@@ -227,31 +226,42 @@ def step_kernel(
     i = wp.tid()
     if stop[0] < step_offset:
         return
+    # Every load that depends on no other is issued here, before any branch, so that they are
+    # in flight together: a step is bound by the latency of its chains of loads, not by their
+    # bytes (docs/performance.md). A parked swimmer (one that left through the open bottom)
+    # goes through the arithmetic too, with an empty list, and is then left where it is.
     step = step_counter[0] + step_offset
     p = positions[i]
+    r = replica_of(i, params.n_per_replica)
+    swimmer = swarm.swimmer[i]
+    w_down = swarm.w_down[i]
+    e = swarm.orientation[i]
+    count = swarm.neighbour_count[i]
+    at_build = swarm.position_at_build[i]
+    day = days[step_offset]
+    seed = replicas.seed[r]
+    rotational_amplitude = replicas.rotational_amplitude[r]
+
+    w = float(0.0)
+    if params.strategy_on != 0:
+        w = strategy_velocity(p[2], w_down, day, params)
+    # the orientation does not need the force: it is done (and stored) before the neighbour
+    # loop, so that fewer values stay live across it
+    state = stream_state(seed, STREAM_MOTION, step, swimmer - r * params.n_per_replica)
+    u, v, s2, state = unit_disk_point(state)
+    inv = 1.0 / wp.sqrt(s2)
+    turned = rotational_diffusion_step(e, rotational_amplitude, wp.sqrt(-2.0 * wp.log(s2)),
+                                       u * inv, v * inv)
+    e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
     if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
         new_positions[i] = p
         return
-    r = replica_of(i, params.n_per_replica)
-    swimmer = swarm.swimmer[i]
+    swarm.orientation[i] = e_new
 
     force = wp.vec3()
     if params.interaction_on != 0:
-        force = wca_total_force(i, p, positions, swarm, grid, params)
-    w_down = swarm.w_down[i]
-    w = float(0.0)
-    if params.strategy_on != 0:
-        w = strategy_velocity(p[2], w_down, days[step_offset], params)
-
-    e = swarm.orientation[i]
+        force = wca_total_force(i, p, count, positions, swarm, grid, params)
     q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
-
-    state = stream_state(replicas.seed[r], STREAM_MOTION, step, swimmer - r * params.n_per_replica)
-    u, v, s2, state = unit_disk_point(state)
-    inv = 1.0 / wp.sqrt(s2)
-    turned = rotational_diffusion_step(e, replicas.rotational_amplitude[r], wp.sqrt(-2.0 * wp.log(s2)),
-                                       u * inv, v * inv)
-    e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
     if params.translational_amplitude > 0.0:
         u1, v1, t1, state = unit_disk_point(state)
         u2, v2, t2, state = unit_disk_point(state)
@@ -292,10 +302,9 @@ def step_kernel(
         swarm.image[i] = swarm.image[i] + img
 
     new_positions[i] = q
-    swarm.orientation[i] = e_new
 
     if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
-        since_build = minimum_image(q - swarm.position_at_build[i], params.lx, params.ly)
+        since_build = minimum_image(q - at_build, params.lx, params.ly)
         budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
             stop[0] = step_offset
@@ -571,5 +580,5 @@ def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positi
     i = wp.tid()
     f = wp.vec3()
     if positions[i][2] <= params.lz:
-        f = wca_total_force(i, positions[i], positions, swarm, grid, params)
+        f = wca_total_force(i, positions[i], swarm.neighbour_count[i], positions, swarm, grid, params)
     forces[swarm.swimmer[i]] = f
