@@ -2,7 +2,9 @@
 on-device observers. The physics lives in the small functions of ``light``, ``strategy``,
 ``motion`` and ``interaction``; the kernels only wire them together.
 
-Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
+Memory layout: swimmer data live in *slots*. A slot's position is a ``vec4`` (x, y, z, w_down,i):
+the phenotype travels with the position, so that one 16-byte load brings a neighbour's position
+and its displacement budget (``load_position``; HOOMD-blue's ``postype`` does the same). Every ``performance.sort_every`` steps the slots
 are re-sorted into (replica, cell) order (for memory locality), so a slot holds any swimmer of
 its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
 holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams, phenotypes and
@@ -80,11 +82,11 @@ class ModelParams:
 
 @wp.struct
 class Swarm:
-    """Per-slot swimmer data (positions are double-buffered and passed apart)."""
+    """Per-slot swimmer data (positions, with the phenotypes w_down,i, are double-buffered and
+    passed apart)."""
 
     orientation: wp.array(dtype=wp.vec3)
     image: wp.array(dtype=wp.vec2i)  # periodic images crossed in x and y, for unwrapped positions
-    w_down: wp.array(dtype=float)  # phenotype w_down,i
     swimmer: wp.array(dtype=int)  # global id of the swimmer in this slot
     position_at_build: wp.array(dtype=wp.vec3)  # at the last neighbour-list (and hash-grid) build
     neighbour_count: wp.array(dtype=int)
@@ -97,6 +99,45 @@ class Replicas:
 
     seed: wp.array(dtype=wp.uint32)
     rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
+
+
+# ---------------------------------------------------------------------------- memory
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const float4 v = reinterpret_cast<const float4*>(positions.data)[i];
+return wp::vec4(v.x, v.y, v.z, v.w);
+#else
+return positions.data[i];
+#endif
+""")
+def load_position(positions: wp.array(dtype=wp.vec4), i: int) -> wp.vec4:
+    """positions[i] in one 16-byte load on CUDA (Warp's own indexing makes four 4-byte loads,
+    which cost a gather of neighbours three times the memory transactions). Contiguous arrays."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+reinterpret_cast<float4*>(positions.data)[i] = make_float4(value[0], value[1], value[2], value[3]);
+#else
+positions.data[i] = value;
+#endif
+""")
+def store_position(positions: wp.array(dtype=wp.vec4), i: int, value: wp.vec4):
+    """positions[i] = value in one 16-byte store on CUDA (see ``load_position``)."""
+    ...
+
+
+@wp.func
+def xyz(p: wp.vec4) -> wp.vec3:
+    """The position (x, y, z) of a slot's (x, y, z, w_down,i)."""
+    return wp.vec3(p[0], p[1], p[2])
+
+
+@wp.func
+def with_phenotype(p: wp.vec3, w_down: float) -> wp.vec4:
+    """(x, y, z, w_down,i), the form of a slot's position."""
+    return wp.vec4(p[0], p[1], p[2], w_down)
 
 
 # ---------------------------------------------------------------------------- physics glue
@@ -177,14 +218,14 @@ def filed_at(p: wp.vec3, replica: int, params: ModelParams) -> wp.vec3:
 
 
 @wp.func
-def wca_total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec3), swarm: Swarm,
+def wca_total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec4), swarm: Swarm,
                     grid: wp.uint64, params: ModelParams) -> wp.vec3:
     """F_i = -sum_j grad U_WCA(r_ij) over i's neighbour list (``count`` long at its last build),
     or over the hash grid when the list overflowed. Both visit every pair within the cutoff."""
     total = vec3l()
     if count <= params.neighbour_capacity:
         for k in range(count):
-            total += pair_force(p, positions[swarm.neighbours[k, i]], params)
+            total += pair_force(p, xyz(load_position(positions, swarm.neighbours[k, i])), params)
     else:
         # the grid was built with the lists: a neighbour within the cutoff now was filed within
         # cutoff + its budget of p
@@ -194,7 +235,7 @@ def wca_total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i and in_replica(j, r, params.n_per_replica):
-                total += pair_force(p, positions[j], params)
+                total += pair_force(p, xyz(load_position(positions, j)), params)
     return dequantize_force(total)
 
 
@@ -209,8 +250,8 @@ def step_kernel(
     step_offset: int,
     stop: wp.array(dtype=int),
     days: wp.array(dtype=DayState),
-    positions: wp.array(dtype=wp.vec3),
-    new_positions: wp.array(dtype=wp.vec3),
+    positions: wp.array(dtype=wp.vec4),
+    new_positions: wp.array(dtype=wp.vec4),
     flags: wp.array(dtype=int),
     fault: wp.array(dtype=wp.int64),
 ):
@@ -231,10 +272,11 @@ def step_kernel(
     # bytes (docs/performance.md). A parked swimmer (one that left through the open bottom)
     # goes through the arithmetic too, with an empty list, and is then left where it is.
     step = step_counter[0] + step_offset
-    p = positions[i]
+    p_w = load_position(positions, i)
+    p = xyz(p_w)
+    w_down = p_w[3]
     r = replica_of(i, params.n_per_replica)
     swimmer = swarm.swimmer[i]
-    w_down = swarm.w_down[i]
     e = swarm.orientation[i]
     count = swarm.neighbour_count[i]
     at_build = swarm.position_at_build[i]
@@ -254,7 +296,7 @@ def step_kernel(
                                        u * inv, v * inv)
     e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
     if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
-        new_positions[i] = p
+        store_position(new_positions, i, p_w)
         return
     swarm.orientation[i] = e_new
 
@@ -301,7 +343,7 @@ def step_kernel(
     if wrapped:
         swarm.image[i] = swarm.image[i] + img
 
-    new_positions[i] = q
+    store_position(new_positions, i, with_phenotype(q, w_down))
 
     if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
         since_build = minimum_image(q - at_build, params.lx, params.ly)
@@ -326,10 +368,10 @@ def end_group(step_counter: wp.array(dtype=int), steps: int, stop: wp.array(dtyp
 
 # ---------------------------------------------------------------------------- neighbours
 @wp.kernel
-def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec3), points: wp.array(dtype=wp.vec3)):
+def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec4), points: wp.array(dtype=wp.vec3)):
     """Points for a hash-grid build (the first step of a list build)."""
     i = wp.tid()
-    points[i] = filed_at(positions[i], replica_of(i, params.n_per_replica), params)
+    points[i] = filed_at(xyz(positions[i]), replica_of(i, params.n_per_replica), params)
 
 
 @wp.func
@@ -340,26 +382,27 @@ def separation2(p: wp.vec3, q: wp.vec3, params: ModelParams) -> float:
 
 
 @wp.func
-def within_reach(r2: float, b_i: float, j: int, swarm: Swarm, params: ModelParams) -> bool:
-    """Whether j, at squared separation r2 from i, belongs in i's list: r < cutoff + b_i + b_j.
-    Callers first reject r >= cutoff + b_i + budget_max (+ rounding) from the position alone."""
-    reach = params.cutoff + b_i + displacement_budget(swarm.w_down[j], params)
+def within_reach(r2: float, b_i: float, w_down_j: float, params: ModelParams) -> bool:
+    """Whether j (phenotype w_down_j), at squared separation r2 from i, belongs in i's list:
+    r < cutoff + b_i + b_j."""
+    reach = params.cutoff + b_i + displacement_budget(w_down_j, params)
     return r2 < reach * reach
 
 
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
-                         positions: wp.array(dtype=wp.vec3), flags: wp.array(dtype=int)):
+                         positions: wp.array(dtype=wp.vec4), flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
     positions; also records the positions at the build."""
     i = wp.tid()
     if i == 0:
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
-    p = positions[i]
+    p_w = load_position(positions, i)
+    p = xyz(p_w)
     swarm.position_at_build[i] = p
     count = int(0)
     if p[2] <= params.lz:
-        b_i = displacement_budget(swarm.w_down[i], params)
+        b_i = displacement_budget(p_w[3], params)
         r = replica_of(i, params.n_per_replica)
         # the longest reach of i, with the rounding of the grid and of the budgets
         max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
@@ -367,8 +410,9 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i and in_replica(j, r, params.n_per_replica):
-                r2 = separation2(p, positions[j], params)
-                if r2 < max_reach * max_reach and within_reach(r2, b_i, j, swarm, params):
+                q_w = load_position(positions, j)  # the position and the phenotype in one load
+                r2 = separation2(p, xyz(q_w), params)
+                if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
                     if count < params.neighbour_capacity:
                         swarm.neighbours[count, i] = j
                     count += 1
@@ -378,13 +422,13 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
 
 
 @wp.kernel
-def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec3), swarm: Swarm, nx: int, ny: int,
+def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec4), swarm: Swarm, nx: int, ny: int,
                     nz: int, keys: wp.array(dtype=wp.int64), order: wp.array(dtype=int)):
     """Sort key (replica, cell) of each slot: replicas stay contiguous, each in cell order
     (depth slowest, so a layer is contiguous too). The cells are those of one replica's column,
     unshifted and unaliased (nz = the column's cells), not the hash grid's."""
     i = wp.tid()
-    g = grid_point(positions[i], params.grid_scale_x, params.grid_scale_y, 0.0) / params.grid_width
+    g = grid_point(xyz(positions[i]), params.grid_scale_x, params.grid_scale_y, 0.0) / params.grid_width
     cx = wp.clamp(int(wp.floor(g[0])), 0, nx - 1)
     cy = wp.clamp(int(wp.floor(g[1])), 0, ny - 1)
     cz = wp.clamp(int(wp.floor(g[2])), 0, nz - 1)
@@ -394,45 +438,44 @@ def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec3), swa
 
 
 @wp.kernel
-def gather_swarm(order: wp.array(dtype=int), positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-                 sorted_positions: wp.array(dtype=wp.vec3), sorted_swarm: Swarm):
+def gather_swarm(order: wp.array(dtype=int), positions: wp.array(dtype=wp.vec4), swarm: Swarm,
+                 sorted_positions: wp.array(dtype=wp.vec4), sorted_swarm: Swarm):
     """Slot k of the sorted copy takes the swimmer of slot order[k]."""
     k = wp.tid()
     src = order[k]
     sorted_positions[k] = positions[src]
     sorted_swarm.orientation[k] = swarm.orientation[src]
     sorted_swarm.image[k] = swarm.image[src]
-    sorted_swarm.w_down[k] = swarm.w_down[src]
     sorted_swarm.swimmer[k] = swarm.swimmer[src]
 
 
 @wp.kernel
-def copy_swarm(positions: wp.array(dtype=wp.vec3), swarm: Swarm,
-               to_positions: wp.array(dtype=wp.vec3), to_swarm: Swarm):
+def copy_swarm(positions: wp.array(dtype=wp.vec4), swarm: Swarm,
+               to_positions: wp.array(dtype=wp.vec4), to_swarm: Swarm):
     k = wp.tid()
     to_positions[k] = positions[k]
     to_swarm.orientation[k] = swarm.orientation[k]
     to_swarm.image[k] = swarm.image[k]
-    to_swarm.w_down[k] = swarm.w_down[k]
     to_swarm.swimmer[k] = swarm.swimmer[k]
 
 
 # ---------------------------------------------------------------------------- initial state
 @wp.kernel
 def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtype=float),
-                    u0: float, poisson: int, n_per_replica: int):
-    """w_down,i = u0 k_i, k_i ~ Poisson(w_down / u0), or the mean for every swimmer."""
+                    u0: float, poisson: int, n_per_replica: int, positions: wp.array(dtype=wp.vec4)):
+    """w_down,i = u0 k_i, k_i ~ Poisson(w_down / u0), or the mean for every swimmer (into the
+    fourth component of the positions, before the placements)."""
     i = wp.tid()
     r = replica_of(i, n_per_replica)
+    w_down = mean_w_down[r]
     if poisson != 0:
         state = stream_state(replicas.seed[r], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
-        swarm.w_down[i] = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
-    else:
-        swarm.w_down[i] = mean_w_down[r]
+        w_down = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
+    positions[i] = wp.vec4(0.0, 0.0, 0.0, w_down)
 
 
 @wp.kernel
-def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, positions: wp.array(dtype=wp.vec3),
+def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, positions: wp.array(dtype=wp.vec4),
                     redraw: wp.array(dtype=int), attempt: int, layer: int, layer_sd: float):
     """Initial position and orientation of every swimmer marked in ``redraw``.
 
@@ -450,7 +493,7 @@ def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, posit
     if layer != 0:
         rad = rayleigh(wp.randf(state))
         z = wp.clamp(params.h + layer_sd * rad * wp.cos(2.0 * wp.pi * wp.randf(state)), 0.0, params.lz)
-    positions[i] = wp.vec3(wp.min(x, params.lx * 0.99999994), wp.min(y, params.ly * 0.99999994), z)
+    positions[i] = wp.vec4(wp.min(x, params.lx * 0.99999994), wp.min(y, params.ly * 0.99999994), z, positions[i][3])
     cz = 2.0 * wp.randf(state) - 1.0
     phi = 2.0 * wp.pi * wp.randf(state)
     sz = wp.sqrt(wp.max(1.0 - cz * cz, 0.0))
@@ -459,11 +502,11 @@ def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, posit
 
 
 @wp.kernel
-def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
+def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
                   redraw: wp.array(dtype=int), n_redraw: wp.array(dtype=int)):
     """Mark a swimmer for redraw when it lies closer than sigma to a lower-id one of its replica."""
     i = wp.tid()
-    p = positions[i]
+    p = xyz(positions[i])
     me = swarm.swimmer[i]
     r = replica_of(i, params.n_per_replica)
     query = wp.hash_grid_query(grid, filed_at(p, r, params), params.grid_width)
@@ -471,7 +514,7 @@ def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions:
     hit = int(0)
     while wp.hash_grid_query_next(query, j):
         if in_replica(j, r, params.n_per_replica) and swarm.swimmer[j] < me:
-            d = minimum_image(p - positions[j], params.lx, params.ly)
+            d = minimum_image(p - xyz(positions[j]), params.lx, params.ly)
             if wp.dot(d, d) < 1.0:
                 hit = 1
     redraw[i] = hit
@@ -484,7 +527,7 @@ def find_overlaps(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions:
 def observe(
     params: ModelParams,
     swarm: Swarm,
-    positions: wp.array(dtype=wp.vec3),
+    positions: wp.array(dtype=wp.vec4),
     frame: int,
     step: int,
     inv_bin_width: float,
@@ -516,7 +559,8 @@ def observe(
     sum_count = int(0)
     sum_up = wp.int64(0)
     for i in range(t * slots_per_thread, wp.min((t + 1) * slots_per_thread, n)):
-        p = positions[i]
+        p_w = positions[i]
+        p = xyz(p_w)
         r = replica_of(i, params.n_per_replica)
         e = swarm.orientation[i]
         inside = p[2] <= params.lz
@@ -549,7 +593,7 @@ def observe(
             track_orientation[frame, r, local] = e
             w = float(0.0)
             if params.strategy_on != 0 and inside:
-                w = strategy_velocity(p[2], swarm.w_down[i], day, params)
+                w = strategy_velocity(p[2], p_w[3], day, params)
             track_w[frame, r, local] = w
     if run_count > 0:
         wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
@@ -559,26 +603,28 @@ def observe(
 
 
 @wp.kernel
-def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec3), lx: float, ly: float,
+def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec4), lx: float, ly: float,
                       wrapped: wp.array(dtype=wp.vec3), unwrapped: wp.array(dtype=wp.vec3),
                       orientation: wp.array(dtype=wp.vec3), w_down: wp.array(dtype=float)):
     """Swimmer-ordered copies of the state, for the host."""
     i = wp.tid()
     s = swarm.swimmer[i]
-    p = positions[i]
+    p_w = positions[i]
+    p = xyz(p_w)
     img = swarm.image[i]
     wrapped[s] = p
     unwrapped[s] = wp.vec3(p[0] + float(img[0]) * lx, p[1] + float(img[1]) * ly, p[2])
     orientation[s] = swarm.orientation[i]
-    w_down[s] = swarm.w_down[i]
+    w_down[s] = p_w[3]
 
 
 @wp.kernel
-def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec3),
+def forces_by_swimmer(params: ModelParams, swarm: Swarm, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
                       forces: wp.array(dtype=wp.vec3)):
     """The WCA force on every swimmer as the step kernel computes it (for checks)."""
     i = wp.tid()
     f = wp.vec3()
-    if positions[i][2] <= params.lz:
-        f = wca_total_force(i, positions[i], swarm.neighbour_count[i], positions, swarm, grid, params)
+    p = xyz(positions[i])
+    if p[2] <= params.lz:
+        f = wca_total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params)
     forces[swarm.swimmer[i]] = f

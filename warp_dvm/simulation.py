@@ -220,8 +220,7 @@ class Simulation:
         """
         s = self._swarm
         return self._state_by_swimmer(self.step, s.swimmer, {
-            "position": self._positions[self._current], "image": s.image,
-            "orientation": s.orientation, "w_down": s.w_down})
+            "position": self._positions[self._current], "image": s.image, "orientation": s.orientation})
 
     def last_good_state(self) -> dict:
         """The state at the start of the last :meth:`advance` (needs ``keep_last_good``)."""
@@ -231,11 +230,15 @@ class Simulation:
         return self._state_by_swimmer(self._last_good_step, saved.pop("swimmer"), saved)
 
     def _state_by_swimmer(self, step: int, swimmer: wp.array, arrays: dict) -> dict:
-        """``arrays`` (by slot) copied to the host in swimmer order, with the step."""
+        """``arrays`` (by slot) copied to the host in swimmer order, with the step; the slots'
+        (x, y, z, w_down,i) become ``position`` and ``w_down``."""
         with wp.ScopedDevice(self.device):
             slots = np.empty(self.n_slots, np.int64)
             slots[swimmer.numpy()] = np.arange(self.n_slots)
-            return {"step": step, **{key: a.numpy()[slots] for key, a in arrays.items()}}
+            state = {"step": step, **{key: a.numpy()[slots] for key, a in arrays.items()}}
+        state["w_down"] = state["position"][:, 3].copy()
+        state["position"] = state["position"][:, :3].copy()
+        return state
 
     @property
     def device_name(self) -> str:
@@ -326,7 +329,8 @@ class Simulation:
         p.fault_distance = SIGMA
         self._params = p
 
-        self._positions = [wp.zeros(n, dtype=wp.vec3), wp.zeros(n, dtype=wp.vec3)]
+        # (x, y, z, w_down,i) of each slot (kernels.load_position), double-buffered
+        self._positions = [wp.zeros(n, dtype=wp.vec4), wp.zeros(n, dtype=wp.vec4)]
         self._current = 0
         self._swarm = self._new_swarm(n, with_neighbours=True)
         self._sorting = self._interacting and pf.sort_every > 0
@@ -373,7 +377,6 @@ class Simulation:
         s = K.Swarm()
         s.orientation = wp.zeros(n, dtype=wp.vec3)
         s.image = wp.zeros(n, dtype=wp.vec2i)
-        s.w_down = wp.zeros(n, dtype=float)
         s.swimmer = wp.array(np.arange(n, dtype=np.int32), dtype=int)
         if with_neighbours:
             s.position_at_build = wp.zeros(n, dtype=wp.vec3)
@@ -387,22 +390,22 @@ class Simulation:
 
     def _arrays(self) -> list:
         s = self._swarm
-        arrays = [*self._positions, s.orientation, s.image, s.w_down, s.swimmer,
+        arrays = [*self._positions, s.orientation, s.image, s.swimmer,
                   s.position_at_build, s.neighbour_count, s.neighbours]
         if self._scratch is not None:
             sc = self._scratch
-            arrays += [sc.orientation, sc.image, sc.w_down, sc.swimmer, self._sort_keys, self._sort_order]
+            arrays += [sc.orientation, sc.image, sc.swimmer, self._sort_keys, self._sort_order]
         return arrays
 
     def _draw_initial_state(self) -> None:
         cfg, n = self.config, self.n_slots
         sw = cfg.swarm
         layer = sw.initial == "layer"
+        pos = self._positions[0]
         wp.launch(K.draw_phenotypes, n, inputs=[self._swarm, self._replicas, self._mean_w_down,
-                                                cfg.motility.u0, int(sw.phenotype == "poisson"), self.n])
+                                                cfg.motility.u0, int(sw.phenotype == "poisson"), self.n, pos])
         redraw = wp.full(n, 1, dtype=int)
         count = wp.zeros(1, dtype=int)
-        pos = self._positions[0]
         layer_sd = sw.layer_width * cfg.strategy.h
         for attempt in range(MAX_PLACEMENT_ROUNDS):
             wp.launch(K.draw_placements, n, inputs=[self._params, self._swarm, self._replicas, pos, redraw,
@@ -423,10 +426,10 @@ class Simulation:
             if np.shape(state[key])[0] != n:
                 raise ValueError(f"state[{key!r}] holds {np.shape(state[key])[0]} swimmers, expected {n}")
         self.step = int(state["step"])
-        self._positions[0].assign(np.asarray(state["position"], np.float32))
+        self._positions[0].assign(np.concatenate([np.asarray(state["position"], np.float32),
+                                                  np.asarray(state["w_down"], np.float32)[:, None]], axis=1))
         self._swarm.image.assign(np.asarray(state["image"], np.int32))
         self._swarm.orientation.assign(np.asarray(state["orientation"], np.float32))
-        self._swarm.w_down.assign(np.asarray(state["w_down"], np.float32))
         self._step_counter.assign(np.array([self.step], np.int32))
 
     # ------------------------------------------------------------------ stepping
@@ -525,8 +528,9 @@ class Simulation:
 
     def _build_grid(self, buffer: int) -> None:
         """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth);
-        the other position buffer holds the filed points."""
-        pos, points, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
+        the other position buffer, viewed as n vec3, holds the filed points."""
+        pos, spare, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
+        points = wp.array(ptr=spare.ptr, dtype=wp.vec3, shape=(self.n_slots,), device=spare.device)
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
         self._grid.build(points, p.grid_width)
 
@@ -551,7 +555,7 @@ class Simulation:
 
     def _set_budget_max(self) -> None:
         """The largest displacement budget (fastest phenotype): the reach of every list query."""
-        speed = self.config.top_speed(float(self._swarm.w_down.numpy().max()))
+        speed = self.config.top_speed(float(self._positions[self._current].numpy()[:, 3].max()))
         self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
 
     def _check_flags(self) -> None:
@@ -574,12 +578,11 @@ class Simulation:
     def _save_last_good(self) -> None:
         if not hasattr(self, "_last_good"):
             n = self.n_slots
-            self._last_good = {"position": wp.zeros(n, dtype=wp.vec3), "image": wp.zeros(n, dtype=wp.vec2i),
-                          "orientation": wp.zeros(n, dtype=wp.vec3), "w_down": wp.zeros(n, dtype=float),
-                          "swimmer": wp.zeros(n, dtype=int)}
+            self._last_good = {"position": wp.zeros(n, dtype=wp.vec4), "image": wp.zeros(n, dtype=wp.vec2i),
+                               "orientation": wp.zeros(n, dtype=wp.vec3), "swimmer": wp.zeros(n, dtype=int)}
         s = self._swarm
         for key, src in (("position", self._positions[self._current]), ("image", s.image),
-                         ("orientation", s.orientation), ("w_down", s.w_down), ("swimmer", s.swimmer)):
+                         ("orientation", s.orientation), ("swimmer", s.swimmer)):
             wp.copy(self._last_good[key], src)
         self._last_good_step = self.step
 
