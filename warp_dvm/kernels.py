@@ -2,13 +2,14 @@
 on-device observers. The physics lives in the small functions of ``light``, ``strategy``,
 ``motion`` and ``interaction``; the kernels only wire them together.
 
-Memory layout: swimmer data live in *slots*. A slot's position is a ``vec4`` (x, y, z, w_down,i):
-the phenotype travels with the position, so that one 16-byte load brings a neighbour's position
-and its displacement budget (``load_position``; HOOMD-blue's ``postype`` does the same). Every ``performance.sort_every`` steps the slots
+Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
 are re-sorted into (replica, cell) order (for memory locality), so a slot holds any swimmer of
 its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
 holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams, phenotypes and
-tracks are keyed by the id, never by the slot.
+tracks are keyed by the id, never by the slot. A slot's position is a ``vec4`` (x, y, z,
+w_down,i): the phenotype travels with the position, so that one 16-byte load brings a
+neighbour's position and its displacement budget (``load_position``; HOOMD-blue's ``postype``
+does the same).
 """
 
 import warp as wp
