@@ -64,6 +64,25 @@ def parse_settings(text: str) -> dict:
     return {k: float(v) for k, v in (kv.split("=") for kv in text.split(",") if kv)}
 
 
+#: engine variants by name: ``default``, ``no_graph``, ``no_sort``, or ``<setting>_<value>`` of
+#: the settings below (``skin_0.3``, ``cap_1.5``, ``sort_200``, ``graph_200``)
+VARIANT_SETTINGS = {"skin": ("skin", float), "cap": ("budget_cap", float), "sort": ("sort_every", int),
+                    "graph": ("graph_steps", int)}
+
+
+def variant_settings(name: str) -> dict:
+    """The performance settings of the engine variant ``name`` (see VARIANT_SETTINGS)."""
+    fixed = {"default": {}, "no_graph": {"graph_steps": 0}, "no_sort": {"sort_every": 0}}
+    if name in fixed:
+        return fixed[name]
+    prefix, _, value = name.rpartition("_")
+    if prefix not in VARIANT_SETTINGS:
+        raise SystemExit(f"unknown variant {name!r}: default, no_graph, no_sort or "
+                         f"{'|'.join(VARIANT_SETTINGS)}_<value>")
+    key, kind = VARIANT_SETTINGS[prefix]
+    return {key: kind(value)}
+
+
 def used_memory(device: str) -> int:
     if device.startswith("cuda"):
         wp.synchronize_device(device)
@@ -196,12 +215,7 @@ def main(argv=None) -> int:
         for n in [int(float(s)) for s in args.batch_sizes.split(",") if s]:
             record("batch", "layer", 120 * n, case_config(n, "layer", args.device), reps, n_replicas=120)
     if args.variants:
-        variants = {"default": {}, "no_graph": {"graph_steps": 0}, "skin_0": {"skin": 0.0},
-                    "skin_0.2": {"skin": 0.2}, "skin_0.8": {"skin": 0.8}, "no_sort": {"sort_every": 0},
-                    "sort_200": {"sort_every": 200}, "sort_500": {"sort_every": 500},
-                    "cap_1.5": {"budget_cap": 1.5}, "cap_3": {"budget_cap": 3.0}, "cap_4": {"budget_cap": 4.0},
-                    "graph_200": {"graph_steps": 200}}
-        chosen = {k: variants[k] for k in args.variant_names.split(",")}
+        chosen = {k: variant_settings(k) for k in args.variant_names.split(",")}
         for n in [int(float(v)) for v in args.variant_sizes.split(",")]:
             for name, perf in chosen.items():
                 record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)

@@ -288,34 +288,34 @@ def step_kernel(
     w = float(0.0)
     if params.strategy_on != 0:
         w = strategy_velocity(p[2], w_down, day, params)
-    # the orientation does not need the force: it is done (and stored) before the neighbour
-    # loop, so that fewer values stay live across it
+    # Everything that does not need the force comes before the neighbour loop, so that fewer
+    # values stay live across it: the step at F = 0 (Eq. 4), the new orientation (Eq. 5, stored),
+    # the translational noise; the force's displacement dt F / gamma_T is added last.
+    q = p + params.dt * swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w)
     state = stream_state(seed, STREAM_MOTION, step, swimmer - r * params.n_per_replica)
     u, v, s2, state = unit_disk_point(state)
     inv = 1.0 / wp.sqrt(s2)
     turned = rotational_diffusion_step(e, rotational_amplitude, wp.sqrt(-2.0 * wp.log(s2)),
                                        u * inv, v * inv)
     e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, params.gyrotactic_rate))
-    if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
-        store_position(new_positions, i, p_w)
-        return
-    swarm.orientation[i] = e_new
-
-    force = wp.vec3()
-    if params.interaction_on != 0:
-        force = wca_total_force(i, p, count, positions, swarm, grid, params)
-    q = p + params.dt * swimming_velocity(e, params.u0, force, params.gamma_t, w)
     if params.translational_amplitude > 0.0:
         u1, v1, t1, state = unit_disk_point(state)
         u2, v2, t2, state = unit_disk_point(state)
         f1 = wp.sqrt(-2.0 * wp.log(t1) / t1)
         f2 = wp.sqrt(-2.0 * wp.log(t2) / t2)
         q += params.translational_amplitude * wp.vec3(u1 * f1, v1 * f1, u2 * f2)
+    if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
+        store_position(new_positions, i, p_w)
+        return
+    swarm.orientation[i] = e_new
+    finite = wp.isfinite(e_new)
+    if params.interaction_on != 0:
+        q += (params.dt / params.gamma_t) * wca_total_force(i, p, count, positions, swarm, grid, params)
 
     q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: w(z = 0) = 0
     moved = q - p
     too_far = wp.dot(moved, moved) > params.fault_distance * params.fault_distance
-    if too_far or not (wp.isfinite(q) and wp.isfinite(e_new)):
+    if too_far or not (wp.isfinite(q) and finite):
         flags[FLAG_FAULT] = 1
         wp.atomic_min(fault, 0, wp.int64(step) * wp.int64(4294967296) + wp.int64(swimmer))
 
