@@ -113,7 +113,8 @@ return positions.data[i];
 """)
 def load_position(positions: wp.array(dtype=wp.vec4), i: int) -> wp.vec4:
     """positions[i] in one 16-byte load on CUDA (Warp's own indexing makes four 4-byte loads,
-    which cost a gather of neighbours three times the memory transactions). Contiguous arrays."""
+    which cost a gather of neighbours three times the memory transactions). ``positions`` must
+    be contiguous, as all the engine's are."""
     ...
 
 
@@ -271,7 +272,7 @@ def step_kernel(
     # Every load that depends on no other is issued here, before any branch, so that they are
     # in flight together: a step is bound by the latency of its chains of loads, not by their
     # bytes (docs/performance.md). A parked swimmer (one that left through the open bottom)
-    # goes through the arithmetic too, with an empty list, and is then left where it is.
+    # goes through the arithmetic up to the force too, and is then left where it is.
     step = step_counter[0] + step_offset
     p_w = load_position(positions, i)
     p = xyz(p_w)
