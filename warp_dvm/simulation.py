@@ -329,8 +329,11 @@ class Simulation:
         p.fault_distance = SIGMA
         self._params = p
 
-        # (x, y, z, w_down,i) of each slot (kernels.load_position), double-buffered
+        # (x, y, z, w_down,i) of each slot (kernels.load_position), double-buffered; a list
+        # build files the points of one buffer in the hash grid from the other, viewed as n vec3
         self._positions = [wp.zeros(n, dtype=wp.vec4), wp.zeros(n, dtype=wp.vec4)]
+        self._grid_points = [wp.array(ptr=spare.ptr, dtype=wp.vec3, shape=(n,), device=spare.device)
+                             for spare in self._positions[::-1]]
         self._current = 0
         self._swarm = self._new_swarm(n, with_neighbours=True)
         self._sorting = self._interacting and pf.sort_every > 0
@@ -529,8 +532,7 @@ class Simulation:
     def _build_grid(self, buffer: int) -> None:
         """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth);
         the other position buffer, viewed as n vec3, holds the filed points."""
-        pos, spare, p = self._positions[buffer], self._positions[buffer ^ 1], self._params
-        points = wp.array(ptr=spare.ptr, dtype=wp.vec3, shape=(self.n_slots,), device=spare.device)
+        pos, points, p = self._positions[buffer], self._grid_points[buffer], self._params
         wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
         self._grid.build(points, p.grid_width)
 
