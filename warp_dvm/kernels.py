@@ -270,9 +270,10 @@ def step_kernel(
     if stop[0] < step_offset:
         return
     # Every load that depends on no other is issued here, before any branch, so that they are
-    # in flight together: a step is bound by the latency of its chains of loads, not by their
-    # bytes (docs/performance.md). A parked swimmer (one that left through the open bottom)
-    # goes through the arithmetic up to the force too, and is then left where it is.
+    # in flight together: the step timings of 2fd42b3 say a step waits on the latency of its
+    # chains of loads more than on their bytes (docs/performance.md). A parked swimmer (one that
+    # left through the open bottom) goes through the arithmetic up to the force too, and is then
+    # left where it is.
     step = step_counter[0] + step_offset
     p_w = load_position(positions, i)
     p = xyz(p_w)

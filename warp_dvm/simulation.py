@@ -557,7 +557,10 @@ class Simulation:
 
     def _set_budget_max(self) -> None:
         """The largest displacement budget (fastest phenotype): the reach of every list query."""
-        speed = self.config.top_speed(float(self._positions[self._current].numpy()[:, 3].max()))
+        pos = self._positions[self._current]
+        # w_down,i is the fourth float of each 16-byte position: a strided view copies n floats, not 4 n
+        w_down = wp.array(ptr=pos.ptr + 12, dtype=float, shape=(self.n_slots,), strides=(16,), device=pos.device)
+        speed = self.config.top_speed(float(w_down.numpy().max()))
         self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
 
     def _check_flags(self) -> None:
