@@ -130,6 +130,62 @@ def store_position(positions: wp.array(dtype=wp.vec4), i: int, value: wp.vec4):
     ...
 
 
+# The list build walks the hash grid a row of cells at a time. Warp's own query
+# (wp.hash_grid_query_next) visits the 27 cells around a point one by one, each a round trip for
+# its range of points. But the cells of one row in x are neighbours in the grid's sorted order,
+# so their points form one contiguous range: a row costs one round trip, with the ranges of its
+# cells loaded together. These two read the grid's descriptor (Warp's wp::HashGrid).
+@wp.func_native("""
+const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
+return wp::vec3i(g.dim_x, g.dim_y, g.dim_z);
+""")
+def grid_dims(grid: wp.uint64) -> wp.vec3i:
+    """The cells of a hash grid in x, y and z."""
+    ...
+
+
+@wp.func_native("""
+return reinterpret_cast<const wp::HashGrid*>(grid)->cell_width_inv;
+""")
+def grid_cell_width_inv(grid: wp.uint64) -> float:
+    """1 / the cell width of a built hash grid (the float the grid itself files points with)."""
+    ...
+
+
+@wp.func_native("""
+const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
+int start = 0x7fffffff;
+int end = 0;
+for (int c = first; c <= last; ++c) {
+    const int s = g.cell_starts[c];
+    const int e = g.cell_ends[c];
+    if (e > s) {
+        start = start < s ? start : s;
+        end = end > e ? end : e;
+    }
+}
+return wp::vec2i(end > 0 ? start : 0, end);
+""")
+def cell_run_points(grid: wp.uint64, first: int, last: int) -> wp.vec2i:
+    """[start, end) in the grid's sorted order of the points of cells first..last, consecutive
+    cells of one row (an empty cell has start = end = 0)."""
+    ...
+
+
+@wp.func_native("""
+return reinterpret_cast<const wp::HashGrid*>(grid)->point_ids[k];
+""")
+def grid_point_id(grid: wp.uint64, k: int) -> int:
+    """The point at place k of the grid's sorted order."""
+    ...
+
+
+@wp.func
+def grid_coordinate(v: float) -> int:
+    """The cell coordinate of v (in cell widths), as Warp's hash grid computes it."""
+    return int(wp.floor(v))
+
+
 @wp.func
 def xyz(p: wp.vec4) -> wp.vec3:
     """The position (x, y, z) of a slot's (x, y, z, w_down,i)."""
@@ -377,6 +433,15 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec4), p
     points[i] = filed_at(xyz(positions[i]), replica_of(i, params.n_per_replica), params)
 
 
+@wp.kernel
+def gather_grid_positions(grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
+                          grid_positions: wp.array(dtype=wp.vec4)):
+    """The positions in the grid's sorted order, so that a list build reads a cell's candidates
+    one after another, each in one load, and looks up a candidate's slot only when listing it."""
+    k = wp.tid()
+    store_position(grid_positions, k, load_position(positions, grid_point_id(grid, k)))
+
+
 @wp.func
 def separation2(p: wp.vec3, q: wp.vec3, params: ModelParams) -> float:
     """|p - q|^2 with the minimum image; infinite when q has left the column (parked)."""
@@ -394,9 +459,11 @@ def within_reach(r2: float, b_i: float, w_down_j: float, params: ModelParams) ->
 
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
-                         positions: wp.array(dtype=wp.vec4), flags: wp.array(dtype=int)):
+                         positions: wp.array(dtype=wp.vec4), grid_positions: wp.array(dtype=wp.vec4),
+                         flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
-    positions; also records the positions at the build."""
+    positions (``grid_positions``: them in the grid's order, ``gather_grid_positions``); also
+    records the positions at the build."""
     i = wp.tid()
     if i == 0:
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
@@ -409,16 +476,36 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         r = replica_of(i, params.n_per_replica)
         # the longest reach of i, with the rounding of the grid and of the budgets
         max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
-        query = wp.hash_grid_query(grid, filed_at(p, r, params), max_reach)
-        j = int(0)
-        while wp.hash_grid_query_next(query, j):
-            if j != i and in_replica(j, r, params.n_per_replica):
-                q_w = load_position(positions, j)  # the position and the phenotype in one load
-                r2 = separation2(p, xyz(q_w), params)
-                if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
-                    if count < params.neighbour_capacity:
-                        swarm.neighbours[count, i] = j
-                    count += 1
+        # the cells of wp.hash_grid_query(grid, f, max_reach), in its order: x fastest, then y, z
+        f = filed_at(p, r, params)
+        dims = grid_dims(grid)
+        dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
+        inv = grid_cell_width_inv(grid)
+        x0 = grid_coordinate((f[0] - max_reach) * inv)
+        y0 = grid_coordinate((f[1] - max_reach) * inv)
+        z0 = grid_coordinate((f[2] - max_reach) * inv)
+        x1 = wp.min(grid_coordinate((f[0] + max_reach) * inv), x0 + dim_x - 1)
+        y1 = wp.min(grid_coordinate((f[1] + max_reach) * inv), y0 + dim_y - 1)
+        z1 = wp.min(grid_coordinate((f[2] + max_reach) * inv), z0 + dim_z - 1)
+        for z in range(z0, z1 + 1):
+            for y in range(y0, y1 + 1):
+                row = ((z % dim_z + dim_z) % dim_z * dim_y + (y % dim_y + dim_y) % dim_y) * dim_x
+                x = x0
+                while x <= x1:
+                    # cells x.. of this row up to the periodic seam (or x1) are consecutive
+                    cx = (x % dim_x + dim_x) % dim_x
+                    run = wp.min(x1 - x, dim_x - 1 - cx)
+                    points = cell_run_points(grid, row + cx, row + cx + run)
+                    for k in range(points[0], points[1]):
+                        q_w = load_position(grid_positions, k)  # the position and the phenotype in one load
+                        r2 = separation2(p, xyz(q_w), params)
+                        if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
+                            j = grid_point_id(grid, k)
+                            if j != i and in_replica(j, r, params.n_per_replica):
+                                if count < params.neighbour_capacity:
+                                    swarm.neighbours[count, i] = j
+                                count += 1
+                    x += run + 1
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count

@@ -525,8 +525,11 @@ class Simulation:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (the
         other position buffer serves as the grid's points, free until the next step)."""
         self._build_grid(buffer)
+        pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
+        # the grid's points are filed: the spare buffer now takes the positions in the grid's order
+        wp.launch(K.gather_grid_positions, self.n_slots, inputs=[self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
-                  inputs=[self._params, self._swarm, self._grid.id, self._positions[buffer], self._flags])
+                  inputs=[self._params, self._swarm, self._grid.id, pos, spare, self._flags])
         self._steps_since_build = 0  # every budget starts again
 
     def _build_grid(self, buffer: int) -> None:
