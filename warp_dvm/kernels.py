@@ -134,7 +134,8 @@ def store_position(positions: wp.array(dtype=wp.vec4), i: int, value: wp.vec4):
 # (wp.hash_grid_query_next) visits the 27 cells around a point one by one, each a round trip for
 # its range of points. But the cells of one row in x are neighbours in the grid's sorted order,
 # so their points form one contiguous range: a row costs one round trip, with the ranges of its
-# cells loaded together. These two read the grid's descriptor (Warp's wp::HashGrid).
+# cells loaded together. The four functions below read the grid's descriptor (Warp's
+# wp::HashGrid, the struct that a grid's id points to, on the CPU as on CUDA).
 @wp.func_native("""
 const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
 return wp::vec3i(g.dim_x, g.dim_y, g.dim_z);
