@@ -134,8 +134,9 @@ def store_position(positions: wp.array(dtype=wp.vec4), i: int, value: wp.vec4):
 # (wp.hash_grid_query_next) visits the 27 cells around a point one by one, each a round trip for
 # its range of points. But the cells of one row in x are neighbours in the grid's sorted order,
 # so their points form one contiguous range: a row costs one round trip, with the ranges of its
-# cells loaded together. The four functions below read the grid's descriptor (Warp's
-# wp::HashGrid, the struct that a grid's id points to, on the CPU as on CUDA).
+# cells loaded together. The functions below read the grid's descriptor (Warp's wp::HashGrid,
+# the struct that a grid's id points to, on the CPU as on CUDA): its shape, and the addresses
+# of its arrays, which a thread reads once.
 @wp.func_native("""
 const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
 return wp::vec3i(g.dim_x, g.dim_y, g.dim_z);
@@ -154,30 +155,55 @@ def grid_cell_width_inv(grid: wp.uint64) -> float:
 
 
 @wp.func_native("""
-const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
+return uint64_t(reinterpret_cast<const wp::HashGrid*>(grid)->cell_starts);
+""")
+def grid_cell_starts(grid: wp.uint64) -> wp.uint64:
+    """The address of a hash grid's cell starts (read once, then held in a register)."""
+    ...
+
+
+@wp.func_native("""
+return uint64_t(reinterpret_cast<const wp::HashGrid*>(grid)->cell_ends);
+""")
+def grid_cell_ends(grid: wp.uint64) -> wp.uint64:
+    """The address of a hash grid's cell ends."""
+    ...
+
+
+@wp.func_native("""
+return uint64_t(reinterpret_cast<const wp::HashGrid*>(grid)->point_ids);
+""")
+def grid_point_ids(grid: wp.uint64) -> wp.uint64:
+    """The address of a hash grid's point ids in its sorted order."""
+    ...
+
+
+@wp.func_native("""
+const int* s = reinterpret_cast<const int*>(starts);
+const int* e = reinterpret_cast<const int*>(ends);
 int start = 0x7fffffff;
 int end = 0;
 for (int c = first; c <= last; ++c) {
-    const int s = g.cell_starts[c];
-    const int e = g.cell_ends[c];
-    if (e > s) {
-        start = start < s ? start : s;
-        end = end > e ? end : e;
+    const int cs = s[c];
+    const int ce = e[c];
+    if (ce > cs) {
+        start = start < cs ? start : cs;
+        end = end > ce ? end : ce;
     }
 }
 return wp::vec2i(end > 0 ? start : 0, end);
 """)
-def cell_run_points(grid: wp.uint64, first: int, last: int) -> wp.vec2i:
+def cell_run_points(starts: wp.uint64, ends: wp.uint64, first: int, last: int) -> wp.vec2i:
     """[start, end) in the grid's sorted order of the points of cells first..last, consecutive
     cells of one row (an empty cell has start = end = 0)."""
     ...
 
 
 @wp.func_native("""
-return reinterpret_cast<const wp::HashGrid*>(grid)->point_ids[k];
+return reinterpret_cast<const int*>(ids)[k];
 """)
-def grid_point_id(grid: wp.uint64, k: int) -> int:
-    """The point at place k of the grid's sorted order."""
+def point_id(ids: wp.uint64, k: int) -> int:
+    """The point (slot) at place k of the grid's sorted order."""
     ...
 
 
@@ -440,7 +466,7 @@ def gather_grid_positions(grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
     """The positions in the grid's sorted order, so that a list build reads a cell's candidates
     one after another, each in one load, and looks up a candidate's slot only when listing it."""
     k = wp.tid()
-    store_position(grid_positions, k, load_position(positions, grid_point_id(grid, k)))
+    store_position(grid_positions, k, load_position(positions, point_id(grid_point_ids(grid), k)))
 
 
 @wp.func
@@ -482,6 +508,7 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         dims = grid_dims(grid)
         dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
         inv = grid_cell_width_inv(grid)
+        starts, ends, ids = grid_cell_starts(grid), grid_cell_ends(grid), grid_point_ids(grid)
         x0 = grid_coordinate((f[0] - max_reach) * inv)
         y0 = grid_coordinate((f[1] - max_reach) * inv)
         z0 = grid_coordinate((f[2] - max_reach) * inv)
@@ -496,12 +523,12 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                     # cells x.. of this row up to the periodic seam (or x1) are consecutive
                     cx = (x % dim_x + dim_x) % dim_x
                     run = wp.min(x1 - x, dim_x - 1 - cx)
-                    points = cell_run_points(grid, row + cx, row + cx + run)
+                    points = cell_run_points(starts, ends, row + cx, row + cx + run)
                     for k in range(points[0], points[1]):
                         q_w = load_position(grid_positions, k)  # the position and the phenotype in one load
                         r2 = separation2(p, xyz(q_w), params)
                         if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
-                            j = grid_point_id(grid, k)
+                            j = point_id(ids, k)
                             if j != i and in_replica(j, r, params.n_per_replica):
                                 if count < params.neighbour_capacity:
                                     swarm.neighbours[count, i] = j
