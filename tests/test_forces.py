@@ -60,7 +60,7 @@ def test_wca_forces_match_reference(device, lx, ly):
 def test_wca_forces_when_neighbour_lists_overflow(device, n, lx, ly, depth):
     """With a capacity of 1 every list overflows; the grid fallback (Warp's own hash-grid query)
     must give the same forces as the lists (built by walking the grid a row of cells at a time),
-    also where a row of the grid has one or two cells (3.1 x 5.2) and wraps onto itself."""
+    also on a grid one cell wide in x (a row that wraps onto itself) and three in y (3.1 x 5.2)."""
     pos = random_packing(n, lx, ly, depth, np.random.default_rng(4))
     full = simulation_at(pos, device, lx, ly).forces()
     tight = simulation_at(pos, device, lx, ly, neighbours=1)

@@ -522,8 +522,9 @@ class Simulation:
         return self.config.performance.graph_steps > 0 and not self._graphs_off
 
     def _rebuild_lists(self, buffer: int) -> None:
-        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (the
-        other position buffer serves as the grid's points, free until the next step)."""
+        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``. The
+        other position buffer, free until the next step, holds first the grid's points, then the
+        positions in the grid's order (for the list build)."""
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         # the grid's points are filed: the spare buffer now takes the positions in the grid's order
