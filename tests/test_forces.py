@@ -56,12 +56,12 @@ def test_wca_forces_match_reference(device, lx, ly):
     assert (np.abs(want[pos[:, 2] < 1.2]).sum(1) > 1).sum() > 10
 
 
-@pytest.mark.parametrize("n,lx,ly,depth", [(400, 8.0, 8.0, 10.0), (100, 3.1, 5.2, 10.0)])
-def test_wca_forces_when_neighbour_lists_overflow(device, n, lx, ly, depth):
+@pytest.mark.parametrize("n,lx,ly", [(400, 8.0, 8.0), (100, 3.1, 5.2)])
+def test_wca_forces_when_neighbour_lists_overflow(device, n, lx, ly):
     """With a capacity of 1 every list overflows; the grid fallback (Warp's own hash-grid query)
     must give the same forces as the lists (built by walking the grid a row of cells at a time),
     also on a grid one cell wide in x (a row that wraps onto itself) and three in y (3.1 x 5.2)."""
-    pos = random_packing(n, lx, ly, depth, np.random.default_rng(4))
+    pos = random_packing(n, lx, ly, 10.0, np.random.default_rng(4))
     full = simulation_at(pos, device, lx, ly).forces()
     tight = simulation_at(pos, device, lx, ly, neighbours=1)
     assert tight.neighbour_capacity == 1

@@ -214,6 +214,12 @@ def grid_coordinate(v: float) -> int:
 
 
 @wp.func
+def periodic_cell(c: int, cells: int) -> int:
+    """Cell coordinate c folded into [0, cells), as Warp's hash grid folds it."""
+    return (c % cells + cells) % cells
+
+
+@wp.func
 def xyz(p: wp.vec4) -> wp.vec3:
     """The position (x, y, z) of a slot's (x, y, z, w_down,i)."""
     return wp.vec3(p[0], p[1], p[2])
@@ -517,14 +523,14 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         z1 = wp.min(grid_coordinate((f[2] + max_reach) * inv), z0 + dim_z - 1)
         for z in range(z0, z1 + 1):
             for y in range(y0, y1 + 1):
-                row = ((z % dim_z + dim_z) % dim_z * dim_y + (y % dim_y + dim_y) % dim_y) * dim_x
+                row = (periodic_cell(z, dim_z) * dim_y + periodic_cell(y, dim_y)) * dim_x
                 x = x0
                 while x <= x1:
                     # cells x.. of this row up to the periodic seam (or x1) are consecutive
-                    cx = (x % dim_x + dim_x) % dim_x
+                    cx = periodic_cell(x, dim_x)
                     run = wp.min(x1 - x, dim_x - 1 - cx)
-                    points = cell_run_points(starts, ends, row + cx, row + cx + run)
-                    for k in range(points[0], points[1]):
+                    span = cell_run_points(starts, ends, row + cx, row + cx + run)
+                    for k in range(span[0], span[1]):
                         q_w = load_position(grid_positions, k)  # the position and the phenotype in one load
                         r2 = separation2(p, xyz(q_w), params)
                         if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
@@ -589,7 +595,7 @@ def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtyp
     if poisson != 0:
         state = stream_state(replicas.seed[r], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
         w_down = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
-    positions[i] = wp.vec4(0.0, 0.0, 0.0, w_down)
+    positions[i] = with_phenotype(wp.vec3(), w_down)
 
 
 @wp.kernel
@@ -611,7 +617,8 @@ def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, posit
     if layer != 0:
         rad = rayleigh(wp.randf(state))
         z = wp.clamp(params.h + layer_sd * rad * wp.cos(2.0 * wp.pi * wp.randf(state)), 0.0, params.lz)
-    positions[i] = wp.vec4(wp.min(x, params.lx * 0.99999994), wp.min(y, params.ly * 0.99999994), z, positions[i][3])
+    positions[i] = with_phenotype(wp.vec3(wp.min(x, params.lx * 0.99999994), wp.min(y, params.ly * 0.99999994), z),
+                                  positions[i][3])
     cz = 2.0 * wp.randf(state) - 1.0
     phi = 2.0 * wp.pi * wp.randf(state)
     sz = wp.sqrt(wp.max(1.0 - cz * cz, 0.0))

@@ -527,7 +527,6 @@ class Simulation:
         positions in the grid's order (for the list build)."""
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        # the grid's points are filed: the spare buffer now takes the positions in the grid's order
         wp.launch(K.gather_grid_positions, self.n_slots, inputs=[self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
                   inputs=[self._params, self._swarm, self._grid.id, pos, spare, self._flags])
