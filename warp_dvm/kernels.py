@@ -220,6 +220,12 @@ def periodic_cell(c: int, cells: int) -> int:
 
 
 @wp.func
+def gap_to_cell(g: float, c: int) -> float:
+    """How far grid coordinate g (in cell widths) lies from cell c, the interval [c, c + 1)."""
+    return wp.max(wp.max(float(c) - g, g - float(c + 1)), 0.0)
+
+
+@wp.func
 def xyz(p: wp.vec4) -> wp.vec3:
     """The position (x, y, z) of a slot's (x, y, z, w_down,i)."""
     return wp.vec3(p[0], p[1], p[2])
@@ -518,17 +524,38 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         x0 = grid_coordinate((f[0] - max_reach) * inv)
         y0 = grid_coordinate((f[1] - max_reach) * inv)
         z0 = grid_coordinate((f[2] - max_reach) * inv)
-        x1 = wp.min(grid_coordinate((f[0] + max_reach) * inv), x0 + dim_x - 1)
-        y1 = wp.min(grid_coordinate((f[1] + max_reach) * inv), y0 + dim_y - 1)
-        z1 = wp.min(grid_coordinate((f[2] + max_reach) * inv), z0 + dim_z - 1)
+        x1 = grid_coordinate((f[0] + max_reach) * inv)
+        y1 = grid_coordinate((f[1] + max_reach) * inv)
+        z1 = grid_coordinate((f[2] + max_reach) * inv)
+        # each row is cut to the cells that the sphere of the reach meets, unless the query wraps
+        # onto itself (a grid of fewer cells than the query spans: a row then stands for several
+        # images of the box)
+        trim = x1 < x0 + dim_x and y1 < y0 + dim_y and z1 < z0 + dim_z
+        x1 = wp.min(x1, x0 + dim_x - 1)
+        y1 = wp.min(y1, y0 + dim_y - 1)
+        z1 = wp.min(z1, z0 + dim_z - 1)
+        # in squared physical cell widths (grid x and y are the physical ones scaled by
+        # grid_scale_x and grid_scale_y): the reach, and how far the row ends lie in x
+        pad = params.grid_rounding * inv
+        reach2 = (max_reach * inv) * (max_reach * inv)
+        gap_first = wp.max(gap_to_cell(f[0] * inv, x0) - pad, 0.0) / params.grid_scale_x
+        gap_last = wp.max(gap_to_cell(f[0] * inv, x1) - pad, 0.0) / params.grid_scale_x
         for z in range(z0, z1 + 1):
+            dz = wp.max(gap_to_cell(f[2] * inv, z) - pad, 0.0)
             for y in range(y0, y1 + 1):
                 row = (periodic_cell(z, dim_z) * dim_y + periodic_cell(y, dim_y)) * dim_x
-                x = x0
-                while x <= x1:
-                    # cells x.. of this row up to the periodic seam (or x1) are consecutive
+                # the row's end cells out of reach are left out (selects, not branches: the CPU
+                # would mispredict them)
+                dy = wp.max(gap_to_cell(f[1] * inv, y) - pad, 0.0) / params.grid_scale_y
+                left = reach2 - dy * dy - dz * dz  # the squared reach left in x
+                first = wp.where(trim and gap_first * gap_first >= left, x0 + 1, x0)
+                last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
+                last = wp.where(trim and left <= 0.0, first - 1, last)
+                x = first
+                while x <= last:
+                    # cells x.. of this row up to the periodic seam (or the last) are consecutive
                     cx = periodic_cell(x, dim_x)
-                    run = wp.min(x1 - x, dim_x - 1 - cx)
+                    run = wp.min(last - x, dim_x - 1 - cx)
                     span = cell_run_points(starts, ends, row + cx, row + cx + run)
                     for k in range(span[0], span[1]):
                         q_w = load_position(grid_positions, k)  # the position and the phenotype in one load
