@@ -181,8 +181,20 @@ def grid_point_ids(grid: wp.uint64) -> wp.uint64:
 @wp.func_native("""
 const int* s = reinterpret_cast<const int*>(starts);
 const int* e = reinterpret_cast<const int*>(ends);
+if (last - first <= 2) {  // a row of at most three cells, the common case, without a loop
+    const int s0 = s[first];
+    const int e0 = e[first];
+    const int s1 = last > first ? s[first + 1] : 0;
+    const int e1 = last > first ? e[first + 1] : 0;
+    const int s2 = last > first + 1 ? s[first + 2] : 0;
+    const int e2 = last > first + 1 ? e[first + 2] : 0;
+    const int end = e0 > e1 ? (e0 > e2 ? e0 : e2) : (e1 > e2 ? e1 : e2);
+    const int start = e0 > s0 ? s0 : (e1 > s1 ? s1 : s2);
+    return wp::vec2i(end > 0 ? start : 0, end);
+}
 int start = 0x7fffffff;
 int end = 0;
+#pragma unroll 1
 for (int c = first; c <= last; ++c) {
     const int cs = s[c];
     const int ce = e[c];
@@ -195,7 +207,8 @@ return wp::vec2i(end > 0 ? start : 0, end);
 """)
 def cell_run_points(starts: wp.uint64, ends: wp.uint64, first: int, last: int) -> wp.vec2i:
     """[start, end) in the grid's sorted order of the points of cells first..last, consecutive
-    cells of one row (an empty cell has start = end = 0)."""
+    cells of one row (an empty cell has start = end = 0). The points are sorted by cell, so the
+    first non-empty cell starts the range and the last one ends it."""
     ...
 
 
@@ -217,6 +230,12 @@ def grid_coordinate(v: float) -> int:
 def periodic_cell(c: int, cells: int) -> int:
     """Cell coordinate c folded into [0, cells), as Warp's hash grid folds it."""
     return (c % cells + cells) % cells
+
+
+@wp.func
+def next_cell(c: int, cells: int) -> int:
+    """The folded cell coordinate after c (in [0, cells))."""
+    return wp.where(c + 1 == cells, 0, c + 1)
 
 
 @wp.func
@@ -540,10 +559,16 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         reach2 = (max_reach * inv) * (max_reach * inv)
         gap_first = wp.max(gap_to_cell(f[0] * inv, x0) - pad, 0.0) / params.grid_scale_x
         gap_last = wp.max(gap_to_cell(f[0] * inv, x1) - pad, 0.0) / params.grid_scale_x
+        # the cells folded into the grid, once: the walk then steps through them (a modulo is
+        # some twenty instructions)
+        cell_x0 = periodic_cell(x0, dim_x)
+        cell_y0 = periodic_cell(y0, dim_y)
+        cell_z = periodic_cell(z0, dim_z)
         for z in range(z0, z1 + 1):
             dz = wp.max(gap_to_cell(f[2] * inv, z) - pad, 0.0)
+            cell_y = cell_y0
             for y in range(y0, y1 + 1):
-                row = (periodic_cell(z, dim_z) * dim_y + periodic_cell(y, dim_y)) * dim_x
+                row = (cell_z * dim_y + cell_y) * dim_x
                 # the row's end cells out of reach are left out (selects, not branches: the CPU
                 # would mispredict them)
                 dy = wp.max(gap_to_cell(f[1] * inv, y) - pad, 0.0) / params.grid_scale_y
@@ -552,9 +577,9 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                 last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
                 last = wp.where(trim and left <= 0.0, first - 1, last)
                 x = first
+                cx = wp.where(first == x0, cell_x0, next_cell(cell_x0, dim_x))
                 while x <= last:
                     # cells x.. of this row up to the periodic seam (or the last) are consecutive
-                    cx = periodic_cell(x, dim_x)
                     run = wp.min(last - x, dim_x - 1 - cx)
                     span = cell_run_points(starts, ends, row + cx, row + cx + run)
                     for k in range(span[0], span[1]):
@@ -567,6 +592,9 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                                     swarm.neighbours[count, i] = j
                                 count += 1
                     x += run + 1
+                    cx = 0  # a run ends early only at the seam
+                cell_y = next_cell(cell_y, dim_y)
+            cell_z = next_cell(cell_z, dim_z)
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
