@@ -91,7 +91,15 @@ def used_memory(device: str) -> int:
 
 
 def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5, min_steps: int = 200,
-            max_steps: int = 20000) -> dict:
+            max_steps: int = 20000, fixed_steps: int | None = None) -> dict:
+    """Rate of one case: a fresh Simulation, a warm-up, then a timed run of about
+    ``target_seconds``, or of exactly ``fixed_steps`` steps (rounded to whole output frames).
+
+    The layer spreads as it runs (its mean list length at N = 10^4 falls from 4.3 at step 300 to
+    2.9 at step 3000 and 0.9 at 12000), so a window of fixed seconds times a thinner layer at
+    small N, where steps are fast, than at large N. ``fixed_steps`` times every N over the same
+    steps of the same physics; ``mean_list`` says how crowded the swarm was at the window's end.
+    """
     gc.collect()
     base = used_memory(device)
     t0 = time.perf_counter()
@@ -105,7 +113,7 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
     sim.advance(max(graph, cfg.output.every))
     wp.synchronize_device(sim.device)
     probe = (time.perf_counter() - t) / max(graph, cfg.output.every)
-    steps = int(min(max_steps, max(min_steps, target_seconds / max(probe, 1e-9))))
+    steps = fixed_steps or int(min(max_steps, max(min_steps, target_seconds / max(probe, 1e-9))))
     steps = max(cfg.output.every, steps // cfg.output.every * cfg.output.every)
     rebuilds0 = sim.rebuild_count()
     wp.synchronize_device(sim.device)
@@ -117,11 +125,13 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
     sim.frames()
     mem = used_memory(device) - base
     n = sim.n_slots
+    stats = sim.engine_statistics()
     out = {"n": n, "steps": steps, "seconds": elapsed, "steps_per_s": steps / elapsed,
            "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
            "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
            "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity,
-           "graphs": sim.engine_statistics()["graphs"]}
+           "graphs": stats["graphs"], "mean_list": stats["mean_list"],
+           "first_step": sim.step - steps}
     del sim
     gc.collect()
     return out
@@ -182,6 +192,9 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", action="store_true", help="120 replicas (the phase-diagram grid) in one Simulation")
     ap.add_argument("--batch-sizes", default="1e4", help="swimmers per replica of the batch")
     ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
+    ap.add_argument("--steps", type=int, help="time exactly this many steps per case instead (the same window "
+                                               "of the layer's spreading at every N)")
+    ap.add_argument("--repeats", type=int, default=1, help="best of this many fresh runs per case")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     ap.add_argument("--plot", type=Path, help="only draw the plot of an existing scaling.json")
     ap.add_argument("--commit", help="the commit the results were measured at (when git is not at hand)")
@@ -198,7 +211,9 @@ def main(argv=None) -> int:
 
     def record(kind, layout, n, cfg, replicas=None, **extra):
         try:
-            r = measure(cfg, args.device, replicas, target_seconds=args.seconds)
+            runs = [measure(cfg, args.device, replicas, target_seconds=args.seconds, fixed_steps=args.steps)
+                    for _ in range(max(1, args.repeats))]
+            r = max(runs, key=lambda run: run["particle_steps_per_s"])
         except Exception as err:  # noqa: BLE001 - a failed size is reported, the study goes on
             r = {"n": n, "error": f"{type(err).__name__}: {err}"}
         r.update({"kind": kind, "layout": layout, **extra})
@@ -220,16 +235,18 @@ def main(argv=None) -> int:
             for name, perf in chosen.items():
                 record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)
     plot(args.out / "scaling.json", args.out)
-    print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer | steps timed | "
+          "mean list |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         if "error" in r:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
-                  f"error: {r['error'][:60]} | | | |")
+                  f"error: {r['error'][:60]} | | | | | |")
         else:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
                   f"{r['particle_steps_per_s']:.3g} | {r['steps_per_s']:.3g} | {r['steps_per_rebuild']:.1f} | "
-                  f"{r['memory_per_swimmer']:.0f} |")
+                  f"{r['memory_per_swimmer']:.0f} | {r['first_step']}-{r['first_step'] + r['steps']} | "
+                  f"{r['mean_list']:.2f} |")
     return 0
 
 

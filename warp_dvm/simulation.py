@@ -255,9 +255,10 @@ class Simulation:
 
     def engine_statistics(self) -> dict:
         """The engine's state: whether steps run in captured graphs, list builds so far, the
-        list capacity and the longest list at the last build."""
+        list capacity, and the longest and mean list at the last build."""
+        counts = self._swarm.neighbour_count.numpy() if self._interacting else np.zeros(1)
         return {"graphs": self._graphs_on, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
-                "longest_list": int(self._swarm.neighbour_count.numpy().max()) if self._interacting else 0}
+                "longest_list": int(counts.max()), "mean_list": float(counts.mean())}
 
     def memory_bytes(self) -> int:
         """Device memory held by the swarm's arrays and its neighbour structures."""
