@@ -31,13 +31,50 @@ def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
     return np.asarray(pos, np.float32)
 
 
-def simulation_at(pos, device, lx, ly, **perf):
+def simulation_at(pos, device, lx, ly, w_down=None, **perf):
     n = len(pos)
     cfg = Config.from_dict({"swarm": {"n": n}, "domain": {"lx": lx, "ly": ly, "lz": 100.0}, "strategy": {"h": 50.0},
                             "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
-             "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)), "w_down": np.zeros(n, np.float32)}
+             "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)),
+             "w_down": np.zeros(n, np.float32) if w_down is None else np.float32(w_down)}
     return Simulation(cfg, state=state)
+
+
+@pytest.mark.parametrize("n,lx,ly", [(400, 8.0, 8.0), (300, 7.3, 11.9), (100, 3.1, 5.2)])
+def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly):
+    """Each swimmer's list holds every swimmer closer than cutoff + b_i + b_j and no other
+    (all pairs, minimum image), whichever cells the walk of the grid leaves out: on a square
+    grid, on one scaled differently in x and y (7.3 x 11.9), and on one a cell wide in x (no cut).
+    Poisson phenotypes spread the budgets b_i from the reference swimmer's to the cap. Pairs
+    within 1e-4 sigma of their reach may fall either way (float32 rounding of r)."""
+    rng = np.random.default_rng(7)
+    pos = random_packing(n, lx, ly, 10.0, rng)
+    cfg = Config.from_dict({"strategy": {"h": 50.0}})
+    w_down = cfg.motility.u0 * rng.poisson(3.0, n)
+    sim = simulation_at(pos, device, lx, ly, w_down=w_down)
+    p = sim._params  # the budgets as the engine computes them (displacement_budget)
+    speed = p.u0 + np.maximum(1.5 * w_down, p.w_up + 0.5 * w_down)
+    budget = np.minimum(p.budget_per_speed * speed, p.budget_cap)
+    assert budget.min() <= 0.5 * p.budget_cap < budget.max()  # from the reference budget to the cap
+    d = pos[:, None, :] - pos[None, :, :]
+    d[..., 0] -= lx * np.round(d[..., 0] / lx)
+    d[..., 1] -= ly * np.round(d[..., 1] / ly)
+    r = np.sqrt((d.astype(np.float64) ** 2).sum(-1))
+    reach = p.cutoff + budget[:, None] + budget[None, :]
+    np.fill_diagonal(r, np.inf)
+    slot_of = np.argsort(sim._swarm.swimmer.numpy())  # swimmer id -> slot
+    counts = sim._swarm.neighbour_count.numpy()
+    lists = sim._swarm.neighbours.numpy()
+    swimmer = sim._swarm.swimmer.numpy()
+    for i in range(n):
+        s = slot_of[i]
+        listed = {int(swimmer[j]) for j in lists[:counts[s], s]}
+        assert len(listed) == counts[s]  # no one twice
+        sure = set(np.flatnonzero(r[i] < reach[i] - 1e-4))
+        maybe = set(np.flatnonzero(r[i] < reach[i] + 1e-4))
+        assert sure <= listed <= maybe, (i, sorted(sure - listed), sorted(listed - maybe))
+    assert counts.mean() > 4  # crowded: many pairs to get right
 
 
 @pytest.mark.parametrize("lx,ly", [(8.0, 8.0), (7.3, 11.9)])
