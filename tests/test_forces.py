@@ -50,10 +50,10 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly):
     within 1e-4 sigma of their reach may fall either way (float32 rounding of r)."""
     rng = np.random.default_rng(7)
     pos = random_packing(n, lx, ly, 10.0, rng)
-    cfg = Config.from_dict({"strategy": {"h": 50.0}})
-    w_down = cfg.motility.u0 * rng.poisson(3.0, n)
+    w_down = Config().motility.u0 * rng.poisson(3.0, n)
     sim = simulation_at(pos, device, lx, ly, w_down=w_down)
-    p = sim._params  # the budgets as the engine computes them (displacement_budget)
+    # the engine's own lists and parameters; the budgets as displacement_budget computes them
+    p = sim._params
     speed = p.u0 + np.maximum(1.5 * w_down, p.w_up + 0.5 * w_down)
     budget = np.minimum(p.budget_per_speed * speed, p.budget_cap)
     assert budget.min() <= 0.5 * p.budget_cap < budget.max()  # from the reference budget to the cap

@@ -136,7 +136,8 @@ def store_position(positions: wp.array(dtype=wp.vec4), i: int, value: wp.vec4):
 # so their points form one contiguous range: a row costs one round trip, with the ranges of its
 # cells loaded together. The functions below read the grid's descriptor (Warp's wp::HashGrid,
 # the struct that a grid's id points to, on the CPU as on CUDA): its shape, and the addresses
-# of its arrays, which a thread reads once.
+# of its arrays, which a thread reads once. Each row is cut to the cells that the sphere of the
+# swimmer's reach meets, and the cells are folded into the grid once per swimmer.
 @wp.func_native("""
 const wp::HashGrid& g = *reinterpret_cast<const wp::HashGrid*>(grid);
 return wp::vec3i(g.dim_x, g.dim_y, g.dim_z);
@@ -534,11 +535,13 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         r = replica_of(i, params.n_per_replica)
         # the longest reach of i, with the rounding of the grid and of the budgets
         max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
-        # the cells of wp.hash_grid_query(grid, f, max_reach), in its order: x fastest, then y, z
+        # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
+        # x fastest, then y, z
         f = filed_at(p, r, params)
         dims = grid_dims(grid)
         dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
         inv = grid_cell_width_inv(grid)
+        g = f * inv  # in cell widths
         starts, ends, ids = grid_cell_starts(grid), grid_cell_ends(grid), grid_point_ids(grid)
         x0 = grid_coordinate((f[0] - max_reach) * inv)
         y0 = grid_coordinate((f[1] - max_reach) * inv)
@@ -557,21 +560,21 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
         # grid_scale_x and grid_scale_y): the reach, and how far the row ends lie in x
         pad = params.grid_rounding * inv
         reach2 = (max_reach * inv) * (max_reach * inv)
-        gap_first = wp.max(gap_to_cell(f[0] * inv, x0) - pad, 0.0) / params.grid_scale_x
-        gap_last = wp.max(gap_to_cell(f[0] * inv, x1) - pad, 0.0) / params.grid_scale_x
+        gap_first = wp.max(gap_to_cell(g[0], x0) - pad, 0.0) / params.grid_scale_x
+        gap_last = wp.max(gap_to_cell(g[0], x1) - pad, 0.0) / params.grid_scale_x
         # the cells folded into the grid, once: the walk then steps through them (a modulo is
         # some twenty instructions)
         cell_x0 = periodic_cell(x0, dim_x)
         cell_y0 = periodic_cell(y0, dim_y)
         cell_z = periodic_cell(z0, dim_z)
         for z in range(z0, z1 + 1):
-            dz = wp.max(gap_to_cell(f[2] * inv, z) - pad, 0.0)
+            dz = wp.max(gap_to_cell(g[2], z) - pad, 0.0)
             cell_y = cell_y0
             for y in range(y0, y1 + 1):
                 row = (cell_z * dim_y + cell_y) * dim_x
                 # the row's end cells out of reach are left out (selects, not branches: the CPU
                 # would mispredict them)
-                dy = wp.max(gap_to_cell(f[1] * inv, y) - pad, 0.0) / params.grid_scale_y
+                dy = wp.max(gap_to_cell(g[1], y) - pad, 0.0) / params.grid_scale_y
                 left = reach2 - dy * dy - dz * dz  # the squared reach left in x
                 first = wp.where(trim and gap_first * gap_first >= left, x0 + 1, x0)
                 last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
