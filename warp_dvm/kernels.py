@@ -493,12 +493,14 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec4), p
 
 
 @wp.kernel
-def gather_grid_positions(grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
-                          grid_positions: wp.array(dtype=wp.vec4)):
-    """The positions in the grid's sorted order, so that a list build reads a cell's candidates
-    one after another, each in one load, and looks up a candidate's slot only when listing it."""
+def gather_grid_positions(params: ModelParams, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
+                          grid_reach: wp.array(dtype=wp.vec4)):
+    """(x, y, z, b_j) of every slot in the grid's sorted order, b_j its displacement budget: a
+    list build then reads a cell's candidates one after another, each in one load, and looks up a
+    candidate's slot only when listing it."""
     k = wp.tid()
-    store_position(grid_positions, k, load_position(positions, point_id(grid_point_ids(grid), k)))
+    q = load_position(positions, point_id(grid_point_ids(grid), k))
+    store_position(grid_reach, k, with_phenotype(xyz(q), displacement_budget(q[3], params)))
 
 
 @wp.func
@@ -509,20 +511,20 @@ def separation2(p: wp.vec3, q: wp.vec3, params: ModelParams) -> float:
 
 
 @wp.func
-def within_reach(r2: float, b_i: float, w_down_j: float, params: ModelParams) -> bool:
-    """Whether j (phenotype w_down_j), at squared separation r2 from i, belongs in i's list:
+def within_reach(r2: float, b_i: float, b_j: float, params: ModelParams) -> bool:
+    """Whether j (budget b_j), at squared separation r2 from i, belongs in i's list:
     r < cutoff + b_i + b_j."""
-    reach = params.cutoff + b_i + displacement_budget(w_down_j, params)
+    reach = params.cutoff + b_i + b_j
     return r2 < reach * reach
 
 
 @wp.kernel
 def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
-                         positions: wp.array(dtype=wp.vec4), grid_positions: wp.array(dtype=wp.vec4),
+                         positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4),
                          flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
-    positions (``grid_positions``: them in the grid's order, ``gather_grid_positions``); also
-    records the positions at the build."""
+    positions (``grid_reach``: them and their budgets in the grid's order,
+    ``gather_grid_positions``); also records the positions at the build."""
     i = wp.tid()
     if i == 0:
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
@@ -586,9 +588,8 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                     run = wp.min(last - x, dim_x - 1 - cx)
                     span = cell_run_points(starts, ends, row + cx, row + cx + run)
                     for k in range(span[0], span[1]):
-                        q_w = load_position(grid_positions, k)  # the position and the phenotype in one load
-                        r2 = separation2(p, xyz(q_w), params)
-                        if r2 < max_reach * max_reach and within_reach(r2, b_i, q_w[3], params):
+                        q_b = load_position(grid_reach, k)  # the position and the budget in one load
+                        if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params):
                             j = point_id(ids, k)
                             if j != i and in_replica(j, r, params.n_per_replica):
                                 if count < params.neighbour_capacity:

@@ -525,10 +525,10 @@ class Simulation:
     def _rebuild_lists(self, buffer: int) -> None:
         """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``. The
         other position buffer, free until the next step, holds first the grid's points, then the
-        positions in the grid's order (for the list build)."""
+        positions and displacement budgets in the grid's order (for the list build)."""
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        wp.launch(K.gather_grid_positions, self.n_slots, inputs=[self._grid.id, pos, spare])
+        wp.launch(K.gather_grid_positions, self.n_slots, inputs=[self._params, self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
                   inputs=[self._params, self._swarm, self._grid.id, pos, spare, self._flags])
         self._steps_since_build = 0  # every budget starts again
