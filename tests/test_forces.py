@@ -52,9 +52,9 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly):
     pos = random_packing(n, lx, ly, 10.0, rng)
     w_down = Config().motility.u0 * rng.poisson(3.0, n)
     sim = simulation_at(pos, device, lx, ly, w_down=w_down)
-    # the engine's own lists and parameters; the budgets as displacement_budget computes them
+    # the engine's own lists and parameters; the budgets b_i = min(top speed x budget per speed, cap)
     p = sim._params
-    speed = p.u0 + np.maximum(1.5 * w_down, p.w_up + 0.5 * w_down)
+    speed = np.array([sim.config.top_speed(float(w)) for w in w_down])
     budget = np.minimum(p.budget_per_speed * speed, p.budget_cap)
     assert budget.min() <= 0.5 * p.budget_cap < budget.max()  # from the reference budget to the cap
     d = pos[:, None, :] - pos[None, :, :]

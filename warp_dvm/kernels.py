@@ -493,7 +493,7 @@ def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec4), p
 
 
 @wp.kernel
-def gather_grid_positions(params: ModelParams, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
+def gather_grid_reach(params: ModelParams, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
                           grid_reach: wp.array(dtype=wp.vec4)):
     """(x, y, z, b_j) of every slot in the grid's sorted order, b_j its displacement budget: a
     list build then reads a cell's candidates one after another, each in one load, and looks up a
@@ -524,7 +524,7 @@ def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
                          flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
     positions (``grid_reach``: them and their budgets in the grid's order,
-    ``gather_grid_positions``); also records the positions at the build."""
+    ``gather_grid_reach``); also records the positions at the build."""
     i = wp.tid()
     if i == 0:
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1

@@ -528,7 +528,7 @@ class Simulation:
         positions and displacement budgets in the grid's order (for the list build)."""
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        wp.launch(K.gather_grid_positions, self.n_slots, inputs=[self._params, self._grid.id, pos, spare])
+        wp.launch(K.gather_grid_reach, self.n_slots, inputs=[self._params, self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
                   inputs=[self._params, self._swarm, self._grid.id, pos, spare, self._flags])
         self._steps_since_build = 0  # every budget starts again
