@@ -32,7 +32,15 @@ FLAG_OVERFLOW = 0  # a neighbour list overflowed its capacity (the grid fallback
 FLAG_FAULT = 1  # a non-finite state or a step longer than the fault distance
 COUNT_LIST_BUILDS = 2  # how many neighbour-list builds there have been (a statistic)
 N_FLAGS = 3
-#: ``stop`` of a group of steps that no step has stopped (see ``step_kernel``).
+#: The group control, one small int array on the device that the steps and the list builds
+#: read and write, so that groups of steps follow one another with no host read in between:
+CONTROL_STEP = 0  # the step of the next group's first step
+CONTROL_STOP = 1  # the offset of the step of this group that used up a swimmer's budget
+CONTROL_END = 2  # steps from this one on do nothing (the end of the host's span of steps)
+CONTROL_REBUILD = 3  # 1 when the lists are due to be rebuilt after this group
+CONTROL_BUILT_AT = 4  # the step of the last list build
+N_CONTROL = 5
+#: ``control[CONTROL_STOP]`` of a group that no step has stopped, and an ``end`` never reached.
 NO_STOP = wp.constant(2147483647)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
 UP_SCALE = wp.constant(1073741824.0)
@@ -363,9 +371,8 @@ def step_kernel(
     swarm: Swarm,
     replicas: Replicas,
     grid: wp.uint64,
-    step_counter: wp.array(dtype=int),
+    control: wp.array(dtype=int),
     step_offset: int,
-    stop: wp.array(dtype=int),
     days: wp.array(dtype=DayState),
     positions: wp.array(dtype=wp.vec4),
     new_positions: wp.array(dtype=wp.vec4),
@@ -377,20 +384,22 @@ def step_kernel(
 
     Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
     group, and ``days[step_offset]`` its day (``day_states``). A step in which a swimmer used up
-    its displacement budget writes its offset to ``stop[0]`` (every writer writes the same
-    value); every later step of the group then does nothing, and the host rebuilds the lists
-    before the next group.
+    its displacement budget writes its offset to ``control[CONTROL_STOP]`` (every writer writes
+    the same value); every later step of the group, and every step from ``control[CONTROL_END]``
+    on, then only carries the positions over (so that each launch swaps the buffers, whether it
+    stepped or not), and the lists are rebuilt before the next group (``end_group``).
     """
     i = wp.tid()
-    if stop[0] < step_offset:
+    step = control[CONTROL_STEP] + step_offset
+    p_w = load_position(positions, i)
+    if control[CONTROL_STOP] < step_offset or step >= control[CONTROL_END]:
+        store_position(new_positions, i, p_w)
         return
     # Every load that depends on no other is issued here, before any branch, so that they are
     # in flight together: the step timings of 2fd42b3 say a step waits on the latency of its
     # chains of loads more than on their bytes (docs/performance.md). A parked swimmer (one that
     # left through the open bottom) goes through the arithmetic up to the force too, and is then
     # left where it is.
-    step = step_counter[0] + step_offset
-    p_w = load_position(positions, i)
     p = xyz(p_w)
     w_down = p_w[3]
     r = replica_of(i, params.n_per_replica)
@@ -467,37 +476,56 @@ def step_kernel(
         since_build = minimum_image(q - at_build, params.lx, params.ly)
         budget = displacement_budget(w_down, params)
         if wp.dot(since_build, since_build) > budget * budget:
-            stop[0] = step_offset
+            control[CONTROL_STOP] = step_offset
 
 
 @wp.kernel
-def day_states(params: ModelParams, step_counter: wp.array(dtype=int), days: wp.array(dtype=DayState)):
+def day_states(params: ModelParams, control: wp.array(dtype=int), days: wp.array(dtype=DayState)):
     """Before a group of steps: the day of each of its steps, once for all swimmers."""
     offset = wp.tid()
-    days[offset] = day_state_at(step_counter[0] + offset, params)
+    days[offset] = day_state_at(control[CONTROL_STEP] + offset, params)
 
 
 @wp.kernel
-def end_group(step_counter: wp.array(dtype=int), steps: int, stop: wp.array(dtype=int)):
-    """After a group of steps: count the steps done and clear the stop for the next group."""
-    step_counter[0] = step_counter[0] + steps
-    stop[0] = NO_STOP
+def end_group(control: wp.array(dtype=int), steps: int):
+    """After a group of ``steps`` launches: count the steps done (up to the stop, and not past
+    the end), mark the lists due for a rebuild when a step stopped the group, and clear the stop
+    for the next group."""
+    stopped = control[CONTROL_STOP] < steps
+    done = wp.min(wp.where(stopped, control[CONTROL_STOP] + 1, steps), control[CONTROL_END] - control[CONTROL_STEP])
+    control[CONTROL_STEP] = control[CONTROL_STEP] + done
+    control[CONTROL_REBUILD] = wp.where(stopped, 1, 0)
+    control[CONTROL_STOP] = NO_STOP
+
+
+@wp.kernel
+def set_control(control: wp.array(dtype=int), index: int, value: int):
+    """control[index] = value, in stream order (between groups of steps)."""
+    control[index] = value
 
 
 # ---------------------------------------------------------------------------- neighbours
 @wp.kernel
-def write_grid_points(params: ModelParams, positions: wp.array(dtype=wp.vec4), points: wp.array(dtype=wp.vec3)):
-    """Points for a hash-grid build (the first step of a list build)."""
+def write_grid_points(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm,
+                      positions: wp.array(dtype=wp.vec4), points: wp.array(dtype=wp.vec3)):
+    """Points for a hash-grid build (the first step of a list build): the positions when the
+    lists are due (``control[CONTROL_REBUILD]``), else those of the last build, so that the grid
+    is built again as it was and stays the lists' grid."""
     i = wp.tid()
-    points[i] = filed_at(xyz(positions[i]), replica_of(i, params.n_per_replica), params)
+    p = swarm.position_at_build[i]
+    if control[CONTROL_REBUILD] != 0:
+        p = xyz(positions[i])
+    points[i] = filed_at(p, replica_of(i, params.n_per_replica), params)
 
 
 @wp.kernel
-def gather_grid_reach(params: ModelParams, grid: wp.uint64, positions: wp.array(dtype=wp.vec4),
-                          grid_reach: wp.array(dtype=wp.vec4)):
+def gather_grid_reach(params: ModelParams, control: wp.array(dtype=int), grid: wp.uint64,
+                      positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4)):
     """(x, y, z, b_j) of every slot in the grid's sorted order, b_j its displacement budget: a
     list build then reads a cell's candidates one after another, each in one load, and looks up a
-    candidate's slot only when listing it."""
+    candidate's slot only when listing it. Nothing when the lists are not due."""
+    if control[CONTROL_REBUILD] == 0:
+        return
     k = wp.tid()
     q = load_position(positions, point_id(grid_point_ids(grid), k))
     store_position(grid_reach, k, with_phenotype(xyz(q), displacement_budget(q[3], params)))
@@ -519,15 +547,19 @@ def within_reach(r2: float, b_i: float, b_j: float, params: ModelParams) -> bool
 
 
 @wp.kernel
-def build_neighbour_list(params: ModelParams, swarm: Swarm, grid: wp.uint64,
+def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4),
                          flags: wp.array(dtype=int)):
     """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
     positions (``grid_reach``: them and their budgets in the grid's order,
-    ``gather_grid_reach``); also records the positions at the build."""
+    ``gather_grid_reach``); also records the positions at the build. Nothing when the lists are
+    not due (``control[CONTROL_REBUILD]``)."""
+    if control[CONTROL_REBUILD] == 0:
+        return
     i = wp.tid()
     if i == 0:
         flags[COUNT_LIST_BUILDS] = flags[COUNT_LIST_BUILDS] + 1
+        control[CONTROL_BUILT_AT] = control[CONTROL_STEP]
     p_w = load_position(positions, i)
     p = xyz(p_w)
     swarm.position_at_build[i] = p

@@ -39,9 +39,11 @@ OBSERVE_SLOTS_PER_THREAD = 64
 #: Steps per launch group when graphs are off (``performance.graph_steps`` = 0); a fixed size,
 #: not tied to the graph_steps default.
 UNCAPTURED_GROUP = 50
-#: Steps a group runs beyond the expected next rebuild: a skipped step costs a launch, a group
-#: that ends one step short costs a host read and a launch more.
-GROUP_MARGIN = 2
+#: Steps a group runs beyond its expected list rebuild. A step skipped after the stop costs a
+#: launch that copies the positions; a group that ends short of its rebuild costs one group more
+#: (a graph launch and a grid build), and a host read when it was the last planned. At N = 1e4
+#: in the layer, 1000 steps launch 1137 steps in 65 groups with a margin of 2, 1089 in 66 with 1.
+GROUP_MARGIN = 1
 #: The length of a group once it has outlasted the last interval between list builds.
 LATE_GROUP = 4
 
@@ -164,14 +166,7 @@ class Simulation:
             while self.step < target:
                 if self._interacting:
                     self._sort_if_due()
-                k = min(target, (self.step // every + 1) * every) - self.step
-                done, stopped = self._run_group(min(k, self._group_length()))
-                self._current ^= done & 1
-                self.step += done
-                self._steps_since_build += done
-                if stopped:  # the last step used up a swimmer's budget
-                    self._build_interval = max(self._steps_since_build, 1)
-                    self._rebuild_lists(self._current)
+                self._run_to(min(target, (self.step // every + 1) * every))
                 if self.step % every == 0:
                     self._observe()
             self._check_flags()
@@ -350,18 +345,20 @@ class Simulation:
             np.float32), dtype=float)
         self._replicas = reps
         self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
-        self._step_counter = wp.zeros(1, dtype=int)
+        self._control = wp.array(np.array([0, K.NO_STOP, K.NO_STOP, 1, 0], np.int32), dtype=int)
+        pinned = wp.get_device().is_cuda
+        self._control_host = wp.zeros(K.N_CONTROL, dtype=int, device="cpu", pinned=pinned)
+        self._flags_host = wp.zeros(K.N_FLAGS, dtype=int, device="cpu", pinned=pinned)
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
         if self._grid is not None:
             self._grid.reserve(n)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
-        self._stop = wp.full(1, K.NO_STOP, dtype=int)  # the offset of the step that stopped a group
-        self._stop_host = wp.zeros(1, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
-        self._build_interval = self._group_max  # steps from a list build to the next stop
-        self._steps_since_build = 0
+        self._build_interval = None  # steps from one list build to the next, once measured
+        self._built_at = 0  # the step of the last list build, as last read from the device
+        self._builds_read = 0  # list builds, as last read from the device
 
         o = cfg.output
         f, r, t = pf.frames_on_device, self.n_replicas, max(o.tracks, 1)
@@ -434,22 +431,55 @@ class Simulation:
                                                   np.asarray(state["w_down"], np.float32)[:, None]], axis=1))
         self._swarm.image.assign(np.asarray(state["image"], np.int32))
         self._swarm.orientation.assign(np.asarray(state["orientation"], np.float32))
-        self._step_counter.assign(np.array([self.step], np.int32))
+        wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_STEP, self.step])
 
     # ------------------------------------------------------------------ stepping
-    def _group_length(self) -> int:
-        """Steps to launch in the next group: as many as the last interval between list builds
-        leaves (a group stops at the step that calls for a build, and the skipped rest of it
-        costs launches), then LATE_GROUP at a time."""
-        if not self._interacting:
-            return self._group_max
-        left = self._build_interval - self._steps_since_build
-        return min(self._group_max, left + GROUP_MARGIN if left > 0 else LATE_GROUP)
+    def _run_to(self, end: int) -> None:
+        """Run the steps up to ``end``, in groups launched one after another with no host read in
+        between: a group's steps stop on the device at the step that used up a swimmer's budget,
+        and the lists are rebuilt on the device when that happened (``control``). The host plans
+        enough groups for the steps left, from the last interval between list builds, then reads
+        how far the device got, and plans again if it fell short."""
+        wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_END, end])
+        while self.step < end:
+            for k in self._plan_groups(end - self.step):
+                self._run_group(k)
+            self._read_control()
 
-    def _run_group(self, k: int) -> tuple[int, bool]:
-        """Run up to k steps, as one graph where graphs serve; stop after a step in which a
-        swimmer used up its displacement budget. Returns the steps done and whether they stopped
-        so (the lists must then be rebuilt before the next step)."""
+    def _plan_groups(self, left: int) -> list[int]:
+        """The lengths of the groups expected to run the ``left`` steps: each runs to its
+        expected list rebuild plus GROUP_MARGIN (a skipped step costs a launch). Before an
+        interval between rebuilds is known, one group at a time."""
+        if not self._interacting:
+            return [self._group_max] * (left // self._group_max) + ([left % self._group_max] if left % self._group_max else [])
+        interval = self._build_interval
+        if interval is None:
+            return [min(self._group_max, left)]
+        since = self.step - self._built_at
+        groups, expected = [], 0
+        steps = interval - since if since < interval else LATE_GROUP - GROUP_MARGIN
+        while expected < left:
+            steps = max(min(steps, left - expected), 1)
+            groups.append(min(self._group_max, steps + GROUP_MARGIN, left))
+            expected += steps
+            steps = interval
+        return groups
+
+    def _read_control(self) -> None:
+        """Wait for the device and read how far it got (the step, the last list build)."""
+        wp.copy(self._control_host, self._control)
+        wp.copy(self._flags_host, self._flags)
+        wp.synchronize_stream()
+        control, builds = self._control_host.numpy(), int(self._flags_host.numpy()[K.COUNT_LIST_BUILDS])
+        self.step = int(control[K.CONTROL_STEP])
+        built_at = int(control[K.CONTROL_BUILT_AT])
+        if builds > self._builds_read and built_at > self._built_at:
+            self._build_interval = max(1, round((built_at - self._built_at) / (builds - self._builds_read)))
+        self._built_at, self._builds_read = built_at, builds
+
+    def _run_group(self, k: int) -> None:
+        """Launch k steps (as one graph where graphs serve), then the list rebuild, which the
+        device does only when a step stopped the group. Every launch swaps the position buffers."""
         parity = self._current
         graph = self._graph(k, parity)
         if graph is not None:
@@ -464,28 +494,23 @@ class Simulation:
                     graph = None
         if graph is None:
             self._launch_steps(k, parity)
-        done, stopped = k, False
+        self._current ^= k & 1
         if self._interacting:
-            wp.copy(self._stop_host, self._stop)
-            wp.synchronize_stream()
-            stop = int(self._stop_host.numpy()[0])
-            if stop < k:
-                done, stopped = stop + 1, True
-        wp.launch(K.end_group, 1, inputs=[self._step_counter, done, self._stop])
-        return done, stopped
+            self._rebuild_lists(self._current, forced=False)
 
     def _launch_steps(self, k: int, parity: int) -> None:
-        """Launch the day table and k steps starting on position buffer ``parity`` (also what a
-        graph records)."""
+        """Launch the day table, k steps starting on position buffer ``parity`` and the group's
+        end (also what a graph records)."""
         p, s, reps, flags = self._params, self._swarm, self._replicas, self._flags
         grid_id = self._grid.id if self._grid is not None else 0
         if self.config.strategy.enabled:
-            wp.launch(K.day_states, k, inputs=[p, self._step_counter, self._days])
+            wp.launch(K.day_states, k, inputs=[p, self._control, self._days])
         for offset in range(k):
             cur = parity ^ (offset & 1)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
-                p, s, reps, grid_id, self._step_counter, offset, self._stop, self._days,
+                p, s, reps, grid_id, self._control, offset, self._days,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
+        wp.launch(K.end_group, 1, inputs=[self._control, k])
 
     def _graph(self, k: int, parity: int):
         """The graph of k steps from buffer ``parity`` (captured on first use, instantiated at
@@ -522,22 +547,26 @@ class Simulation:
     def _graphs_on(self) -> bool:
         return self.config.performance.graph_steps > 0 and not self._graphs_off
 
-    def _rebuild_lists(self, buffer: int) -> None:
-        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer``. The
-        other position buffer, free until the next step, holds first the grid's points, then the
+    def _rebuild_lists(self, buffer: int, forced: bool = True) -> None:
+        """Rebuild the hash grid, then the neighbour lists, from position buffer ``buffer`` (unless
+        ``forced`` is off: then only where the device marked them due, ``end_group``). The other
+        position buffer, free until the next step, holds first the grid's points, then the
         positions and displacement budgets in the grid's order (for the list build)."""
+        if forced:
+            wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_REBUILD, 1])
+            self._built_at, self._builds_read = self.step, self._builds_read + 1
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
-        wp.launch(K.gather_grid_reach, self.n_slots, inputs=[self._params, self._grid.id, pos, spare])
+        wp.launch(K.gather_grid_reach, self.n_slots, inputs=[self._params, self._control, self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
-                  inputs=[self._params, self._swarm, self._grid.id, pos, spare, self._flags])
-        self._steps_since_build = 0  # every budget starts again
+                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags])
 
     def _build_grid(self, buffer: int) -> None:
-        """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth);
-        the other position buffer, viewed as n vec3, holds the filed points."""
+        """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth),
+        or those of the last build where the lists are not due; the other position buffer, viewed
+        as n vec3, holds the filed points."""
         pos, points, p = self._positions[buffer], self._grid_points[buffer], self._params
-        wp.launch(K.write_grid_points, self.n_slots, inputs=[p, pos, points])
+        wp.launch(K.write_grid_points, self.n_slots, inputs=[p, self._control, self._swarm, pos, points])
         self._grid.build(points, p.grid_width)
 
     def _sort_if_due(self) -> bool:
