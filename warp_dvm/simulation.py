@@ -451,7 +451,8 @@ class Simulation:
         expected list rebuild plus GROUP_MARGIN (a skipped step costs a launch). Before an
         interval between rebuilds is known, one group at a time."""
         if not self._interacting:
-            return [self._group_max] * (left // self._group_max) + ([left % self._group_max] if left % self._group_max else [])
+            full, rest = divmod(left, self._group_max)
+            return [self._group_max] * full + ([rest] if rest else [])
         interval = self._build_interval
         if interval is None:
             return [min(self._group_max, left)]
