@@ -151,3 +151,35 @@ def test_groups_of_any_length_change_no_bit(device):
         sim.advance(1)
     for key in ("position", "orientation", "image"):
         np.testing.assert_array_equal(whole[key], sim.state()[key])
+
+
+def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, monkeypatch):
+    """The host plans the groups of each span between output frames from the last interval
+    between list builds and reads the device once per span, not once per group; a step skipped
+    after a group's stop costs a launch. Over 1000 steps of a crowded layer (frames every 100
+    steps, a build every ~20 steps): at most 15 reads (10 spans, and a span whose plan fell
+    short reads once more) and at most 15 % more launches than steps (one margin step a group).
+    Without the plan (a read per group) there would be ~60 reads."""
+    cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125},
+                            "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
+                            "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
+    sim = Simulation(cfg).advance(300)
+    counts = {"reads": 0, "launched": 0}
+    read, run_group = Simulation._read_control, Simulation._run_group
+
+    def counted_read(self):
+        counts["reads"] += 1
+        read(self)
+
+    def counted_group(self, k):
+        counts["launched"] += k
+        run_group(self, k)
+
+    monkeypatch.setattr(Simulation, "_read_control", counted_read)
+    monkeypatch.setattr(Simulation, "_run_group", counted_group)
+    builds = sim.rebuild_count()
+    sim.advance(1000)
+    assert sim.step == 1300
+    assert sim.rebuild_count() - builds >= 30  # the groups did stop at rebuilds
+    assert counts["reads"] <= 15
+    assert counts["launched"] <= 1150
