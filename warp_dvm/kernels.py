@@ -3,8 +3,8 @@ on-device observers. The physics lives in the small functions of ``light``, ``st
 ``motion`` and ``interaction``; the kernels only wire them together.
 
 Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
-are re-sorted into (replica, cell) order (for memory locality), so a slot holds any swimmer of
-its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
+are re-sorted into cell order (``cell_order_keys``; for memory locality), so a slot holds any
+swimmer of its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
 holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams, phenotypes and
 tracks are keyed by the id, never by the slot. A slot's position is a ``vec4`` (x, y, z,
 w_down,i): the phenotype travels with the position, so that one 16-byte load brings a
@@ -349,7 +349,18 @@ def wca_total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp
     or over the hash grid when the list overflowed. Both visit every pair within the cutoff."""
     total = vec3l()
     if count <= params.neighbour_capacity:
-        for k in range(count):
+        # two neighbours at a time: both indices, then both positions, are loaded together, so
+        # that a list costs half as many round trips to memory
+        k = int(0)
+        while k + 1 < count:
+            j0 = swarm.neighbours[k, i]
+            j1 = swarm.neighbours[k + 1, i]
+            q0 = load_position(positions, j0)
+            q1 = load_position(positions, j1)
+            total += pair_force(p, xyz(q0), params)
+            total += pair_force(p, xyz(q1), params)
+            k += 2
+        if k < count:
             total += pair_force(p, xyz(load_position(positions, swarm.neighbours[k, i])), params)
     else:
         # the grid was built with the lists: a neighbour within the cutoff now was filed within
@@ -636,19 +647,35 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
     swarm.neighbour_count[i] = count
 
 
+@wp.func
+def spread_bits(v: wp.int64) -> wp.int64:
+    """The low 32 bits of v spaced out: bit k moves to bit 2k (for a Morton code)."""
+    x = v & wp.int64(0xFFFFFFFF)
+    x = (x | (x << wp.int64(16))) & wp.int64(0x0000FFFF0000FFFF)
+    x = (x | (x << wp.int64(8))) & wp.int64(0x00FF00FF00FF00FF)
+    x = (x | (x << wp.int64(4))) & wp.int64(0x0F0F0F0F0F0F0F0F)
+    x = (x | (x << wp.int64(2))) & wp.int64(0x3333333333333333)
+    return (x | (x << wp.int64(1))) & wp.int64(0x5555555555555555)
+
+
 @wp.kernel
 def cell_order_keys(params: ModelParams, positions: wp.array(dtype=wp.vec4), swarm: Swarm, nx: int, ny: int,
-                    nz: int, keys: wp.array(dtype=wp.int64), order: wp.array(dtype=int)):
-    """Sort key (replica, cell) of each slot: replicas stay contiguous, each in cell order
-    (depth slowest, so a layer is contiguous too). The cells are those of one replica's column,
-    unshifted and unaliased (nz = the column's cells), not the hash grid's."""
+                    nz: int, depth_shift: int, replica_shift: int, keys: wp.array(dtype=wp.int64),
+                    order: wp.array(dtype=int)):
+    """Sort key (replica, depth cell, Morton code of the x and y cells) of each slot: replicas
+    stay contiguous, each a stack of horizontal slabs one cell deep (so a layer is contiguous
+    too), and within a slab the cells go in Z order, so that a block of consecutive slots covers
+    a compact patch, whose neighbours lie in a few compact patches of memory rather than in long
+    rows. The cells are those of one replica's column, unshifted and unaliased (nz = the
+    column's cells), not the hash grid's."""
     i = wp.tid()
     g = grid_point(xyz(positions[i]), params.grid_scale_x, params.grid_scale_y, 0.0) / params.grid_width
     cx = wp.clamp(int(wp.floor(g[0])), 0, nx - 1)
     cy = wp.clamp(int(wp.floor(g[1])), 0, ny - 1)
     cz = wp.clamp(int(wp.floor(g[2])), 0, nz - 1)
-    cell = (wp.int64(cz) * wp.int64(ny) + wp.int64(cy)) * wp.int64(nx) + wp.int64(cx)
-    keys[i] = wp.int64(replica_of(i, params.n_per_replica)) * wp.int64(1099511627776) + cell  # replica << 40
+    patch = spread_bits(wp.int64(cx)) | (spread_bits(wp.int64(cy)) << wp.int64(1))
+    keys[i] = ((wp.int64(replica_of(i, params.n_per_replica)) << wp.int64(replica_shift))
+               | (wp.int64(cz) << wp.int64(depth_shift)) | patch)
     order[i] = i
 
 
@@ -760,7 +787,8 @@ def observe(
     """Depth histogram, active count, summed up.p and tracks of one output frame.
 
     Each thread takes a run of consecutive slots and adds up runs of equal (replica, bin)
-    before one atomic: slots are in cell order, so a crowded layer costs few atomics.
+    before one atomic: slots are in cell order, one slab of depth after another, so a crowded
+    layer costs few atomics.
     """
     t = wp.tid()
     day = day_state_at(step, params)

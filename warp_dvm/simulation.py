@@ -571,17 +571,21 @@ class Simulation:
         self._grid.build(points, p.grid_width)
 
     def _sort_if_due(self) -> bool:
-        """Every ``performance.sort_every`` steps, re-sort the slots into (replica, cell) order
-        (then rebuild). Results do not change: only memory locality."""
+        """Every ``performance.sort_every`` steps, re-sort the slots into cell order (replica, depth,
+        then Z order within a slab; then rebuild). Results do not change: only memory locality."""
         due = self._sorting and (self._sorted_at is None or
                                  self.step - self._sorted_at >= self.config.performance.sort_every)
         if due:
             n, cur = self.n_slots, self._current
             pos, spare = self._positions[cur], self._positions[cur ^ 1]
             nx, ny, _ = self._grid_dims
+            # the key's fields: the Morton code of x and y, the depth cell, the replica (well within
+            # 64 bits for any grid that fits in memory)
+            depth_shift = 2 * max(nx - 1, ny - 1, 1).bit_length()
+            replica_shift = depth_shift + self._nz_full.bit_length()
             wp.launch(K.cell_order_keys, n, inputs=[self._params, pos, self._swarm, nx, ny, self._nz_full,
-                                                    self._sort_keys, self._sort_order])
-            end_bit = 40 + max(1, int(self.n_replicas).bit_length())
+                                                    depth_shift, replica_shift, self._sort_keys, self._sort_order])
+            end_bit = replica_shift + max(1, int(self.n_replicas).bit_length())
             wp.utils.radix_sort_pairs(self._sort_keys, self._sort_order, n, end_bit=end_bit)
             wp.launch(K.gather_swarm, n, inputs=[self._sort_order, pos, self._swarm, spare, self._scratch])
             wp.launch(K.copy_swarm, n, inputs=[spare, self._scratch, pos, self._swarm])
