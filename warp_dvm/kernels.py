@@ -4,10 +4,10 @@ on-device observers. The physics lives in the small functions of ``light``, ``st
 
 Memory layout: swimmer data live in *slots*. Every ``performance.sort_every`` steps the slots
 are re-sorted into cell order (``cell_order_keys``; for memory locality), so a slot holds any
-swimmer of its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``. Replica r always
-holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams, phenotypes and
-tracks are keyed by the id, never by the slot. A slot's position is a ``vec4`` (x, y, z,
-w_down,i): the phenotype travels with the position, so that one 16-byte load brings a
+swimmer of its replica; ``swimmer`` maps a slot to its global id ``replica * n + local``.
+Replica r always holds slots [r n, (r + 1) n), so the slot tells the replica. Random streams,
+phenotypes and tracks are keyed by the id, never by the slot. A slot's position is a ``vec4``
+(x, y, z, w_down,i): the phenotype travels with the position, so that one 16-byte load brings a
 neighbour's position and its displacement budget (``load_position``; HOOMD-blue's ``postype``
 does the same).
 """
@@ -406,11 +406,11 @@ def step_kernel(
     if control[CONTROL_STOP] < step_offset or step >= control[CONTROL_END]:
         store_position(new_positions, i, p_w)
         return
-    # Every load that depends on no other is issued here, before any branch, so that they are
-    # in flight together: the step timings of 2fd42b3 say a step waits on the latency of its
-    # chains of loads more than on their bytes (docs/performance.md). A parked swimmer (one that
-    # left through the open bottom) goes through the arithmetic up to the force too, and is then
-    # left where it is.
+    # Every load that depends on no other is issued here, before any branch but the skip test
+    # above (which needs only the position), so that they are in flight together: the step
+    # timings of 2fd42b3 say a step waits on the latency of its chains of loads more than on
+    # their bytes (docs/performance.md). A parked swimmer (one that left through the open
+    # bottom) goes through the arithmetic up to the force too, and is then left where it is.
     p = xyz(p_w)
     w_down = p_w[3]
     r = replica_of(i, params.n_per_replica)
