@@ -39,7 +39,8 @@ CONTROL_STOP = 1  # the offset of the step of this group that used up a swimmer'
 CONTROL_END = 2  # steps from this one on do nothing (the end of the host's span of steps)
 CONTROL_REBUILD = 3  # 1 when the lists are due to be rebuilt after this group
 CONTROL_BUILT_AT = 4  # the step of the last list build
-N_CONTROL = 5
+CONTROL_INTERVAL = 5  # steps from a list build to the stop that called for the next (0: none yet)
+N_CONTROL = 6
 #: ``control[CONTROL_STOP]`` of a group that no step has stopped, and an ``end`` never reached.
 NO_STOP = wp.constant(2147483647)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
@@ -500,19 +501,16 @@ def day_states(params: ModelParams, control: wp.array(dtype=int), days: wp.array
 @wp.kernel
 def end_group(control: wp.array(dtype=int), steps: int):
     """After a group of ``steps`` launches: count the steps done (up to the stop, and not past
-    the end), mark the lists due for a rebuild when a step stopped the group, and clear the stop
-    for the next group."""
+    the end); when a step stopped the group, mark the lists due for a rebuild and record the
+    interval since the last build (the host plans the next groups by it); clear the stop for the
+    next group."""
     stopped = control[CONTROL_STOP] < steps
     done = wp.min(wp.where(stopped, control[CONTROL_STOP] + 1, steps), control[CONTROL_END] - control[CONTROL_STEP])
     control[CONTROL_STEP] = control[CONTROL_STEP] + done
     control[CONTROL_REBUILD] = wp.where(stopped, 1, 0)
+    if stopped:
+        control[CONTROL_INTERVAL] = control[CONTROL_STEP] - control[CONTROL_BUILT_AT]
     control[CONTROL_STOP] = NO_STOP
-
-
-@wp.kernel
-def set_control(control: wp.array(dtype=int), index: int, value: int):
-    """control[index] = value, in stream order (between groups of steps)."""
-    control[index] = value
 
 
 # ---------------------------------------------------------------------------- neighbours

@@ -42,7 +42,7 @@ UNCAPTURED_GROUP = 50
 #: Steps a group runs beyond its expected list rebuild. A step skipped after the stop costs a
 #: launch that copies the positions; a group that ends short of its rebuild costs one group more
 #: (a graph launch and a grid build), and a host read when it was the last planned. At N = 1e4
-#: in the layer, 1000 steps launch 1137 steps in 65 groups with a margin of 2, 1089 in 66 with 1.
+#: in the layer, 1000 steps launch 1070 steps in 64 groups (a margin of 2 launched ~50 more).
 GROUP_MARGIN = 1
 #: The length of a group once it has outlasted the last interval between list builds.
 LATE_GROUP = 4
@@ -345,10 +345,8 @@ class Simulation:
             np.float32), dtype=float)
         self._replicas = reps
         self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
-        self._control = wp.array(np.array([0, K.NO_STOP, K.NO_STOP, 1, 0], np.int32), dtype=int)
-        pinned = wp.get_device().is_cuda
-        self._control_host = wp.zeros(K.N_CONTROL, dtype=int, device="cpu", pinned=pinned)
-        self._flags_host = wp.zeros(K.N_FLAGS, dtype=int, device="cpu", pinned=pinned)
+        self._control = wp.array(np.array([0, K.NO_STOP, K.NO_STOP, 1, 0, 0], np.int32), dtype=int)
+        self._control_host = wp.zeros(K.N_CONTROL, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
@@ -356,9 +354,8 @@ class Simulation:
             self._grid.reserve(n)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
-        self._build_interval = None  # steps from one list build to the next, once measured
-        self._built_at = 0  # the step of the last list build, as last read from the device
-        self._builds_read = 0  # list builds, as last read from the device
+        self._build_interval = 0  # steps from a list build to the next stop, as last read (0: none yet)
+        self._built_at = 0  # the step of the last list build, as last read (or forced)
 
         o = cfg.output
         f, r, t = pf.frames_on_device, self.n_replicas, max(o.tracks, 1)
@@ -431,7 +428,7 @@ class Simulation:
                                                   np.asarray(state["w_down"], np.float32)[:, None]], axis=1))
         self._swarm.image.assign(np.asarray(state["image"], np.int32))
         self._swarm.orientation.assign(np.asarray(state["orientation"], np.float32))
-        wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_STEP, self.step])
+        self._set_control(K.CONTROL_STEP, self.step)
 
     # ------------------------------------------------------------------ stepping
     def _run_to(self, end: int) -> None:
@@ -440,7 +437,7 @@ class Simulation:
         and the lists are rebuilt on the device when that happened (``control``). The host plans
         enough groups for the steps left, from the last interval between list builds, then reads
         how far the device got, and plans again if it fell short."""
-        wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_END, end])
+        self._set_control(K.CONTROL_END, end)
         while self.step < end:
             for k in self._plan_groups(end - self.step):
                 self._run_group(k)
@@ -454,7 +451,7 @@ class Simulation:
             full, rest = divmod(left, self._group_max)
             return [self._group_max] * full + ([rest] if rest else [])
         interval = self._build_interval
-        if interval is None:
+        if interval == 0:
             return [min(self._group_max, left)]
         since = self.step - self._built_at
         groups, expected = [], 0
@@ -467,16 +464,18 @@ class Simulation:
         return groups
 
     def _read_control(self) -> None:
-        """Wait for the device and read how far it got (the step, the last list build)."""
+        """Wait for the device and read how far it got: the step, the last list build and the
+        interval from the build before it to the stop that called for it."""
         wp.copy(self._control_host, self._control)
-        wp.copy(self._flags_host, self._flags)
         wp.synchronize_stream()
-        control, builds = self._control_host.numpy(), int(self._flags_host.numpy()[K.COUNT_LIST_BUILDS])
+        control = self._control_host.numpy()
         self.step = int(control[K.CONTROL_STEP])
-        built_at = int(control[K.CONTROL_BUILT_AT])
-        if builds > self._builds_read and built_at > self._built_at:
-            self._build_interval = max(1, round((built_at - self._built_at) / (builds - self._builds_read)))
-        self._built_at, self._builds_read = built_at, builds
+        self._built_at = int(control[K.CONTROL_BUILT_AT])
+        self._build_interval = int(control[K.CONTROL_INTERVAL])
+
+    def _set_control(self, index: int, value: int) -> None:
+        """control[index] = value on the device, in stream order (between groups of steps)."""
+        self._control[index:index + 1].fill_(value)
 
     def _run_group(self, k: int) -> None:
         """Launch k steps (as one graph where graphs serve), then the list rebuild, which the
@@ -554,8 +553,8 @@ class Simulation:
         position buffer, free until the next step, holds first the grid's points, then the
         positions and displacement budgets in the grid's order (for the list build)."""
         if forced:
-            wp.launch(K.set_control, 1, inputs=[self._control, K.CONTROL_REBUILD, 1])
-            self._built_at, self._builds_read = self.step, self._builds_read + 1
+            self._set_control(K.CONTROL_REBUILD, 1)
+            self._built_at = self.step
         self._build_grid(buffer)
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         wp.launch(K.gather_grid_reach, self.n_slots, inputs=[self._params, self._control, self._grid.id, pos, spare])
