@@ -160,15 +160,16 @@ def plot(results_path: Path, out: Path) -> Path:
     from warp_dvm.figures import plt, save_figure  # pyplot on the Agg backend
 
     data = json.loads(Path(results_path).read_text())
-    meta, rows = data["meta"], [r for r in data["results"] if r.get("kind") == "scaling" and "error" not in r]
+    meta, rows = data["meta"], [r for r in data["results"] if "error" not in r]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    for layout, marker in (("layer", "o"), ("spread", "s")):
-        sel = sorted((r for r in rows if r["layout"] == layout), key=lambda r: r["n"])
+    for kind, layout, style, label in (("scaling", "layer", "o-", "layer"), ("scaling", "spread", "s-", "spread"),
+                                       ("batch", "layer", "^", "120 replicas in one batch (N: all their swimmers)")):
+        sel = sorted((r for r in rows if r.get("kind") == kind and r["layout"] == layout), key=lambda r: r["n"])
         if not sel:
             continue
         n = [r["n"] for r in sel]
-        ax.loglog(n, [r["particle_steps_per_s"] for r in sel], marker + "-", label=f"{layout}")
-        bx.loglog(n, [r["memory_per_swimmer"] for r in sel], marker + "-", label=f"{layout}")
+        ax.loglog(n, [r["particle_steps_per_s"] for r in sel], style, label=label)
+        bx.loglog(n, [r["memory_per_swimmer"] for r in sel], style, label=label)
     ax.axhline(BANDWIDTH_FLOOR_H100, color="k", ls="--", lw=1, label="bandwidth floor, one grid rebuild a step (H100)")
     ax.axhline(1e10, color="#d62728", ls=":", lw=1, label="target at N = 10^6")
     ax.set_xlabel("N")
@@ -199,10 +200,10 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", type=Path, help="only draw the plot of an existing scaling.json")
     ap.add_argument("--commit", help="the commit the results were measured at (when git is not at hand)")
     args = ap.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
     if args.plot:
         print(plot(args.plot, args.out))
         return 0
-    args.out.mkdir(parents=True, exist_ok=True)
     wp.init()
     meta = {"device": args.device, "card": describe_device(args.device), "commit": args.commit or git_commit(),
             "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}
