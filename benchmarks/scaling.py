@@ -155,30 +155,56 @@ def git_commit() -> str:
 BANDWIDTH_FLOOR_H100 = 2e10
 
 
-def plot(results_path: Path, out: Path) -> Path:
-    """Log-log particle-steps/s and bytes per swimmer against N, with the bandwidth floor."""
+#: What the plot draws: (kind, layout, marker, colour, label).
+PLOTTED = (("scaling", "layer", "o", "C0", "layer"), ("scaling", "spread", "s", "C1", "spread"),
+           ("batch", "layer", "^", "C2", "120 replicas in one batch (N: all their swimmers)"))
+
+
+def load_results(spec: str) -> tuple[dict, list[dict]]:
+    """The meta and the results of a ``scaling.json``, or of results held inside another file:
+    ``PATH#key#key`` (e.g. ``docs/variants_h100_4c54c86.json#runs#seconds_0.5/morton_u2``)."""
+    path, *keys = str(spec).split("#")
+    data = json.loads(Path(path).read_text())
+    meta = data.get("meta", {})
+    for key in keys:
+        data = data[key]
+        meta = data.get("meta", meta) if isinstance(data, dict) else meta
+    rows = data["results"] if isinstance(data, dict) else data  # or a bare list of results
+    return meta, [r for r in rows if "error" not in r]
+
+
+def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) -> Path:
+    """Log-log particle-steps/s and bytes per swimmer against N, with the bandwidth floor; each
+    overlay (``SPEC@LABEL``, SPEC as for ``load_results``) drawn as markers of its own (a star,
+    then a plus, a cross, a diamond) over the lines, e.g. the sizes a later commit was timed at."""
     from warp_dvm.figures import plt, save_figure  # pyplot on the Agg backend
 
-    data = json.loads(Path(results_path).read_text())
-    meta, rows = data["meta"], [r for r in data["results"] if "error" not in r]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    for kind, layout, style, label in (("scaling", "layer", "o-", "layer"), ("scaling", "spread", "s-", "spread"),
-                                       ("batch", "layer", "^", "120 replicas in one batch (N: all their swimmers)")):
-        sel = sorted((r for r in rows if r.get("kind") == kind and r["layout"] == layout), key=lambda r: r["n"])
-        if not sel:
-            continue
-        n = [r["n"] for r in sel]
-        ax.loglog(n, [r["particle_steps_per_s"] for r in sel], style, label=label)
-        bx.loglog(n, [r["memory_per_swimmer"] for r in sel], style, label=label)
+    meta, rows = load_results(results_path)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 5), layout="constrained")
+
+    def draw(rows, style, source, **kw):
+        for kind, layout, marker, colour, name in PLOTTED:
+            sel = sorted((r for r in rows if r.get("kind") == kind and r["layout"] == layout), key=lambda r: r["n"])
+            if sel:
+                n = [r["n"] for r in sel]
+                line = "-" if kind == "scaling" and style == "lines" else ""
+                mark = style if style != "lines" else marker
+                for axis, key in ((ax, "particle_steps_per_s"), (bx, "memory_per_swimmer")):
+                    axis.loglog(n, [r[key] for r in sel], mark + line, color=colour, label=f"{name}, {source}", **kw)
+
+    draw(rows, "lines", meta["commit"])
+    for spec, mark in zip(overlays, "*PXD"):
+        spec, _, tag = spec.partition("@")
+        draw(load_results(spec)[1], mark, tag or spec, markersize=10,
+             markeredgecolor="k", markeredgewidth=0.5)
     ax.axhline(BANDWIDTH_FLOOR_H100, color="k", ls="--", lw=1, label="bandwidth floor, one grid rebuild a step (H100)")
     ax.axhline(1e10, color="#d62728", ls=":", lw=1, label="target at N = 10^6")
     ax.set_xlabel("N")
     ax.set_ylabel("particle-steps / s")
-    ax.set_title(f"{meta['card']}, commit {meta['commit']}, {meta['date']}", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_title(f"{meta['card']}; the lines: {meta['commit']}, {meta['date']}", fontsize=9)
     bx.set_xlabel("N")
     bx.set_ylabel("device memory per swimmer [bytes]")
-    bx.legend(fontsize=7)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7)
     return save_figure(fig, out / "scaling.png")
 
 
@@ -197,12 +223,14 @@ def main(argv=None) -> int:
                                                "of the layer's spreading at every N)")
     ap.add_argument("--repeats", type=int, default=1, help="best of this many fresh runs per case")
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    ap.add_argument("--plot", type=Path, help="only draw the plot of an existing scaling.json")
+    ap.add_argument("--plot", help="only draw the plot of an existing scaling.json (PATH or PATH#key#key)")
+    ap.add_argument("--overlay", action="append", default=[],
+                    help="with --plot: results drawn over it, each with a marker of its own: SPEC@LABEL (repeatable)")
     ap.add_argument("--commit", help="the commit the results were measured at (when git is not at hand)")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.plot:
-        print(plot(args.plot, args.out))
+        print(plot(args.plot, args.out, tuple(args.overlay)))
         return 0
     wp.init()
     meta = {"device": args.device, "card": describe_device(args.device), "commit": args.commit or git_commit(),
