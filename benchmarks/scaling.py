@@ -158,6 +158,7 @@ BANDWIDTH_FLOOR_H100 = 2e10
 #: What the plot draws: (kind, layout, marker, colour, label).
 PLOTTED = (("scaling", "layer", "o", "C0", "layer"), ("scaling", "spread", "s", "C1", "spread"),
            ("batch", "layer", "^", "C2", "120 replicas in one batch (N: all their swimmers)"))
+OVERLAY_MARKERS = "*PXDv<>"
 
 
 def load_results(spec: str) -> tuple[dict, list[dict]]:
@@ -175,27 +176,29 @@ def load_results(spec: str) -> tuple[dict, list[dict]]:
 
 def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) -> Path:
     """Log-log particle-steps/s and bytes per swimmer against N, with the bandwidth floor; each
-    overlay (``SPEC@LABEL``, SPEC as for ``load_results``) drawn as markers of its own (a star,
-    then a plus, a cross, a diamond) over the lines, e.g. the sizes a later commit was timed at."""
+    overlay (``SPEC@LABEL``, SPEC as for ``load_results``) drawn as markers of its own
+    (``OVERLAY_MARKERS``: a star, then a plus, a cross, ...) over the lines, e.g. the sizes a
+    later commit was timed at."""
     from warp_dvm.figures import plt, save_figure  # pyplot on the Agg backend
 
     meta, rows = load_results(results_path)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 5), layout="constrained")
 
-    def draw(rows, style, source, **kw):
+    def draw(results, source, overlay_marker=None, **kw):
+        """The sizes of a sweep joined by lines, or an overlay's as markers alone."""
         for kind, layout, marker, colour, name in PLOTTED:
-            sel = sorted((r for r in rows if r.get("kind") == kind and r["layout"] == layout), key=lambda r: r["n"])
+            sel = sorted((r for r in results if r.get("kind") == kind and r["layout"] == layout),
+                         key=lambda r: r["n"])
             if sel:
                 n = [r["n"] for r in sel]
-                line = "-" if kind == "scaling" and style == "lines" else ""
-                mark = style if style != "lines" else marker
+                style = overlay_marker or (marker + "-" if kind == "scaling" else marker)
                 for axis, key in ((ax, "particle_steps_per_s"), (bx, "memory_per_swimmer")):
-                    axis.loglog(n, [r[key] for r in sel], mark + line, color=colour, label=f"{name}, {source}", **kw)
+                    axis.loglog(n, [r[key] for r in sel], style, color=colour, label=f"{name}, {source}", **kw)
 
-    draw(rows, "lines", meta["commit"])
-    for spec, mark in zip(overlays, "*PXD"):
+    draw(rows, meta["commit"])
+    for k, spec in enumerate(overlays):
         spec, _, tag = spec.partition("@")
-        draw(load_results(spec)[1], mark, tag or spec, markersize=10,
+        draw(load_results(spec)[1], tag or spec, OVERLAY_MARKERS[k % len(OVERLAY_MARKERS)], markersize=10,
              markeredgecolor="k", markeredgewidth=0.5)
     ax.axhline(BANDWIDTH_FLOOR_H100, color="k", ls="--", lw=1, label="bandwidth floor, one grid rebuild a step (H100)")
     ax.axhline(1e10, color="#d62728", ls=":", lw=1, label="target at N = 10^6")
