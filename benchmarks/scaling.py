@@ -182,6 +182,8 @@ def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) ->
     from warp_dvm.figures import plt, save_figure  # pyplot on the Agg backend
 
     meta, rows = load_results(results_path)
+    # a file of several runs may name its commit only per run, or not at all
+    commit = meta.get("commit") or str(results_path).split("#")[-1]
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 5), layout="constrained")
 
     def draw(results, source, overlay_marker=None, **kw):
@@ -195,7 +197,7 @@ def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) ->
                 for axis, key in ((ax, "particle_steps_per_s"), (bx, "memory_per_swimmer")):
                     axis.loglog(n, [r[key] for r in sel], style, color=colour, label=f"{name}, {source}", **kw)
 
-    draw(rows, meta["commit"])
+    draw(rows, commit)
     for k, spec in enumerate(overlays):
         spec, _, tag = spec.partition("@")
         draw(load_results(spec)[1], tag or spec, OVERLAY_MARKERS[k % len(OVERLAY_MARKERS)], markersize=10,
@@ -204,11 +206,12 @@ def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) ->
     ax.axhline(1e10, color="#d62728", ls=":", lw=1, label="target at N = 10^6")
     ax.set_xlabel("N")
     ax.set_ylabel("particle-steps / s")
-    ax.set_title(f"{meta['card']}; the lines: {meta['commit']}, {meta['date']}", fontsize=9)
+    ax.set_title(f"{meta.get('card', '')}; the lines: {commit}, {meta.get('date', '')}", fontsize=9)
     bx.set_xlabel("N")
     bx.set_ylabel("device memory per swimmer [bytes]")
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7)
-    return save_figure(fig, out / "scaling.png")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    return save_figure(fig, Path(out) / "scaling.png")
 
 
 def main(argv=None) -> int:
@@ -231,10 +234,10 @@ def main(argv=None) -> int:
                     help="with --plot: results drawn over it, each with a marker of its own: SPEC@LABEL (repeatable)")
     ap.add_argument("--commit", help="the commit the results were measured at (when git is not at hand)")
     args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
     if args.plot:
         print(plot(args.plot, args.out, tuple(args.overlay)))
         return 0
+    args.out.mkdir(parents=True, exist_ok=True)
     wp.init()
     meta = {"device": args.device, "card": describe_device(args.device), "commit": args.commit or git_commit(),
             "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}

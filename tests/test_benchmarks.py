@@ -46,3 +46,7 @@ def test_the_plot_draws_the_sweep_with_its_overlays(scaling, tmp_path):
     later.write_text(json.dumps({"meta": meta, "results": [row(10000, rate=2e9)]}))
     png = scaling.plot(base, tmp_path, (f"{later}@def",))
     assert png.exists() and png.stat().st_size > 10000
+    # a sweep held in a file of several runs, whose meta names no commit, is drawn too
+    runs = tmp_path / "runs.json"
+    runs.write_text(json.dumps({"meta": {"card": "card"}, "n1e8_rows": rows}))
+    assert scaling.plot(f"{runs}#n1e8_rows", tmp_path / "runs").exists()
