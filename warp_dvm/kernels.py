@@ -385,6 +385,7 @@ def step_kernel(
     grid: wp.uint64,
     control: wp.array(dtype=int),
     step_offset: int,
+    group_steps: int,
     days: wp.array(dtype=DayState),
     positions: wp.array(dtype=wp.vec4),
     new_positions: wp.array(dtype=wp.vec4),
@@ -394,19 +395,24 @@ def step_kernel(
     """One Euler-Maruyama step of every swimmer: forces, strategy, self-propulsion,
     rotational noise, gyrotaxis, the surface and the open bottom.
 
-    Steps are launched in groups (a graph each); ``step_offset`` is this step's place in its
-    group, and ``days[step_offset]`` its day (``day_states``). A step in which a swimmer used up
-    its displacement budget writes its offset to ``control[CONTROL_STOP]`` (every writer writes
-    the same value); every later step of the group, and every step from ``control[CONTROL_END]``
-    on, then only carries the positions over (so that each launch swaps the buffers, whether it
-    stepped or not), and the lists are rebuilt before the next group (``end_group``).
+    Steps are launched in groups of ``group_steps`` (a graph each); ``step_offset`` is this
+    step's place in its group, and ``days[step_offset]`` its day (``day_states``). A step in which
+    a swimmer used up its displacement budget writes its offset to ``control[CONTROL_STOP]``
+    (every writer writes the same value); every later step of the group, and every step from
+    ``control[CONTROL_END]`` on, is skipped, and the lists are rebuilt before the next group
+    (``end_group``). The host expects the group's result in the buffer its last launch writes:
+    a skipped last launch copies the positions over where the last step taken wrote them into
+    its input buffer (the buffers alternate), and every other skipped launch does nothing.
     """
     i = wp.tid()
-    step = control[CONTROL_STEP] + step_offset
-    p_w = load_position(positions, i)
-    if control[CONTROL_STOP] < step_offset or step >= control[CONTROL_END]:
-        store_position(new_positions, i, p_w)
+    start = control[CONTROL_STEP]
+    step = start + step_offset
+    last_taken = wp.min(control[CONTROL_STOP], control[CONTROL_END] - start - 1)
+    if last_taken < step_offset:
+        if step_offset == group_steps - 1 and (group_steps - last_taken) % 2 == 0:
+            store_position(new_positions, i, load_position(positions, i))
         return
+    p_w = load_position(positions, i)
     # Every load that depends on no other is issued here, before any branch but the skip test
     # above (which needs only the position), so that they are in flight together: the step
     # timings of 2fd42b3 say a step waits on the latency of its chains of loads more than on

@@ -508,7 +508,7 @@ class Simulation:
         for offset in range(k):
             cur = parity ^ (offset & 1)
             wp.launch(K.step_kernel, self.n_slots, inputs=[
-                p, s, reps, grid_id, self._control, offset, self._days,
+                p, s, reps, grid_id, self._control, offset, k, self._days,
                 self._positions[cur], self._positions[cur ^ 1], flags, self._fault])
         wp.launch(K.end_group, 1, inputs=[self._control, k])
 
