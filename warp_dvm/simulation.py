@@ -40,9 +40,10 @@ OBSERVE_SLOTS_PER_THREAD = 64
 #: not tied to the graph_steps default.
 UNCAPTURED_GROUP = 50
 #: Steps a group runs beyond its expected list rebuild. A step skipped after the stop costs a
-#: launch that copies the positions; a group that ends short of its rebuild costs one group more
-#: (a graph launch and a grid build), and a host read when it was the last planned. At N = 1e4
-#: in the layer, 1000 steps launch 1070 steps in 64 groups (a margin of 2 launched ~50 more).
+#: launch (the group's last also copies the positions, half the time); a group that ends short
+#: of its rebuild costs one group more (a graph launch and a grid build), and a host read when
+#: it was the last planned. At N = 1e4 in the layer, 1000 steps launch 1070 steps in 64 groups
+#: (a margin of 2 launched ~50 more).
 GROUP_MARGIN = 1
 #: The length of a group once it has outlasted the last interval between list builds.
 LATE_GROUP = 4
