@@ -183,3 +183,30 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
     assert sim.rebuild_count() - builds >= 30  # the groups did stop at rebuilds
     assert counts["reads"] <= 15
     assert counts["launched"] <= 1150
+
+
+def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
+    """Where lists outlast a group (dilute swimmers, no light: a build every ~75 steps, groups
+    of at most 50), the plan takes a whole group and then one to the expected rebuild, not a
+    whole group again: at most 12.5 % more launches than steps over 2000 steps (8 % on the CPU;
+    a plan of whole groups launched 19 % more, and ~35 % more at the density of the LAMMPS
+    side by side)."""
+    cfg = Config.from_dict({"swarm": {"n": 1000, "initial": "uniform"},
+                            "domain": {"lx": 10.0, "ly": 10.0, "lz": 83.3},
+                            "motility": {"pe": 10.0, "tau_g": None}, "light": {"enabled": False},
+                            "strategy": {"enabled": False, "h": 1.0},
+                            "run": {"device": device}, "output": {"every": 2000, "tracks": 0}})
+    sim = Simulation(cfg).advance(500)
+    launched = {"steps": 0}
+    run_group = Simulation._run_group
+
+    def counted_group(self, k):
+        launched["steps"] += k
+        run_group(self, k)
+
+    monkeypatch.setattr(Simulation, "_run_group", counted_group)
+    builds = sim.rebuild_count()
+    sim.advance(2000)
+    assert sim.step == 2500
+    assert 2000 / 100 < sim.rebuild_count() - builds < 2000 / 50  # intervals between 50 and 100
+    assert launched["steps"] <= 2250

@@ -446,8 +446,9 @@ class Simulation:
 
     def _plan_groups(self, left: int) -> list[int]:
         """The lengths of the groups expected to run the ``left`` steps: each runs to its
-        expected list rebuild plus GROUP_MARGIN (a skipped step costs a launch). Before an
-        interval between rebuilds is known, one group at a time."""
+        expected list rebuild plus GROUP_MARGIN (a skipped step costs a launch); an interval
+        longer than a group (``performance.graph_steps``) takes whole groups and then one to
+        its rebuild. Before an interval between rebuilds is known, one group at a time."""
         if not self._interacting:
             full, rest = divmod(left, self._group_max)
             return [self._group_max] * full + ([rest] if rest else [])
@@ -459,9 +460,14 @@ class Simulation:
         steps = interval - since if since < interval else LATE_GROUP - GROUP_MARGIN
         while expected < left:
             steps = max(min(steps, left - expected), 1)
-            groups.append(min(self._group_max, steps + GROUP_MARGIN, left))
-            expected += steps
-            steps = interval
+            k = min(self._group_max, steps + GROUP_MARGIN, left)
+            groups.append(k)
+            if k < steps:  # a whole group before the expected rebuild; the rest in the next
+                expected += k
+                steps -= k
+            else:
+                expected += steps
+                steps = interval
         return groups
 
     def _read_control(self) -> None:
