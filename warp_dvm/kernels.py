@@ -414,7 +414,7 @@ def step_kernel(
         return
     p_w = load_position(positions, i)
     # Every load that depends on no other is issued here, before any branch but the skip test
-    # above (which needs only the position), so that they are in flight together: the step
+    # above (which needs only the control array), so that they are in flight together: the step
     # timings of 2fd42b3 say a step waits on the latency of its chains of loads more than on
     # their bytes (docs/performance.md). A parked swimmer (one that left through the open
     # bottom) goes through the arithmetic up to the force too, and is then left where it is.
