@@ -153,17 +153,8 @@ def test_groups_of_any_length_change_no_bit(device):
         np.testing.assert_array_equal(whole[key], sim.state()[key])
 
 
-def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, monkeypatch):
-    """The host plans the groups of each span between output frames from the last interval
-    between list builds and reads the device once per span, not once per group; a step skipped
-    after a group's stop costs a launch. Over 1000 steps of a crowded layer (frames every 100
-    steps, a build every ~20 steps): at most 15 reads (10 spans, and a span whose plan fell
-    short reads once more) and at most 15 % more launches than steps (one margin step a group).
-    Without the plan (a read per group) there would be ~60 reads."""
-    cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125},
-                            "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
-                            "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
-    sim = Simulation(cfg).advance(300)
+def count_reads_and_launches(monkeypatch) -> dict:
+    """From now on, count the host's reads of the device and the step launches (skipped or not)."""
     counts = {"reads": 0, "launched": 0}
     read, run_group = Simulation._read_control, Simulation._run_group
 
@@ -177,6 +168,21 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
 
     monkeypatch.setattr(Simulation, "_read_control", counted_read)
     monkeypatch.setattr(Simulation, "_run_group", counted_group)
+    return counts
+
+
+def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, monkeypatch):
+    """The host plans the groups of each span between output frames from the last interval
+    between list builds and reads the device once per span, not once per group; a step skipped
+    after a group's stop costs a launch. Over 1000 steps of a crowded layer (frames every 100
+    steps, a build every ~20 steps): at most 15 reads (10 spans, and a span whose plan fell
+    short reads once more) and at most 15 % more launches than steps (one margin step a group).
+    Without the plan (a read per group) there would be ~60 reads."""
+    cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125},
+                            "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
+                            "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
+    sim = Simulation(cfg).advance(300)
+    counts = count_reads_and_launches(monkeypatch)
     builds = sim.rebuild_count()
     sim.advance(1000)
     assert sim.step == 1300
@@ -197,16 +203,9 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
                             "strategy": {"enabled": False, "h": 1.0},
                             "run": {"device": device}, "output": {"every": 2000, "tracks": 0}})
     sim = Simulation(cfg).advance(500)
-    launched = {"steps": 0}
-    run_group = Simulation._run_group
-
-    def counted_group(self, k):
-        launched["steps"] += k
-        run_group(self, k)
-
-    monkeypatch.setattr(Simulation, "_run_group", counted_group)
+    counts = count_reads_and_launches(monkeypatch)
     builds = sim.rebuild_count()
     sim.advance(2000)
     assert sim.step == 2500
     assert 2000 / 100 < sim.rebuild_count() - builds < 2000 / 50  # intervals between 50 and 100
-    assert launched["steps"] <= 2250
+    assert counts["launched"] <= 2250

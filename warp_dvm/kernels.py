@@ -409,7 +409,9 @@ def step_kernel(
     step = start + step_offset
     last_taken = wp.min(control[CONTROL_STOP], control[CONTROL_END] - start - 1)
     if last_taken < step_offset:
-        if step_offset == group_steps - 1 and (group_steps - last_taken) % 2 == 0:
+        # the last step taken wrote buffer parity ^ (last_taken + 1); this launch reads parity ^ step_offset
+        result_in_input = (step_offset - last_taken) % 2 == 1
+        if step_offset == group_steps - 1 and result_in_input:
             store_position(new_positions, i, load_position(positions, i))
         return
     p_w = load_position(positions, i)
