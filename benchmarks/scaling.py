@@ -224,6 +224,7 @@ def main(argv=None) -> int:
     ap.add_argument("--variant-names", default="default,no_graph,skin_0,skin_0.2,skin_0.8,no_sort,sort_200")
     ap.add_argument("--batch", action="store_true", help="120 replicas (the phase-diagram grid) in one Simulation")
     ap.add_argument("--batch-sizes", default="1e4", help="swimmers per replica of the batch")
+    ap.add_argument("--perf", default="", help="performance settings of every case, e.g. skin=0.3,budget_cap=3")
     ap.add_argument("--seconds", type=float, default=1.5, help="timed seconds aimed at per case")
     ap.add_argument("--steps", type=int, help="time exactly this many steps per case instead (the same window "
                                                "of the layer's spreading at every N)")
@@ -243,6 +244,9 @@ def main(argv=None) -> int:
             "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}
     print(json.dumps(meta), flush=True)
     results = []
+    perf = parse_settings(args.perf)
+    if perf:
+        meta["perf"] = perf
 
     def record(kind, layout, n, cfg, replicas=None, **extra):
         try:
@@ -259,16 +263,17 @@ def main(argv=None) -> int:
 
     for n in [int(float(s)) for s in args.sizes.split(",") if s]:
         for layout in args.layouts.split(","):
-            record("scaling", layout, n, case_config(n, layout, args.device))
+            record("scaling", layout, n, case_config(n, layout, args.device, **perf))
     if args.batch:
         reps = phase_grid_replicas()
         for n in [int(float(s)) for s in args.batch_sizes.split(",") if s]:
-            record("batch", "layer", 120 * n, case_config(n, "layer", args.device), reps, n_replicas=120)
+            record("batch", "layer", 120 * n, case_config(n, "layer", args.device, **perf), reps, n_replicas=120)
     if args.variants:
         chosen = {k: variant_settings(k) for k in args.variant_names.split(",")}
         for n in [int(float(v)) for v in args.variant_sizes.split(",")]:
-            for name, perf in chosen.items():
-                record("variant", "layer", n, case_config(n, "layer", args.device, **perf), variant=name)
+            for name, settings in chosen.items():
+                record("variant", "layer", n, case_config(n, "layer", args.device, **{**perf, **settings}),
+                       variant=name)
     plot(args.out / "scaling.json", args.out)
     print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer | steps timed | "
           "mean list |")
