@@ -201,6 +201,10 @@ class PerformanceConfig:
     skin: float = 0.4
     #: Largest displacement budget, in units of the reference swimmer's (skin / 2).
     budget_cap: float = 2.0
+    #: Budgets above this one (in the same units) are those of fast swimmers: each of them finds
+    #: its partners and lists itself in their lists, and every other swimmer looks for partners
+    #: only as far as cutoff + its budget + this one. It sets the hash grid's cell width.
+    budget_split: float = 2.0
     #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
     neighbours: int = 32
     #: Steps between re-sorts of the swimmer data into cell order (memory locality); 0 = never.
@@ -391,8 +395,9 @@ class Config:
         _non_negative("performance.skin", pf.skin)
         _positive("performance.neighbours", pf.neighbours)
         _non_negative("performance.sort_every", pf.sort_every)
-        if pf.budget_cap < 1.0 or not math.isfinite(pf.budget_cap):
-            raise ConfigError("performance.budget_cap", f"must be >= 1, got {pf.budget_cap}")
+        for key in ("budget_cap", "budget_split"):
+            if not getattr(pf, key) >= 1.0 or not math.isfinite(getattr(pf, key)):
+                raise ConfigError(f"performance.{key}", f"must be >= 1, got {getattr(pf, key)}")
         _non_negative("performance.graph_steps", pf.graph_steps)
         _positive("performance.frames_on_device", pf.frames_on_device)
         if self.n_steps >= 2**31 - 1:

@@ -40,7 +40,8 @@ CONTROL_END = 2  # steps from this one on do nothing (the end of the host's span
 CONTROL_REBUILD = 3  # 1 when the lists are due to be rebuilt after this group
 CONTROL_BUILT_AT = 4  # the step of the last list build
 CONTROL_INTERVAL = 5  # steps from a list build to the stop that called for the next (0: none yet)
-N_CONTROL = 6
+CONTROL_FAST = 6  # how many fast swimmers (budget above ``budget_split``) the last list build found
+N_CONTROL = 7
 #: ``control[CONTROL_STOP]`` of a group that no step has stopped, and an ``end`` never reached.
 NO_STOP = wp.constant(2147483647)
 #: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
@@ -80,6 +81,7 @@ class ModelParams:
     budget_per_speed: float  # displacement budget per unit of a swimmer's top speed [tau_G]
     budget_max: float  # the largest budget of any swimmer [sigma]
     budget_cap: float  # no budget is larger [sigma]
+    budget_split: float  # a swimmer of a larger budget is fast: it finds its partners, they do not find it [sigma]
     grid_width: float  # cell width in grid coordinates
     replica_offset: float  # z shift in the grid from one replica to the next [sigma]
     grid_rounding: float  # float32 rounding of the grid coordinates, added to every reach [sigma]
@@ -544,6 +546,8 @@ def gather_grid_reach(params: ModelParams, control: wp.array(dtype=int), grid: w
     if control[CONTROL_REBUILD] == 0:
         return
     k = wp.tid()
+    if k == 0:
+        control[CONTROL_FAST] = 0  # the list build counts them again
     q = load_position(positions, point_id(grid_point_ids(grid), k))
     store_position(grid_reach, k, with_phenotype(xyz(q), displacement_budget(q[3], params)))
 
@@ -563,14 +567,27 @@ def within_reach(r2: float, b_i: float, b_j: float, params: ModelParams) -> bool
     return r2 < reach * reach
 
 
+@wp.func
+def is_fast(b: float, params: ModelParams) -> bool:
+    """Whether a swimmer of budget b is fast: one whose partners do not look for it (they look
+    only as far as cutoff + their budget + ``budget_split``), so it lists itself in theirs."""
+    return b > params.budget_split
+
+
 @wp.kernel
 def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4),
-                         flags: wp.array(dtype=int)):
-    """Pairs closer than cutoff + b_i + b_j (the budgets), from a hash grid built from the same
-    positions (``grid_reach``: them and their budgets in the grid's order,
-    ``gather_grid_reach``); also records the positions at the build. Nothing when the lists are
-    not due (``control[CONTROL_REBUILD]``)."""
+                         flags: wp.array(dtype=int), fast_slots: wp.array(dtype=int)):
+    """Every swimmer's partners that are not fast: those closer than cutoff + b_i + b_j (the
+    budgets), from a hash grid built from the same positions (``grid_reach``: them and their
+    budgets in the grid's order, ``gather_grid_reach``); the fast swimmers are written to
+    ``fast_slots`` (``control[CONTROL_FAST]`` of them) for ``list_fast_partners``, which
+    completes the lists. Also records the positions at the build. Nothing when the lists are not
+    due (``control[CONTROL_REBUILD]``).
+
+    The few fast phenotypes (of large budgets: they would force a rebuild every few steps with
+    the budget of the rest) are left to a pass of their own, so that every other swimmer looks
+    only as far as cutoff + its budget + ``budget_split`` and a warp's swimmers walk alike."""
     if control[CONTROL_REBUILD] == 0:
         return
     i = wp.tid()
@@ -583,9 +600,12 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
     count = int(0)
     if p[2] <= params.lz:
         b_i = displacement_budget(p_w[3], params)
+        if is_fast(b_i, params):
+            fast_slots[wp.atomic_add(control, CONTROL_FAST, 1)] = i
         r = replica_of(i, params.n_per_replica)
-        # the longest reach of i, with the rounding of the grid and of the budgets
-        max_reach = params.cutoff + b_i + params.budget_max + params.grid_rounding
+        # the longest reach of i to a partner that is not fast, with the rounding of the grid
+        # and of the budgets
+        max_reach = params.cutoff + b_i + params.budget_split + params.grid_rounding
         # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
         # x fastest, then y, z
         f = filed_at(p, r, params)
@@ -638,7 +658,8 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
                     span = cell_run_points(starts, ends, row + cx, row + cx + run)
                     for k in range(span[0], span[1]):
                         q_b = load_position(grid_reach, k)  # the position and the budget in one load
-                        if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params):
+                        if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params) and not is_fast(
+                                q_b[3], params):
                             j = point_id(ids, k)
                             if j != i and in_replica(j, r, params.n_per_replica):
                                 if count < params.neighbour_capacity:
@@ -648,6 +669,63 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
                     cx = 0  # a run ends early only at the seam
                 cell_y = next_cell(cell_y, dim_y)
             cell_z = next_cell(cell_z, dim_z)
+    if count > params.neighbour_capacity:
+        flags[FLAG_OVERFLOW] = 1
+    swarm.neighbour_count[i] = count
+
+
+@wp.func
+def list_in(swarm: Swarm, i: int, j: int, params: ModelParams, flags: wp.array(dtype=int)):
+    """Adds j to i's list (from another thread than i's: atomic, in no fixed order; the forces'
+    fixed-point sums do not depend on it)."""
+    place = wp.atomic_add(swarm.neighbour_count, i, 1)
+    if place < params.neighbour_capacity:
+        swarm.neighbours[place, i] = j
+    else:
+        flags[FLAG_OVERFLOW] = 1
+
+
+@wp.kernel
+def list_fast_partners(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm, grid: wp.uint64,
+                       positions: wp.array(dtype=wp.vec4), flags: wp.array(dtype=int),
+                       fast_slots: wp.array(dtype=int)):
+    """After ``build_neighbour_list``, one thread for each fast swimmer i: i lists itself in the
+    list of each partner it has (none of them fast), then adds its fast partners to its own list,
+    those closer than cutoff + b_i + b_j, looked for as far as cutoff + b_i + the largest budget.
+    A list then holds every partner within reach, as if every swimmer had looked that far.
+    Nothing when the lists are not due."""
+    t = wp.tid()
+    if control[CONTROL_REBUILD] == 0 or t >= control[CONTROL_FAST]:
+        return
+    i = fast_slots[t]
+    p_w = load_position(positions, i)
+    p = xyz(p_w)
+    b_i = displacement_budget(p_w[3], params)
+    r = replica_of(i, params.n_per_replica)
+    f = filed_at(p, r, params)
+    count = swarm.neighbour_count[i]
+    if count <= params.neighbour_capacity:
+        for k in range(count):
+            list_in(swarm, swarm.neighbours[k, i], i, params, flags)
+    else:  # i's own list overflowed: its partners from the grid
+        query = wp.hash_grid_query(grid, f, params.cutoff + b_i + params.budget_split + params.grid_rounding)
+        j = int(0)
+        while wp.hash_grid_query_next(query, j):
+            if j != i and in_replica(j, r, params.n_per_replica):
+                q = load_position(positions, j)
+                b_j = displacement_budget(q[3], params)
+                if not is_fast(b_j, params) and within_reach(separation2(p, xyz(q), params), b_i, b_j, params):
+                    list_in(swarm, j, i, params, flags)
+    query = wp.hash_grid_query(grid, f, params.cutoff + b_i + params.budget_max + params.grid_rounding)
+    j = int(0)
+    while wp.hash_grid_query_next(query, j):
+        if j != i and in_replica(j, r, params.n_per_replica):
+            q = load_position(positions, j)
+            b_j = displacement_budget(q[3], params)
+            if is_fast(b_j, params) and within_reach(separation2(p, xyz(q), params), b_i, b_j, params):
+                if count < params.neighbour_capacity:
+                    swarm.neighbours[count, i] = j
+                count += 1
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count

@@ -272,8 +272,9 @@ class Simulation:
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
         budget = 0.5 * pf.skin  # of a swimmer of the reference speed
         budget_cap = pf.budget_cap * budget
-        # the query radius of a reference swimmer for its partners: 27 cells
-        cell = WCA_CUTOFF + budget + budget_cap
+        budget_split = min(pf.budget_split, pf.budget_cap) * budget
+        # the query radius of a reference swimmer for its partners that are not fast: 27 cells
+        cell = WCA_CUTOFF + budget + budget_split
         nx = grid_cells(cfg.domain.lx, cell)
         ny = grid_cells(cfg.domain.ly, cell)
         park_depth = cfg.domain.lz + 3.0 * cell
@@ -313,7 +314,8 @@ class Simulation:
         reference_speed = cfg.motility.u0 + (cfg.w_up if st.enabled else 0.0)  # top speed at w_down = 0
         p.budget_per_speed = budget / reference_speed
         p.budget_cap = budget_cap
-        p.budget_max = budget  # set from the phenotypes once they are drawn
+        p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
+        self._budget_split = budget_split
         p.grid_width = cell
         p.replica_offset = offset_cells * cell
         # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
@@ -346,13 +348,15 @@ class Simulation:
             np.float32), dtype=float)
         self._replicas = reps
         self._mean_w_down = wp.array(np.array([r.w * cfg.w_up for r in self.replicas], np.float32), dtype=float)
-        self._control = wp.array(np.array([0, K.NO_STOP, K.NO_STOP, 1, 0, 0], np.int32), dtype=int)
+        self._control = wp.array(np.array([0, K.NO_STOP, K.NO_STOP, 1, 0, 0, 0], np.int32), dtype=int)
         self._control_host = wp.zeros(K.N_CONTROL, dtype=int, device="cpu", pinned=wp.get_device().is_cuda)
         self._flags = wp.zeros(K.N_FLAGS, dtype=int)
         self._fault = wp.array(np.array([np.iinfo(np.int64).max], np.int64), dtype=wp.int64)
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
         if self._grid is not None:
             self._grid.reserve(n)
+        # the slots of the fast swimmers at the last list build (kernels.list_fast_partners)
+        self._fast_slots = wp.zeros(n if self._interacting else 1, dtype=int)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
         self._build_interval = 0  # steps from a list build to the next stop, as last read (0: none yet)
@@ -390,7 +394,7 @@ class Simulation:
     def _arrays(self) -> list:
         s = self._swarm
         arrays = [*self._positions, s.orientation, s.image, s.swimmer,
-                  s.position_at_build, s.neighbour_count, s.neighbours]
+                  s.position_at_build, s.neighbour_count, s.neighbours, self._fast_slots]
         if self._scratch is not None:
             sc = self._scratch
             arrays += [sc.orientation, sc.image, sc.swimmer, self._sort_keys, self._sort_order]
@@ -566,7 +570,11 @@ class Simulation:
         pos, spare = self._positions[buffer], self._positions[buffer ^ 1]
         wp.launch(K.gather_grid_reach, self.n_slots, inputs=[self._params, self._control, self._grid.id, pos, spare])
         wp.launch(K.build_neighbour_list, self.n_slots,
-                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags])
+                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
+                          self._fast_slots])
+        wp.launch(K.list_fast_partners, self.n_slots,
+                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, self._flags,
+                          self._fast_slots])
 
     def _build_grid(self, buffer: int) -> None:
         """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth),
@@ -600,12 +608,14 @@ class Simulation:
         return due
 
     def _set_budget_max(self) -> None:
-        """The largest displacement budget (fastest phenotype): the reach of every list query."""
+        """The largest displacement budget (fastest phenotype): the reach of the fast swimmers'
+        list queries; budgets above ``budget_split`` (no larger than it) are fast."""
         pos = self._positions[self._current]
         # w_down,i is the fourth float of each 16-byte position: a strided view copies n floats, not 4 n
         w_down = wp.array(ptr=pos.ptr + 12, dtype=float, shape=(self.n_slots,), strides=(16,), device=pos.device)
         speed = self.config.top_speed(float(w_down.numpy().max()))
         self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
+        self._params.budget_split = min(self._budget_split, self._params.budget_max)
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
