@@ -574,6 +574,82 @@ def is_fast(b: float, params: ModelParams) -> bool:
     return b > params.budget_split
 
 
+@wp.func
+def list_partners(i: int, p: wp.vec3, b_i: float, partner_budget: float, fast_partners: bool, count: int,
+                  params: ModelParams, swarm: Swarm, grid: wp.uint64, grid_reach: wp.array(dtype=wp.vec4)) -> int:
+    """Adds to i's list (``count`` long so far) its partners j that are fast (``fast_partners``)
+    or not: those closer than cutoff + b_i + b_j, with b_j up to ``partner_budget``, found by
+    walking the hash grid a row of cells at a time (``grid_reach``: the positions and budgets in
+    the grid's order). Returns the list's new length (it may exceed the capacity)."""
+    r = replica_of(i, params.n_per_replica)
+    # the longest reach of i, with the rounding of the grid and of the budgets
+    max_reach = params.cutoff + b_i + partner_budget + params.grid_rounding
+    # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
+    # x fastest, then y, z
+    f = filed_at(p, r, params)
+    dims = grid_dims(grid)
+    dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
+    inv = grid_cell_width_inv(grid)
+    g = f * inv  # in cell widths
+    starts, ends, ids = grid_cell_starts(grid), grid_cell_ends(grid), grid_point_ids(grid)
+    x0 = grid_coordinate((f[0] - max_reach) * inv)
+    y0 = grid_coordinate((f[1] - max_reach) * inv)
+    z0 = grid_coordinate((f[2] - max_reach) * inv)
+    x1 = grid_coordinate((f[0] + max_reach) * inv)
+    y1 = grid_coordinate((f[1] + max_reach) * inv)
+    z1 = grid_coordinate((f[2] + max_reach) * inv)
+    # each row is cut to the cells that the sphere of the reach meets, unless the query wraps
+    # onto itself (a grid of fewer cells than the query spans: a row then stands for several
+    # images of the box)
+    trim = x1 < x0 + dim_x and y1 < y0 + dim_y and z1 < z0 + dim_z
+    x1 = wp.min(x1, x0 + dim_x - 1)
+    y1 = wp.min(y1, y0 + dim_y - 1)
+    z1 = wp.min(z1, z0 + dim_z - 1)
+    # in squared physical cell widths (grid x and y are the physical ones scaled by
+    # grid_scale_x and grid_scale_y): the reach, and how far the row ends lie in x
+    pad = params.grid_rounding * inv
+    reach2 = (max_reach * inv) * (max_reach * inv)
+    gap_first = wp.max(gap_to_cell(g[0], x0) - pad, 0.0) / params.grid_scale_x
+    gap_last = wp.max(gap_to_cell(g[0], x1) - pad, 0.0) / params.grid_scale_x
+    # the cells folded into the grid, once: the walk then steps through them (a modulo is
+    # some twenty instructions)
+    cell_x0 = periodic_cell(x0, dim_x)
+    cell_y0 = periodic_cell(y0, dim_y)
+    cell_z = periodic_cell(z0, dim_z)
+    for z in range(z0, z1 + 1):
+        dz = wp.max(gap_to_cell(g[2], z) - pad, 0.0)
+        cell_y = cell_y0
+        for y in range(y0, y1 + 1):
+            row = (cell_z * dim_y + cell_y) * dim_x
+            # the row's end cells out of reach are left out (selects, not branches: the CPU
+            # would mispredict them)
+            dy = wp.max(gap_to_cell(g[1], y) - pad, 0.0) / params.grid_scale_y
+            left = reach2 - dy * dy - dz * dz  # the squared reach left in x
+            first = wp.where(trim and gap_first * gap_first >= left, x0 + 1, x0)
+            last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
+            last = wp.where(trim and left <= 0.0, first - 1, last)
+            x = first
+            cx = wp.where(first == x0, cell_x0, next_cell(cell_x0, dim_x))
+            while x <= last:
+                # cells x.. of this row up to the periodic seam (or the last) are consecutive
+                run = wp.min(last - x, dim_x - 1 - cx)
+                span = cell_run_points(starts, ends, row + cx, row + cx + run)
+                for k in range(span[0], span[1]):
+                    q_b = load_position(grid_reach, k)  # the position and the budget in one load
+                    if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params) and is_fast(
+                            q_b[3], params) == fast_partners:
+                        j = point_id(ids, k)
+                        if j != i and in_replica(j, r, params.n_per_replica):
+                            if count < params.neighbour_capacity:
+                                swarm.neighbours[count, i] = j
+                            count += 1
+                x += run + 1
+                cx = 0  # a run ends early only at the seam
+            cell_y = next_cell(cell_y, dim_y)
+        cell_z = next_cell(cell_z, dim_z)
+    return count
+
+
 @wp.kernel
 def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm, grid: wp.uint64,
                          positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4),
@@ -602,73 +678,7 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
         b_i = displacement_budget(p_w[3], params)
         if is_fast(b_i, params):
             fast_slots[wp.atomic_add(control, CONTROL_FAST, 1)] = i
-        r = replica_of(i, params.n_per_replica)
-        # the longest reach of i to a partner that is not fast, with the rounding of the grid
-        # and of the budgets
-        max_reach = params.cutoff + b_i + params.budget_split + params.grid_rounding
-        # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
-        # x fastest, then y, z
-        f = filed_at(p, r, params)
-        dims = grid_dims(grid)
-        dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
-        inv = grid_cell_width_inv(grid)
-        g = f * inv  # in cell widths
-        starts, ends, ids = grid_cell_starts(grid), grid_cell_ends(grid), grid_point_ids(grid)
-        x0 = grid_coordinate((f[0] - max_reach) * inv)
-        y0 = grid_coordinate((f[1] - max_reach) * inv)
-        z0 = grid_coordinate((f[2] - max_reach) * inv)
-        x1 = grid_coordinate((f[0] + max_reach) * inv)
-        y1 = grid_coordinate((f[1] + max_reach) * inv)
-        z1 = grid_coordinate((f[2] + max_reach) * inv)
-        # each row is cut to the cells that the sphere of the reach meets, unless the query wraps
-        # onto itself (a grid of fewer cells than the query spans: a row then stands for several
-        # images of the box)
-        trim = x1 < x0 + dim_x and y1 < y0 + dim_y and z1 < z0 + dim_z
-        x1 = wp.min(x1, x0 + dim_x - 1)
-        y1 = wp.min(y1, y0 + dim_y - 1)
-        z1 = wp.min(z1, z0 + dim_z - 1)
-        # in squared physical cell widths (grid x and y are the physical ones scaled by
-        # grid_scale_x and grid_scale_y): the reach, and how far the row ends lie in x
-        pad = params.grid_rounding * inv
-        reach2 = (max_reach * inv) * (max_reach * inv)
-        gap_first = wp.max(gap_to_cell(g[0], x0) - pad, 0.0) / params.grid_scale_x
-        gap_last = wp.max(gap_to_cell(g[0], x1) - pad, 0.0) / params.grid_scale_x
-        # the cells folded into the grid, once: the walk then steps through them (a modulo is
-        # some twenty instructions)
-        cell_x0 = periodic_cell(x0, dim_x)
-        cell_y0 = periodic_cell(y0, dim_y)
-        cell_z = periodic_cell(z0, dim_z)
-        for z in range(z0, z1 + 1):
-            dz = wp.max(gap_to_cell(g[2], z) - pad, 0.0)
-            cell_y = cell_y0
-            for y in range(y0, y1 + 1):
-                row = (cell_z * dim_y + cell_y) * dim_x
-                # the row's end cells out of reach are left out (selects, not branches: the CPU
-                # would mispredict them)
-                dy = wp.max(gap_to_cell(g[1], y) - pad, 0.0) / params.grid_scale_y
-                left = reach2 - dy * dy - dz * dz  # the squared reach left in x
-                first = wp.where(trim and gap_first * gap_first >= left, x0 + 1, x0)
-                last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
-                last = wp.where(trim and left <= 0.0, first - 1, last)
-                x = first
-                cx = wp.where(first == x0, cell_x0, next_cell(cell_x0, dim_x))
-                while x <= last:
-                    # cells x.. of this row up to the periodic seam (or the last) are consecutive
-                    run = wp.min(last - x, dim_x - 1 - cx)
-                    span = cell_run_points(starts, ends, row + cx, row + cx + run)
-                    for k in range(span[0], span[1]):
-                        q_b = load_position(grid_reach, k)  # the position and the budget in one load
-                        if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params) and not is_fast(
-                                q_b[3], params):
-                            j = point_id(ids, k)
-                            if j != i and in_replica(j, r, params.n_per_replica):
-                                if count < params.neighbour_capacity:
-                                    swarm.neighbours[count, i] = j
-                                count += 1
-                    x += run + 1
-                    cx = 0  # a run ends early only at the seam
-                cell_y = next_cell(cell_y, dim_y)
-            cell_z = next_cell(cell_z, dim_z)
+        count = list_partners(i, p, b_i, params.budget_split, False, count, params, swarm, grid, grid_reach)
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
@@ -687,8 +697,8 @@ def list_in(swarm: Swarm, i: int, j: int, params: ModelParams, flags: wp.array(d
 
 @wp.kernel
 def list_fast_partners(params: ModelParams, control: wp.array(dtype=int), swarm: Swarm, grid: wp.uint64,
-                       positions: wp.array(dtype=wp.vec4), flags: wp.array(dtype=int),
-                       fast_slots: wp.array(dtype=int)):
+                       positions: wp.array(dtype=wp.vec4), grid_reach: wp.array(dtype=wp.vec4),
+                       flags: wp.array(dtype=int), fast_slots: wp.array(dtype=int)):
     """After ``build_neighbour_list``, one thread for each fast swimmer i: i lists itself in the
     list of each partner it has (none of them fast), then adds its fast partners to its own list,
     those closer than cutoff + b_i + b_j, looked for as far as cutoff + b_i + the largest budget.
@@ -701,14 +711,14 @@ def list_fast_partners(params: ModelParams, control: wp.array(dtype=int), swarm:
     p_w = load_position(positions, i)
     p = xyz(p_w)
     b_i = displacement_budget(p_w[3], params)
-    r = replica_of(i, params.n_per_replica)
-    f = filed_at(p, r, params)
     count = swarm.neighbour_count[i]
     if count <= params.neighbour_capacity:
         for k in range(count):
             list_in(swarm, swarm.neighbours[k, i], i, params, flags)
     else:  # i's own list overflowed: its partners from the grid
-        query = wp.hash_grid_query(grid, f, params.cutoff + b_i + params.budget_split + params.grid_rounding)
+        r = replica_of(i, params.n_per_replica)
+        reach = params.cutoff + b_i + params.budget_split + params.grid_rounding
+        query = wp.hash_grid_query(grid, filed_at(p, r, params), reach)
         j = int(0)
         while wp.hash_grid_query_next(query, j):
             if j != i and in_replica(j, r, params.n_per_replica):
@@ -716,16 +726,7 @@ def list_fast_partners(params: ModelParams, control: wp.array(dtype=int), swarm:
                 b_j = displacement_budget(q[3], params)
                 if not is_fast(b_j, params) and within_reach(separation2(p, xyz(q), params), b_i, b_j, params):
                     list_in(swarm, j, i, params, flags)
-    query = wp.hash_grid_query(grid, f, params.cutoff + b_i + params.budget_max + params.grid_rounding)
-    j = int(0)
-    while wp.hash_grid_query_next(query, j):
-        if j != i and in_replica(j, r, params.n_per_replica):
-            q = load_position(positions, j)
-            b_j = displacement_budget(q[3], params)
-            if is_fast(b_j, params) and within_reach(separation2(p, xyz(q), params), b_i, b_j, params):
-                if count < params.neighbour_capacity:
-                    swarm.neighbours[count, i] = j
-                count += 1
+    count = list_partners(i, p, b_i, params.budget_max, True, count, params, swarm, grid, grid_reach)
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count

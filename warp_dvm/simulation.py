@@ -573,7 +573,7 @@ class Simulation:
                   inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
                           self._fast_slots])
         wp.launch(K.list_fast_partners, self.n_slots,
-                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, self._flags,
+                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
                           self._fast_slots])
 
     def _build_grid(self, buffer: int) -> None:
