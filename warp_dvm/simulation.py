@@ -572,9 +572,10 @@ class Simulation:
         wp.launch(K.build_neighbour_list, self.n_slots,
                   inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
                           self._fast_slots])
-        wp.launch(K.list_fast_partners, self.n_slots,
-                  inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
-                          self._fast_slots])
+        if self._some_fast:
+            wp.launch(K.list_fast_partners, self.n_slots,
+                      inputs=[self._params, self._control, self._swarm, self._grid.id, pos, spare, self._flags,
+                              self._fast_slots])
 
     def _build_grid(self, buffer: int) -> None:
         """File the positions of buffer ``buffer`` in the hash grid (each replica at its own depth),
@@ -615,7 +616,9 @@ class Simulation:
         w_down = wp.array(ptr=pos.ptr + 12, dtype=float, shape=(self.n_slots,), strides=(16,), device=pos.device)
         speed = self.config.top_speed(float(w_down.numpy().max()))
         self._params.budget_max = min(self._params.budget_per_speed * speed, self._params.budget_cap)
-        self._params.budget_split = min(self._budget_split, self._params.budget_max)
+        self._some_fast = self._budget_split < self._params.budget_max
+        # when none is fast, a split just above every budget (their float32 rounding included)
+        self._params.budget_split = self._budget_split if self._some_fast else self._params.budget_max * (1.0 + 1e-5)
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
