@@ -242,11 +242,11 @@ def main(argv=None) -> int:
     wp.init()
     meta = {"device": args.device, "card": describe_device(args.device), "commit": args.commit or git_commit(),
             "date": time.strftime("%Y-%m-%d"), "warp": wp.__version__}
-    print(json.dumps(meta), flush=True)
-    results = []
     perf = parse_settings(args.perf)
     if perf:
         meta["perf"] = perf
+    print(json.dumps(meta), flush=True)
+    results = []
 
     def record(kind, layout, n, cfg, replicas=None, **extra):
         try:

@@ -156,14 +156,16 @@ def test_forces_stay_exact_between_list_builds(device, graph_steps, cap):
 
 def test_engine_settings_change_no_bit(device):
     """Graphs, the skin, the sort, the budget cap and split and the list capacity only change
-    speed (with the split below the cap, fast swimmers list themselves in their partners' lists;
-    with a capacity of 3 most lists overflow, the fast swimmers' too)."""
+    speed. With the split below the cap, fast swimmers list themselves in their partners' lists;
+    with a capacity of 4 and a split of 2 fast swimmers' own lists overflow too, so that they
+    list themselves from the grid (the fast pass's overflow branch); with a split of 1 nearly
+    every swimmer is fast."""
     base = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
             "run": {"device": device}, "output": {"every": 60, "tracks": 5}}
     settings = [{}, {"graph_steps": 0}, {"graph_steps": 7, "sort_every": 0}, {"skin": 0.1, "sort_every": 30},
                 {"skin": 0.9, "budget_cap": 1.0}, {"neighbours": 2}, {"budget_cap": 5.0},
-                {"budget_cap": 5.0, "budget_split": 1.0, "neighbours": 3}]
+                {"budget_cap": 5.0, "neighbours": 4}, {"budget_cap": 5.0, "budget_split": 1.0, "neighbours": 3}]
     runs = []
     for perf in settings:
         sim = Simulation(Config.from_dict({**base, "performance": perf})).advance(600)

@@ -203,7 +203,8 @@ class PerformanceConfig:
     budget_cap: float = 2.0
     #: Budgets above this one (in the same units) are those of fast swimmers: each of them finds
     #: its partners and lists itself in their lists, and every other swimmer looks for partners
-    #: only as far as cutoff + its budget + this one. It sets the hash grid's cell width.
+    #: only as far as cutoff + its budget + this one. It sets the hash grid's cell width. At
+    #: budget_cap or above (as by default) no swimmer is fast.
     budget_split: float = 2.0
     #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
     neighbours: int = 32

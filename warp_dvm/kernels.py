@@ -570,7 +570,9 @@ def within_reach(r2: float, b_i: float, b_j: float, params: ModelParams) -> bool
 @wp.func
 def is_fast(b: float, params: ModelParams) -> bool:
     """Whether a swimmer of budget b is fast: one whose partners do not look for it (they look
-    only as far as cutoff + their budget + ``budget_split``), so it lists itself in theirs."""
+    only as far as cutoff + their budget + ``budget_split``), so it lists itself in theirs.
+    The list build, the fast pass and the candidates' budgets in ``grid_reach`` each compute b
+    with ``displacement_budget`` from the same w_down,i, so they agree on it bit for bit."""
     return b > params.budget_split
 
 

@@ -143,7 +143,7 @@ class Simulation:
                 self._load_state(state)
             self._frame_parts: list[Frames] = []
             if self._interacting:
-                self._set_budget_max()
+                self._set_budgets()
                 if not self._sort_if_due():
                     self._rebuild_lists(self._current)
             if self.step % config.output.every == 0:
@@ -272,7 +272,7 @@ class Simulation:
         self._interacting = cfg.interaction.enabled and cfg.interaction.epsilon > 0
         budget = 0.5 * pf.skin  # of a swimmer of the reference speed
         budget_cap = pf.budget_cap * budget
-        budget_split = min(pf.budget_split, pf.budget_cap) * budget
+        budget_split = min(pf.budget_split, pf.budget_cap) * budget  # at the cap or above: none is fast
         # the query radius of a reference swimmer for its partners that are not fast: 27 cells
         cell = WCA_CUTOFF + budget + budget_split
         nx = grid_cells(cfg.domain.lx, cell)
@@ -315,7 +315,9 @@ class Simulation:
         p.budget_per_speed = budget / reference_speed
         p.budget_cap = budget_cap
         p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
-        self._budget_split = budget_split
+        self._budget_split = budget_split  # as set [sigma]; params.budget_split is the one in use
+        self._some_fast = False  # until the phenotypes are drawn (_set_budgets)
+        self._fast_slots = wp.zeros(1, dtype=int)
         p.grid_width = cell
         p.replica_offset = offset_cells * cell
         # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
@@ -355,8 +357,6 @@ class Simulation:
         self._grid = wp.HashGrid(nx, ny, nz) if self._interacting else None
         if self._grid is not None:
             self._grid.reserve(n)
-        # the slots of the fast swimmers at the last list build (kernels.list_fast_partners)
-        self._fast_slots = wp.zeros(n if self._interacting else 1, dtype=int)
         self._group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
         self._days = wp.zeros(self._group_max, dtype=K.DayState)  # the day of each step of a group
         self._build_interval = 0  # steps from a list build to the next stop, as last read (0: none yet)
@@ -608,9 +608,10 @@ class Simulation:
             self._rebuild_lists(cur)
         return due
 
-    def _set_budget_max(self) -> None:
-        """The largest displacement budget (fastest phenotype): the reach of the fast swimmers'
-        list queries; budgets above ``budget_split`` (no larger than it) are fast."""
+    def _set_budgets(self) -> None:
+        """From the phenotypes: the largest displacement budget (the fastest phenotype's: how far
+        the fast swimmers look for fast partners), whether any swimmer is fast (a budget above
+        the split), and the split in use."""
         pos = self._positions[self._current]
         # w_down,i is the fourth float of each 16-byte position: a strided view copies n floats, not 4 n
         w_down = wp.array(ptr=pos.ptr + 12, dtype=float, shape=(self.n_slots,), strides=(16,), device=pos.device)
@@ -619,6 +620,8 @@ class Simulation:
         self._some_fast = self._budget_split < self._params.budget_max
         # when none is fast, a split just above every budget (their float32 rounding included)
         self._params.budget_split = self._budget_split if self._some_fast else self._params.budget_max * (1.0 + 1e-5)
+        # the slots of the fast swimmers at the last list build (kernels.list_fast_partners)
+        self._fast_slots = wp.zeros(self.n_slots if self._some_fast else 1, dtype=int)
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
