@@ -153,8 +153,9 @@ def test_groups_of_any_length_change_no_bit(device):
         np.testing.assert_array_equal(whole[key], sim.state()[key])
 
 
-def count_reads_and_launches(monkeypatch) -> dict:
-    """From now on, count the host's reads of the device and the step launches (skipped or not)."""
+def advance_counted(sim: Simulation, steps: int, monkeypatch) -> tuple[dict, int]:
+    """Advance ``steps`` steps, counting the host's reads of the device and the step launches
+    (skipped or not); returns the counts and the list builds done."""
     counts = {"reads": 0, "launched": 0}
     read, run_group = Simulation._read_control, Simulation._run_group
 
@@ -168,7 +169,9 @@ def count_reads_and_launches(monkeypatch) -> dict:
 
     monkeypatch.setattr(Simulation, "_read_control", counted_read)
     monkeypatch.setattr(Simulation, "_run_group", counted_group)
-    return counts
+    builds = sim.rebuild_count()
+    sim.advance(steps)
+    return counts, sim.rebuild_count() - builds
 
 
 def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, monkeypatch):
@@ -182,11 +185,9 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
                             "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
                             "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg).advance(300)
-    counts = count_reads_and_launches(monkeypatch)
-    builds = sim.rebuild_count()
-    sim.advance(1000)
+    counts, builds = advance_counted(sim, 1000, monkeypatch)
     assert sim.step == 1300
-    assert sim.rebuild_count() - builds >= 30  # the groups did stop at rebuilds
+    assert builds >= 30  # the groups did stop at rebuilds
     assert counts["reads"] <= 15
     assert counts["launched"] <= 1150
 
@@ -203,9 +204,7 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
                             "strategy": {"enabled": False, "h": 1.0},
                             "run": {"device": device}, "output": {"every": 2000, "tracks": 0}})
     sim = Simulation(cfg).advance(500)
-    counts = count_reads_and_launches(monkeypatch)
-    builds = sim.rebuild_count()
-    sim.advance(2000)
+    counts, builds = advance_counted(sim, 2000, monkeypatch)
     assert sim.step == 2500
-    assert 2000 / 100 < sim.rebuild_count() - builds < 2000 / 50  # intervals between 50 and 100
+    assert 2000 / 100 < builds < 2000 / 50  # intervals between 50 and 100
     assert counts["launched"] <= 2250

@@ -577,14 +577,16 @@ def is_fast(b: float, params: ModelParams) -> bool:
 
 
 @wp.func
-def list_partners(i: int, p: wp.vec3, b_i: float, partner_budget: float, fast_partners: bool, count: int,
+def list_partners(i: int, p: wp.vec3, b_i: float, fast_partners: bool, count: int,
                   params: ModelParams, swarm: Swarm, grid: wp.uint64, grid_reach: wp.array(dtype=wp.vec4)) -> int:
     """Adds to i's list (``count`` long so far) its partners j that are fast (``fast_partners``)
-    or not: those closer than cutoff + b_i + b_j, with b_j up to ``partner_budget``, found by
-    walking the hash grid a row of cells at a time (``grid_reach``: the positions and budgets in
-    the grid's order). Returns the list's new length (it may exceed the capacity)."""
+    or not: those closer than cutoff + b_i + b_j, found by walking the hash grid a row of cells at
+    a time (``grid_reach``: the positions and budgets in the grid's order) as far as b_j can be:
+    the largest budget for fast partners, the split for the others. Returns the list's new length
+    (it may exceed the capacity)."""
     r = replica_of(i, params.n_per_replica)
     # the longest reach of i, with the rounding of the grid and of the budgets
+    partner_budget = wp.where(fast_partners, params.budget_max, params.budget_split)
     max_reach = params.cutoff + b_i + partner_budget + params.grid_rounding
     # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
     # x fastest, then y, z
@@ -680,7 +682,7 @@ def build_neighbour_list(params: ModelParams, control: wp.array(dtype=int), swar
         b_i = displacement_budget(p_w[3], params)
         if is_fast(b_i, params):
             fast_slots[wp.atomic_add(control, CONTROL_FAST, 1)] = i
-        count = list_partners(i, p, b_i, params.budget_split, False, count, params, swarm, grid, grid_reach)
+        count = list_partners(i, p, b_i, False, count, params, swarm, grid, grid_reach)
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
@@ -728,7 +730,7 @@ def list_fast_partners(params: ModelParams, control: wp.array(dtype=int), swarm:
                 b_j = displacement_budget(q[3], params)
                 if not is_fast(b_j, params) and within_reach(separation2(p, xyz(q), params), b_i, b_j, params):
                     list_in(swarm, j, i, params, flags)
-    count = list_partners(i, p, b_i, params.budget_max, True, count, params, swarm, grid, grid_reach)
+    count = list_partners(i, p, b_i, True, count, params, swarm, grid, grid_reach)
     if count > params.neighbour_capacity:
         flags[FLAG_OVERFLOW] = 1
     swarm.neighbour_count[i] = count
