@@ -130,7 +130,7 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
            "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
            "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
            "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity,
-           "graphs": stats["graphs"], "mean_list": stats["mean_list"],
+           "graphs": stats["graphs"], "mean_list": stats["mean_list"], "fast_share": stats["fast_swimmers"] / n,
            "first_step": sim.step - steps}
     del sim
     gc.collect()
@@ -276,17 +276,17 @@ def main(argv=None) -> int:
                        variant=name)
     plot(args.out / "scaling.json", args.out)
     print("\n| kind | layout | N | particle-steps/s | steps/s | steps/rebuild | bytes/swimmer | steps timed | "
-          "mean list |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "mean list | fast |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in results:
         if "error" in r:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
-                  f"error: {r['error'][:60]} | | | | | |")
+                  f"error: {r['error'][:60]} | | | | | | |")
         else:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
                   f"{r['particle_steps_per_s']:.3g} | {r['steps_per_s']:.3g} | {r['steps_per_rebuild']:.1f} | "
                   f"{r['memory_per_swimmer']:.0f} | {r['first_step']}-{r['first_step'] + r['steps']} | "
-                  f"{r['mean_list']:.2f} |")
+                  f"{r['mean_list']:.2f} | {r.get('fast_share', 0.0):.1%} |")
     return 0
 
 

@@ -63,6 +63,7 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
     reference = p.budget_cap / cap
     assert budget.min() <= reference and budget.max() == pytest.approx(p.budget_max)
     fast = budget > p.budget_split
+    assert sim.engine_statistics()["fast_swimmers"] == fast.sum()  # the fast pass's own count
     if cap > 2.0:  # fast swimmers, from the split to the cap, and many others
         assert p.budget_split == pytest.approx(2 * reference) and 10 < fast.sum() < n / 2
         assert budget.max() > 3 * reference

@@ -251,10 +251,13 @@ class Simulation:
 
     def engine_statistics(self) -> dict:
         """The engine's state: whether steps run in captured graphs, list builds so far, the
-        list capacity, and the longest and mean list at the last build."""
+        list capacity, the longest and mean list at the last build, and how many swimmers that
+        build found fast (a displacement budget above ``performance.budget_split``: listed by a
+        pass of their own)."""
         counts = self._swarm.neighbour_count.numpy() if self._interacting else np.zeros(1)
+        fast = int(self._control.numpy()[K.CONTROL_FAST]) if self._interacting else 0
         return {"graphs": self._graphs_on, "list_builds": self.rebuild_count(), "neighbour_capacity": self._capacity,
-                "longest_list": int(counts.max()), "mean_list": float(counts.mean())}
+                "longest_list": int(counts.max()), "mean_list": float(counts.mean()), "fast_swimmers": fast}
 
     def memory_bytes(self) -> int:
         """Device memory held by the swarm's arrays and its neighbour structures."""
