@@ -286,7 +286,7 @@ def main(argv=None) -> int:
             print(f"| {r['kind']} {r.get('variant', '')} | {r['layout']} | {r['n']:.0e} | "
                   f"{r['particle_steps_per_s']:.3g} | {r['steps_per_s']:.3g} | {r['steps_per_rebuild']:.1f} | "
                   f"{r['memory_per_swimmer']:.0f} | {r['first_step']}-{r['first_step'] + r['steps']} | "
-                  f"{r['mean_list']:.2f} | {r.get('fast_share', 0.0):.1%} |")
+                  f"{r['mean_list']:.2f} | {r['fast_share']:.1%} |")
     return 0
 
 

@@ -320,7 +320,7 @@ class Simulation:
         p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
         self._budget_split = budget_split  # as set [sigma]; params.budget_split is the one in use
         self._some_fast = False  # until the phenotypes are drawn (_set_budgets)
-        self._fast_slots = wp.zeros(1, dtype=int)
+        self._fast_slots = wp.zeros(1, dtype=int)  # a place-holder unless some swimmer is fast
         p.grid_width = cell
         p.replica_offset = offset_cells * cell
         # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
@@ -623,8 +623,8 @@ class Simulation:
         self._some_fast = self._budget_split < self._params.budget_max
         # when none is fast, a split just above every budget (their float32 rounding included)
         self._params.budget_split = self._budget_split if self._some_fast else self._params.budget_max * (1.0 + 1e-5)
-        # the slots of the fast swimmers at the last list build (kernels.list_fast_partners)
-        self._fast_slots = wp.zeros(self.n_slots if self._some_fast else 1, dtype=int)
+        if self._some_fast:  # the slots of the fast swimmers at the last list build (kernels.list_fast_partners)
+            self._fast_slots = wp.zeros(self.n_slots, dtype=int)
 
     def _check_flags(self) -> None:
         flags = self._flags.numpy()
