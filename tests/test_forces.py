@@ -42,19 +42,21 @@ def simulation_at(pos, device, lx, ly, w_down=None, **perf):
 
 
 @pytest.mark.parametrize("n,lx,ly", [(400, 8.0, 8.0), (300, 7.3, 11.9), (100, 3.1, 5.2)])
-@pytest.mark.parametrize("cap", [2.0, 4.0])
-def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, cap):
+@pytest.mark.parametrize("cap,split", [(3.0, 3.0), (4.0, 2.0)])
+def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, cap, split):
     """Each swimmer's list holds every swimmer closer than cutoff + b_i + b_j and no other
     (all pairs, minimum image), whichever cells the walk of the grid leaves out: on a square
     grid, on one scaled differently in x and y (7.3 x 11.9), and on one a cell wide in x (no cut).
-    Poisson phenotypes spread the budgets b_i from the reference swimmer's to the cap; with a cap
-    of 4 reference budgets, those above 2 are fast, and their pairs are listed by the fast pass
+    Poisson phenotypes spread the budgets b_i from the reference swimmer's to the cap; at the
+    default cap and split of 3 reference budgets none is fast; with a cap of 4 and a split of 2,
+    those above 2 are fast, and their pairs are listed by the fast pass
     (fast with fast, and fast in the lists of the others). Pairs within 1e-4 sigma of their reach
     may fall either way (float32 rounding of r)."""
     rng = np.random.default_rng(7)
     pos = random_packing(n, lx, ly, 10.0, rng)
     w_down = Config().motility.u0 * rng.poisson(3.0, n)
-    sim = simulation_at(pos, device, lx, ly, w_down=w_down, budget_cap=cap, neighbours=96)
+    sim = simulation_at(pos, device, lx, ly, w_down=w_down, budget_cap=cap, budget_split=split,
+                       neighbours=96)
     assert sim._swarm.neighbour_count.numpy().max() <= 96  # no list overflowed
     # the engine's own lists and parameters; the budgets b_i = min(top speed x budget per speed, cap)
     p = sim._params
@@ -64,11 +66,11 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
     assert budget.min() <= reference and budget.max() == pytest.approx(p.budget_max)
     fast = budget > p.budget_split
     assert sim.engine_statistics()["fast_swimmers"] == fast.sum()  # the fast pass's own count
-    if cap > 2.0:  # fast swimmers, from the split to the cap, and many others
-        assert p.budget_split == pytest.approx(2 * reference) and 10 < fast.sum() < n / 2
+    if cap > split:  # fast swimmers, from the split to the cap, and many others
+        assert p.budget_split == pytest.approx(split * reference) and 10 < fast.sum() < n / 2
         assert budget.max() > 3 * reference
     else:
-        assert not fast.any() and budget.max() > 1.5 * reference
+        assert not fast.any() and budget.max() > 2.5 * reference
     d = pos[:, None, :] - pos[None, :, :]
     d[..., 0] -= lx * np.round(d[..., 0] / lx)
     d[..., 1] -= ly * np.round(d[..., 1] / ly)
@@ -129,18 +131,18 @@ def test_forces_do_not_depend_on_slot_order(device):
     np.testing.assert_array_equal(a[perm], b)
 
 
-@pytest.mark.parametrize("graph_steps,cap", [(23, 2.0), (0, 2.0), (23, 4.0)])
-def test_forces_stay_exact_between_list_builds(device, graph_steps, cap):
+@pytest.mark.parametrize("graph_steps,cap,split", [(23, 3.0, 3.0), (0, 3.0, 3.0), (23, 4.0, 2.0)])
+def test_forces_stay_exact_between_list_builds(device, graph_steps, cap, split):
     """A crowded layer with fast Poisson phenotypes (per-swimmer budgets up to the cap), checked
     at odd moments between list builds, with steps in graphs (groups that stop where a build is
-    due) and without; with a cap of 4 reference budgets, the swimmers above 2 are fast (listed by
-    the fast pass)."""
+    due) and without; at the default cap and split of 3 reference budgets none is fast; with a cap
+    of 4 and a split of 2, the swimmers above 2 are fast (listed by the fast pass)."""
     n, lx = 600, 9.0
     cfg = Config.from_dict({
         "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
         "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
         "run": {"device": device, "dt": 0.002}, "output": {"every": 1000, "tracks": 0},
-        "performance": {"graph_steps": graph_steps, "budget_cap": cap}})
+        "performance": {"graph_steps": graph_steps, "budget_cap": cap, "budget_split": split}})
     sim = Simulation(cfg)
     builds = sim.rebuild_count()
     for k in range(8):

@@ -30,18 +30,20 @@ def crowded(device, **extra):
     return cfg.replace(**extra) if extra else cfg
 
 
-@pytest.mark.parametrize("lz,cap", [(120.0, 2.0), (2000.0, 2.0), (2000.0, 4.0)])
-def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz, cap):
+@pytest.mark.parametrize("lz,cap,split", [(120.0, 3.0, 3.0), (2000.0, 3.0, 3.0), (2000.0, 4.0, 2.0)])
+def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz, cap, split):
     """lz = 120: each replica has its own cells in the hash grid; lz = 2000: the grid is too
     shallow for three whole columns, so replicas are filed less than a column apart and share
-    cells (as in the full sweep). With a budget cap of 4 the fast swimmers of every replica list
-    themselves in their partners' lists (the fast pass), never in another replica's."""
-    cfg = crowded(device, **{"domain.lz": lz, "performance.budget_cap": cap})
+    cells (as in the full sweep). With a budget cap of 4 and a split of 2 the fast swimmers of
+    every replica list themselves in their partners' lists (the fast pass), never in another
+    replica's."""
+    cfg = crowded(device, **{"domain.lz": lz, "performance.budget_cap": cap,
+                              "performance.budget_split": split})
     replicas = [Replica(0.1, 0.1, 3), Replica(10.0, 0.8, 4), Replica(10.0, 1.5, 5)]
     batch = Simulation(cfg, replicas)
     column = batch._nz_full * batch._params.grid_width
     assert (batch._params.replica_offset < column) == (lz > 1000)
-    assert batch._some_fast == (cap > 2.0)
+    assert batch._some_fast == (cap > split)
     batch.advance(800)
     frames = batch.frames()
     state = batch.state()
