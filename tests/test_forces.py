@@ -42,13 +42,13 @@ def simulation_at(pos, device, lx, ly, w_down=None, **perf):
 
 
 @pytest.mark.parametrize("n,lx,ly", [(400, 8.0, 8.0), (300, 7.3, 11.9), (100, 3.1, 5.2)])
-@pytest.mark.parametrize("cap,split", [(3.0, 3.0), (4.0, 2.0)])
+@pytest.mark.parametrize("cap,split", [(2.5, 2.5), (4.0, 2.0)])
 def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, cap, split):
     """Each swimmer's list holds every swimmer closer than cutoff + b_i + b_j and no other
     (all pairs, minimum image), whichever cells the walk of the grid leaves out: on a square
     grid, on one scaled differently in x and y (7.3 x 11.9), and on one a cell wide in x (no cut).
     Poisson phenotypes spread the budgets b_i from the reference swimmer's to the cap; at the
-    default cap and split of 3 reference budgets none is fast; with a cap of 4 and a split of 2,
+    default cap and split of 2.5 reference budgets none is fast; with a cap of 4 and a split of 2,
     those above 2 are fast, and their pairs are listed by the fast pass
     (fast with fast, and fast in the lists of the others). Pairs within 1e-4 sigma of their reach
     may fall either way (float32 rounding of r)."""
@@ -70,7 +70,7 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
         assert p.budget_split == pytest.approx(split * reference) and 10 < fast.sum() < n / 2
         assert budget.max() > 3 * reference
     else:
-        assert not fast.any() and budget.max() > 2.5 * reference
+        assert not fast.any() and budget.max() > 2 * reference
     d = pos[:, None, :] - pos[None, :, :]
     d[..., 0] -= lx * np.round(d[..., 0] / lx)
     d[..., 1] -= ly * np.round(d[..., 1] / ly)
@@ -131,11 +131,11 @@ def test_forces_do_not_depend_on_slot_order(device):
     np.testing.assert_array_equal(a[perm], b)
 
 
-@pytest.mark.parametrize("graph_steps,cap,split", [(23, 3.0, 3.0), (0, 3.0, 3.0), (23, 4.0, 2.0)])
+@pytest.mark.parametrize("graph_steps,cap,split", [(23, 2.5, 2.5), (0, 2.5, 2.5), (23, 4.0, 2.0)])
 def test_forces_stay_exact_between_list_builds(device, graph_steps, cap, split):
     """A crowded layer with fast Poisson phenotypes (per-swimmer budgets up to the cap), checked
     at odd moments between list builds, with steps in graphs (groups that stop where a build is
-    due) and without; at the default cap and split of 3 reference budgets none is fast; with a cap
+    due) and without; at the default cap and split of 2.5 reference budgets none is fast; with a cap
     of 4 and a split of 2, the swimmers above 2 are fast (listed by the fast pass)."""
     n, lx = 600, 9.0
     cfg = Config.from_dict({

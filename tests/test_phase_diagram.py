@@ -30,7 +30,7 @@ def crowded(device, **extra):
     return cfg.replace(**extra) if extra else cfg
 
 
-@pytest.mark.parametrize("lz,cap,split", [(120.0, 3.0, 3.0), (2000.0, 3.0, 3.0), (2000.0, 4.0, 2.0)])
+@pytest.mark.parametrize("lz,cap,split", [(120.0, 2.5, 2.5), (2000.0, 2.5, 2.5), (2000.0, 4.0, 2.0)])
 def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz, cap, split):
     """lz = 120: each replica has its own cells in the hash grid; lz = 2000: the grid is too
     shallow for three whole columns, so replicas are filed less than a column apart and share

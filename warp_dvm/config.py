@@ -200,12 +200,12 @@ class PerformanceConfig:
     #: rebuilt when a swimmer has moved more than its budget since the last build.
     skin: float = 0.4
     #: Largest displacement budget, in units of the reference swimmer's (skin / 2).
-    budget_cap: float = 3.0
+    budget_cap: float = 2.5
     #: Budgets above this one (in the same units) are those of fast swimmers: each of them finds
     #: its partners and lists itself in their lists, and every other swimmer looks for partners
     #: only as far as cutoff + its budget + this one. It sets the hash grid's cell width. At
     #: budget_cap or above (as by default) no swimmer is fast.
-    budget_split: float = 3.0
+    budget_split: float = 2.5
     #: Initial neighbour-list capacity per swimmer (grows when a build overflows it).
     neighbours: int = 32
     #: Steps between re-sorts of the swimmer data into cell order (memory locality); 0 = never.
