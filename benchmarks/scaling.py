@@ -209,7 +209,7 @@ def plot(results_path: Path | str, out: Path, overlays: tuple[str, ...] = ()) ->
     ax.set_title(f"{meta.get('card', '')}; the lines: {commit}, {meta.get('date', '')}", fontsize=9)
     bx.set_xlabel("N")
     bx.set_ylabel("device memory per swimmer [bytes]")
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7)
     Path(out).mkdir(parents=True, exist_ok=True)
     return save_figure(fig, Path(out) / "scaling.png")
 
