@@ -167,8 +167,9 @@ def test_engine_settings_change_no_bit(device):
             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
             "run": {"device": device}, "output": {"every": 60, "tracks": 5}}
     settings = [{}, {"graph_steps": 0}, {"graph_steps": 7, "sort_every": 0}, {"skin": 0.1, "sort_every": 30},
-                {"skin": 0.9, "budget_cap": 1.0}, {"neighbours": 2}, {"budget_cap": 5.0},
-                {"budget_cap": 5.0, "neighbours": 4}, {"budget_cap": 5.0, "budget_split": 1.0, "neighbours": 3}]
+                {"skin": 0.9, "budget_cap": 1.0}, {"neighbours": 2}, {"budget_cap": 5.0, "budget_split": 2.0},
+                {"budget_cap": 5.0, "budget_split": 2.0, "neighbours": 4},
+                {"budget_cap": 5.0, "budget_split": 1.0, "neighbours": 3}]
     runs = []
     for perf in settings:
         sim = Simulation(Config.from_dict({**base, "performance": perf})).advance(600)
