@@ -12,7 +12,9 @@ deep_dvm parameters (Pe = 10, W = 0.8) and the calibrated dt = 0.002. Two layout
 - ``spread``: the same swarm spread uniformly through the column.
 
 Timing: ``wp.synchronize()`` around the timed region, after a warm-up that compiles the
-kernels and captures the graphs. Writes ``scaling.json`` (and the variants) to --out.
+kernels and captures the graph of every group length (``Simulation.prepare_graphs``), a
+one-time cost of a run that would otherwise fall in the first windows timed. Writes
+``scaling.json`` (and the variants) to --out.
 """
 
 from __future__ import annotations
@@ -107,6 +109,7 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
     setup = time.perf_counter() - t0
     graph = max(cfg.performance.graph_steps, 1)
     sim.advance(2 * max(graph, cfg.output.every))  # compile, capture, first rebuilds
+    prepared = sim.prepare_graphs()  # the graphs of the group lengths not met yet, outside the timing
     wp.synchronize_device(sim.device)
     # size the timed run from a short probe
     t = time.perf_counter()
@@ -130,7 +133,8 @@ def measure(cfg: Config, device: str, replicas=None, target_seconds: float = 1.5
            "particle_steps_per_s": n * steps / elapsed, "steps_per_rebuild": steps / max(rebuilds, 1),
            "memory_bytes": mem or sim.memory_bytes(), "memory_per_swimmer": (mem or sim.memory_bytes()) / n,
            "setup_seconds": setup, "neighbour_capacity": sim.neighbour_capacity,
-           "graphs": stats["graphs"], "mean_list": stats["mean_list"], "fast_share": stats["fast_swimmers"] / n,
+           "graphs": stats["graphs"], "graphs_prepared": prepared, "mean_list": stats["mean_list"],
+           "fast_share": stats["fast_swimmers"] / n,
            "first_step": sim.step - steps}
     del sim
     gc.collect()

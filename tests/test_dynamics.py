@@ -153,6 +153,33 @@ def test_groups_of_any_length_change_no_bit(device):
         np.testing.assert_array_equal(whole[key], sim.state()[key])
 
 
+def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
+    """prepare_graphs() makes the graph of every group length from either position buffer with
+    groups that take no step. A run prepared at step 137 (where the spare position buffer holds
+    the grid's points, not a copy of the positions) equals the same run unprepared bit for bit
+    (state, frames, list builds); a second call has nothing left to make, and the run captures
+    no graph while stepping on, where the unprepared run still captures some. Graphs of at most
+    7 steps: 14 of them, and a short run meets most lengths."""
+    cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
+                            "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
+                            "run": {"device": device}, "output": {"every": 60, "tracks": 5},
+                            "performance": {"graph_steps": 7}})
+    runs = []
+    for prepare in (False, True):
+        sim = Simulation(cfg).advance(137)
+        made = [len(sim._graphs_launched)] + ([sim.prepare_graphs(), sim.prepare_graphs()] if prepare else [])
+        graphs = len(sim._graphs)
+        sim.advance(463)
+        runs.append((sim.state(), sim.frames(), sim.rebuild_count(), made, len(sim._graphs) - graphs))
+    (plain, plain_frames, plain_builds, _, captured), (state, frames, builds, made, captured_prepared) = runs
+    assert made[1:] == [14 - made[0], 0] and made[1] > 0  # the lengths met by step 137, then all the others
+    assert captured_prepared == 0 and captured > 0
+    assert plain_builds > 20 and builds == plain_builds and state["step"] == 600
+    for key in ("position", "orientation", "image"):
+        np.testing.assert_array_equal(state[key], plain[key], err_msg=key)
+    np.testing.assert_array_equal(frames.counts, plain_frames.counts)
+
+
 def advance_counted(sim: Simulation, steps: int, monkeypatch) -> tuple[dict, int]:
     """Advance ``steps`` steps, counting the host's reads of the device and the step launches
     (skipped or not); returns the counts and the list builds done."""

@@ -173,6 +173,26 @@ class Simulation:
             self._check_flags()
         return self
 
+    def prepare_graphs(self) -> int:
+        """Capture the graph of every group length now (1 to ``performance.graph_steps`` steps,
+        from either position buffer), instead of the first time each length comes up while
+        stepping: up to 2 x graph_steps graphs, each captured and instantiated once, which would
+        otherwise fall in the first thousands of steps (about half a millisecond each on an H100,
+        as much as 30 steps of 10^4 swimmers). The groups launched to instantiate them take no
+        step (the span of steps ends where it starts), so the results do not change by a bit.
+        Returns how many graphs it made (0 where steps run without graphs)."""
+        made = len(self._graphs_launched)
+        with wp.ScopedDevice(self.device):
+            self._set_control(K.CONTROL_END, self.step)
+            todo = {(k, b) for k in range(1, self._group_max + 1) for b in (0, 1)} - self._graphs_launched
+            while todo and self._graphs_on:
+                # a length not yet launched from the current buffer, else one step to swap buffers
+                k = min((k for k, b in todo if b == self._current), default=1)
+                todo.discard((k, self._current))
+                self._launch_group(k)
+            self._read_control()
+        return len(self._graphs_launched) - made
+
     def frames(self) -> Frames:
         """The output frames recorded since the last call (the initial state is frame 0)."""
         with wp.ScopedDevice(self.device):
@@ -493,7 +513,13 @@ class Simulation:
 
     def _run_group(self, k: int) -> None:
         """Launch k steps (as one graph where graphs serve), then the list rebuild, which the
-        device does only when a step stopped the group. Every launch swaps the position buffers."""
+        device does only when a step stopped the group."""
+        self._launch_group(k)
+        if self._interacting:
+            self._rebuild_lists(self._current, forced=False)
+
+    def _launch_group(self, k: int) -> None:
+        """Launch k steps, as one graph where graphs serve. Every launch swaps the position buffers."""
         parity = self._current
         graph = self._graph(k, parity)
         if graph is not None:
@@ -509,8 +535,6 @@ class Simulation:
         if graph is None:
             self._launch_steps(k, parity)
         self._current ^= k & 1
-        if self._interacting:
-            self._rebuild_lists(self._current, forced=False)
 
     def _launch_steps(self, k: int, parity: int) -> None:
         """Launch the day table, k steps starting on position buffer ``parity`` and the group's
