@@ -179,8 +179,9 @@ class Simulation:
         stepping: up to 2 x graph_steps graphs, each captured and instantiated once, which would
         otherwise fall in the first thousands of steps (about half a millisecond each on an H100,
         as much as 30 steps of 10^4 swimmers). The groups launched to instantiate them take no
-        step (the span of steps ends where it starts), so the results do not change by a bit.
-        Returns how many graphs it made (0 where steps run without graphs)."""
+        step (the span of steps ends where it starts; nothing moves, so the grid and the lists
+        stay as they are), and the results do not change by a bit. Returns how many graphs it
+        made (0 where steps run without graphs)."""
         made = len(self._graphs_launched)
         with wp.ScopedDevice(self.device):
             self._set_control(K.CONTROL_END, self.step)
