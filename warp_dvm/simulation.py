@@ -183,15 +183,15 @@ class Simulation:
         stay as they are), and the results do not change by a bit. Returns how many graphs it
         made (0 where steps run without graphs)."""
         made = len(self._graphs_launched)
+        todo = {(k, b) for k in range(1, self._group_max + 1) for b in (0, 1)} - self._graphs_launched
         with wp.ScopedDevice(self.device):
-            self._set_control(K.CONTROL_END, self.step)
-            todo = {(k, b) for k in range(1, self._group_max + 1) for b in (0, 1)} - self._graphs_launched
-            while todo and self._graphs_on:
+            if self._graphs_on and todo:
+                self._set_control(K.CONTROL_END, self.step)  # every step launched is skipped
+            while todo and self._graphs_on:  # (a failed capture turns graphs off)
                 # a length not yet launched from the current buffer, else one step to swap buffers
                 k = min((k for k, b in todo if b == self._current), default=1)
                 todo.discard((k, self._current))
                 self._launch_group(k)
-            self._read_control()
         return len(self._graphs_launched) - made
 
     def frames(self) -> Frames:
