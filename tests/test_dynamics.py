@@ -158,8 +158,9 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     groups that take no step. A run prepared at step 137 (where the spare position buffer holds
     the grid's points, not a copy of the positions) equals the same run unprepared bit for bit
     (state, frames, list builds); a second call has nothing left to make, and the run captures
-    no graph while stepping on, where the unprepared run still captures some. Graphs of at most
-    7 steps: 14 of them, and a short run meets most lengths."""
+    no graph while stepping on, where the unprepared run still captures some. So does a run
+    prepared before its first step. Graphs of at most 7 steps: 14 of them, and a short run meets
+    most lengths."""
     cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
                             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
                             "run": {"device": device}, "output": {"every": 60, "tracks": 5},
@@ -178,6 +179,15 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     for key in ("position", "orientation", "image"):
         np.testing.assert_array_equal(state[key], plain[key], err_msg=key)
     np.testing.assert_array_equal(frames.counts, plain_frames.counts)
+    # prepared before its first step too (before any span of steps has ended)
+    sim = Simulation(cfg)
+    before = sim.state()
+    assert sim.prepare_graphs() == 14
+    for key in ("position", "orientation", "image"):  # not a step taken
+        np.testing.assert_array_equal(sim.state()[key], before[key], err_msg=key)
+    early = sim.advance(600).state()
+    for key in ("position", "orientation", "image"):
+        np.testing.assert_array_equal(early[key], plain[key], err_msg=key)
 
 
 def advance_counted(sim: Simulation, steps: int, monkeypatch) -> tuple[dict, int]:
