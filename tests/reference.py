@@ -23,19 +23,38 @@ def light_rate(z, t, tau_day, k_d, i0=1.0, **kw):
     return i0 * np.exp(-k_d * z) * day_cycle_rate(t, tau_day, **kw)
 
 
-def target_depth(t, tau_day, k_d, h, i_star=0.85, i0=1.0, **kw):
+def isolume(t, tau_day, i_star=0.85, i0=1.0, relative_to="i0", **kw):
+    """I_*(t): i_star I0, or i_star I0 tau(t) (relative to the surface light now)."""
+    return i_star * i0 * (day_cycle(t, tau_day, **kw) if relative_to == "surface_now" else 1.0)
+
+
+def isolume_depth(t, tau_day, k_d, i_star=0.85, i0=1.0, relative_to="i0", **kw):
+    """The depth where I(z, t) = I_*(t); -inf in the dark."""
     surface = i0 * day_cycle(t, tau_day, **kw)
     with np.errstate(divide="ignore", invalid="ignore"):
-        iso = np.log(surface / i_star) / k_d
-    return np.where(surface > i_star, np.maximum(h, iso), h)
+        return np.where(surface > 0, np.log(surface / isolume(t, tau_day, i_star, i0, relative_to, **kw)) / k_d,
+                        -np.inf)
 
 
-def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R):
+def target_depth(t, tau_day, k_d, h, i_star=0.85, i0=1.0, rule="niche_floor", relative_to="i0", **kw):
+    surface = i0 * day_cycle(t, tau_day, **kw)
+    iso = isolume_depth(t, tau_day, k_d, i_star, i0, relative_to, **kw)
+    bright = surface > isolume(t, tau_day, i_star, i0, relative_to, **kw)
+    if rule == "printed":
+        return np.where(surface > 0, iso, h)
+    if rule == "isolume":
+        return np.where(bright, iso, h)
+    return np.where(bright, np.maximum(h, iso), h)
+
+
+def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R, z_iso=None, branch="target", surface="clamp"):
     s = dIdt + k_d
     a1 = -(s + R) / L
     a2 = -(s - R) / L
     below = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w_down * (2 * np.tanh(a2) - 1)
-    return np.where(z < z_star, -w_down, below)
+    dive = (z <= z_iso) if branch == "light" else (z < z_star)
+    w = np.where(dive, -w_down, below)
+    return np.where((np.asarray(z) <= 0) & (surface == "dirichlet"), 0.0, w)
 
 
 def pair_separations(pos, lx, ly):

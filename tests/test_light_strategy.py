@@ -6,36 +6,45 @@ import pytest
 import reference as ref
 import warp as wp
 
-from warp_dvm.light import day_cycle, day_cycle_rate, day_phase, light_intensity, light_intensity_rate, target_depth
-from warp_dvm.strategy import vertical_swimming_velocity
+from warp_dvm.config import BRANCH_RULES, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
+from warp_dvm.light import (day_cycle, day_cycle_rate, day_phase, isolume_depth, isolume_intensity, light_intensity,
+                            light_intensity_rate, target_depth)
+from warp_dvm.strategy import surface_condition, too_bright, vertical_swimming_velocity
 
 TAU_DAY, DT, PHASE, K_D, H = 2000.0, 0.002, float(np.pi), float(np.log(20.0) / 4000.0), 400.0
 
 
 @wp.kernel
-def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), out: wp.array2d(dtype=float)):
+def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), k_d: float, relative_to: int,
+                   rule: int, phase: float, out: wp.array2d(dtype=float)):
     i = wp.tid()
-    theta = day_phase(steps[i], DT, TAU_DAY, PHASE)
+    theta = day_phase(steps[i], DT, TAU_DAY, phase)
     tau_t = day_cycle(theta, 1.0 / 16.0, 4.0)
     rate = day_cycle_rate(theta, 1.0 / 16.0, 4.0, TAU_DAY)
-    out[i, 0] = light_intensity(z[i], tau_t, 1.0, K_D)
-    out[i, 1] = light_intensity_rate(z[i], rate, 1.0, K_D)
-    out[i, 2] = target_depth(tau_t, 1.0, 0.85, K_D, H)
+    isolume = isolume_intensity(tau_t, 1.0, 0.85, relative_to)
+    out[i, 0] = light_intensity(z[i], tau_t, 1.0, k_d)
+    out[i, 1] = light_intensity_rate(z[i], rate, 1.0, k_d)
+    out[i, 2] = target_depth(tau_t, 1.0, isolume, k_d, H, rule)
     out[i, 3] = tau_t
+    out[i, 4] = isolume_depth(tau_t, 1.0, isolume, k_d)
 
 
 @wp.kernel
-def evaluate_strategy(z: wp.array(dtype=float), z_star: wp.array(dtype=float), rate: wp.array(dtype=float),
-                      w_down: wp.array(dtype=float), k_d: float, w_up: float, L: float, R: float,
-                      out: wp.array(dtype=float)):
+def evaluate_strategy(z: wp.array(dtype=float), z_star: wp.array(dtype=float), z_iso: wp.array(dtype=float),
+                      rate: wp.array(dtype=float), w_down: wp.array(dtype=float), k_d: float, w_up: float, L: float,
+                      R: float, branch: int, surface: int, out: wp.array(dtype=float)):
     i = wp.tid()
-    out[i] = vertical_swimming_velocity(z[i], z_star[i], rate[i], k_d, w_up, w_down[i], L, R)
+    dive = too_bright(z[i], z_star[i], z_iso[i], branch)
+    w = vertical_swimming_velocity(dive, rate[i], k_d, w_up, w_down[i], L, R)
+    out[i] = surface_condition(w, z[i], surface)
 
 
-def run_light(device, steps, z):
-    out = wp.zeros((len(steps), 4), dtype=float, device=device)
+def run_light(device, steps, z, k_d=K_D, relative_to="i0", rule="niche_floor", phase=PHASE):
+    out = wp.zeros((len(steps), 5), dtype=float, device=device)
     wp.launch(evaluate_light, len(steps), inputs=[wp.array(steps, dtype=int, device=device),
-                                                  wp.array(z, dtype=float, device=device), out], device=device)
+                                                  wp.array(z, dtype=float, device=device), k_d,
+                                                  I_STAR_REFERENCES.index(relative_to), TARGET_RULES.index(rule),
+                                                  phase, out], device=device)
     return out.numpy().astype(np.float64)
 
 
@@ -61,6 +70,39 @@ def test_light_matches_model(device, samples):
     np.testing.assert_allclose(got[:, 2], ref.target_depth(t, TAU_DAY, K_D, H), rtol=1e-5)
 
 
+@pytest.mark.parametrize("relative_to", I_STAR_REFERENCES)
+@pytest.mark.parametrize("rule", TARGET_RULES)
+def test_target_depth_readings_match_model(device, samples, rule, relative_to):
+    """Every reading of Eq. 2 (docs/model.md) against the NumPy twin, at an attenuation (k_d =
+    1e-4) under which the 85% isolume reaches z = 1625, below H, for part of each day."""
+    steps, z = samples
+    t = steps.astype(np.float64) * DT
+    k_d = 1e-4
+    got = run_light(device, steps, z, k_d=k_d, relative_to=relative_to, rule=rule)
+    want_iso = ref.isolume_depth(t, TAU_DAY, k_d, relative_to=relative_to)
+    want = ref.target_depth(t, TAU_DAY, k_d, H, rule=rule, relative_to=relative_to)
+    # z_iso = ln(tau / I_*) / k_d: float32 tau (relative 2e-5, plus the phase's 2e-6 absolute)
+    # moves the logarithm by up to 2e-5 + 2e-6 / tau; over k_d = 1e-4 that is 0.2 sigma + 0.02 / tau.
+    # Where tau < 0.05 the isolume lies more than 2.6e4 sigma above the surface: there only its
+    # sign matters (no swimmer is above it)
+    tau = ref.day_cycle(t, TAU_DAY)
+    precise = (tau > 0.05) | (relative_to == "surface_now")  # there I_* is a fraction of tau(t)
+    tol = 0.25 + 0.02 / np.maximum(tau, 0.05)
+    assert np.all(np.abs(got[precise, 4] - want_iso[precise]) <= tol[precise])
+    assert np.all((got[~precise, 4] < -1e4) & (want_iso[~precise] < -1e4))
+    near = precise | (want >= 0)
+    assert np.all(np.abs(got[near, 2] - want[near]) <= tol[near])
+    assert np.all((got[~near, 2] < -1e4) & (want[~near] < -1e4))
+    if relative_to == "surface_now":  # the isolume stands still at ln(1 / 0.85) / k_d while tau > 0
+        np.testing.assert_allclose(got[:, 4], np.log(1 / 0.85) / k_d, rtol=1e-5)
+    elif rule == "niche_floor":
+        assert got[:, 2].min() >= H and (got[:, 2] > H).mean() > 0.05
+    elif rule == "isolume":  # the isolume by day, above H at dawn and dusk, H by night
+        assert (got[:, 2] > H).mean() > 0.05 and (got[:, 2] < H).any() and (got[:, 2] == H).mean() > 0.5
+    else:  # printed: above the surface while the surface is dimmer than I_*
+        assert (got[:, 2] < 0).mean() > 0.5 and (got[:, 2] > H).mean() > 0.05
+
+
 def test_light_rate_is_the_time_derivative(device):
     """The analytic dI/dt against a central difference of the Warp I(z, t) itself."""
     z = np.full(2000, 150.0, np.float32)
@@ -83,20 +125,28 @@ def test_target_depth_regimes(device):
     assert zs_deep.max() > 2 * H and zs_deep[t > 0.6 * TAU_DAY].max() == H
 
 
-def test_strategy_matches_model(device):
+@pytest.mark.parametrize("branch", BRANCH_RULES)
+@pytest.mark.parametrize("surface", SURFACE_RULES)
+def test_strategy_matches_model(device, branch, surface):
     rng = np.random.default_rng(2)
     n = 5000
     z = rng.uniform(0, 1000, n).astype(np.float32)
+    z[:500] = 0.0  # swimmers at the surface, where the Dirichlet reading stops the strategy
     z_star = rng.uniform(300, 600, n).astype(np.float32)
+    z_iso = rng.uniform(-200, 600, n).astype(np.float32)
     rate = rng.uniform(-5e-3, 5e-3, n).astype(np.float32)
     w_down = rng.poisson(1.6, n).astype(np.float32)
     for L, R in ((0.005, 0.0), (0.002, 0.001), (0.05, -0.003)):
         out = wp.zeros(n, dtype=float, device=device)
-        arrays = [wp.array(a, dtype=float, device=device) for a in (z, z_star, rate, w_down)]
-        wp.launch(evaluate_strategy, n, inputs=[*arrays, K_D, 2.0, L, R, out], device=device)
-        want = ref.strategy(z.astype(np.float64), z_star, rate.astype(np.float64), K_D, 2.0, w_down, L, R)
+        arrays = [wp.array(a, dtype=float, device=device) for a in (z, z_star, z_iso, rate, w_down)]
+        wp.launch(evaluate_strategy, n, inputs=[*arrays, K_D, 2.0, L, R, BRANCH_RULES.index(branch),
+                                                SURFACE_RULES.index(surface), out], device=device)
+        want = ref.strategy(z.astype(np.float64), z_star, rate.astype(np.float64), K_D, 2.0, w_down, L, R,
+                            z_iso=z_iso, branch=branch, surface=surface)
         # float32 tanh of arguments up to ~3: absolute 1e-5 on speeds of O(1)
         np.testing.assert_allclose(out.numpy(), want, atol=1e-5 * (1 + w_down.max()))
+        # the two branches differ on these samples, and the surface rule acts at z = 0
+        assert (want[:500] == 0).all() == (surface == "dirichlet")
 
 
 def test_strategy_limits():

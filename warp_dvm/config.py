@@ -40,6 +40,14 @@ SIGMA = 1.0
 WCA_CUTOFF = 2.0 ** (1.0 / 6.0) * SIGMA
 
 
+#: The readings of the paper's ambiguous formulas (docs/model.md), in the order of their codes
+#: on the device.
+TARGET_RULES = ("niche_floor", "isolume", "printed")
+BRANCH_RULES = ("target", "light")
+SURFACE_RULES = ("clamp", "dirichlet")
+I_STAR_REFERENCES = ("i0", "surface_now")
+
+
 class ConfigError(ValueError):
     """A config value that cannot run. ``str()`` is one line that starts with the key."""
 
@@ -56,6 +64,11 @@ class SwarmConfig:
     #: ``poisson``: w_down,i = u0 k_i with k_i ~ Poisson(w_down / u0), drawn once per swimmer
     #: (paper, Methods); ``none``: every swimmer swims down at the mean w_down.
     phenotype: str = "poisson"
+    #: The quantum q of the Poisson phenotypes, in units of u0: w_down,i = q u0 k_i with
+    #: k_i ~ Poisson(w_down / (q u0)). The paper's Methods give Lambda = w_down, read as q = 1
+    #: (k_i counts whole u0); a finer q keeps the mean and narrows the spread (sd sqrt(q u0 w_down)),
+    #: so that fewer swimmers of a small W draw k = 0 and never dive.
+    phenotype_quantum: float = 1.0
     #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (docs/model.md);
     #: ``uniform`` = uniform over the column (used by the scaling benchmark).
     initial: str = "layer"
@@ -95,8 +108,12 @@ class LightConfig:
     enabled: bool = True
     #: Length of one day-night cycle [tau_G] (calibrated, docs/calibration.md).
     tau_day: float = 1500.0
-    #: Isolume intensity I_* / I0 that the swimmers seek.
+    #: Isolume intensity I_* that the swimmers seek, as a fraction of ``i_star_relative_to``.
     i_star: float = 0.85
+    #: ``i0``: I_* = i_star I0, a fixed intensity (the paper's "I_* = 0.85 I0"); ``surface_now``:
+    #: I_* = i_star I0 tau(t), a fraction of the light at the surface at that moment (the isolume
+    #: then lies at the fixed depth ln(1 / i_star) / k_d whenever the sun is up).
+    i_star_relative_to: str = "i0"
     #: Attenuation coefficient k_d [1 / sigma]; ``null`` = ln(20) / lz (5% reaches the bottom).
     k_d: Optional[float] = None
     #: Phase phi of tau(t) = tau0 [1 - sin(2 pi t / tau_day - phi)]^b; pi = midday at tau_day / 4.
@@ -118,6 +135,20 @@ class StrategyConfig:
     l: float = 0.00125  # noqa: E741  (the paper's name)
     #: Rheobase R [1 / tau_G].
     r: float = 0.0
+    #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:
+    #: ``niche_floor``: max(H, z_iso) while the surface is brighter than I_*, else H (the niche is
+    #: the shallowest target); ``isolume``: z_iso while the surface is brighter than I_*, else H
+    #: (Eq. 2 with "daytime" read as "the isolume lies in the water"); ``printed``: z_iso whenever
+    #: tau(t) > 0, H when tau(t) = 0 (Eq. 2 as printed: z_* lies above the surface while the
+    #: surface is dimmer than I_*).
+    target: str = "niche_floor"
+    #: The branch of Eq. 3: ``target``: dive (w = -w_down,i) above z_*(t), Eq. 3's tanh response
+    #: below; ``light``: dive where I(z, t) >= I_*, as Eq. 3 is printed (H then never acts).
+    branch: str = "target"
+    #: The surface: ``clamp``: no penetration, z <- max(z, 0), the strategy velocity unchanged;
+    #: ``dirichlet``: also w = 0 at the surface (the paper's Dirichlet condition w(z = 0) = 0), so
+    #: that a swimmer at z = 0 leaves it only by swimming (u0 p).
+    surface: str = "clamp"
 
 
 @dataclass
@@ -316,6 +347,7 @@ class Config:
         )
         _positive("swarm.n", s.n)
         _choice("swarm.phenotype", s.phenotype, ("poisson", "none"))
+        _positive("swarm.phenotype_quantum", s.phenotype_quantum)
         _choice("swarm.initial", s.initial, ("layer", "uniform"))
         _positive("swarm.layer_width", s.layer_width)
         for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
@@ -334,6 +366,7 @@ class Config:
         _non_negative("motility.d_t", m.d_t)
         _positive("light.tau_day", li.tau_day)
         _positive("light.i_star", li.i_star)
+        _choice("light.i_star_relative_to", li.i_star_relative_to, I_STAR_REFERENCES)
         if li.k_d is not None:
             _positive("light.k_d", li.k_d)
         _finite("light.phase", li.phase)
@@ -345,6 +378,9 @@ class Config:
             raise ConfigError("strategy.h", f"the niche H = {st.h} lies below the bottom lz = {d.lz}")
         _positive("strategy.l", st.l)
         _finite("strategy.r", st.r)
+        _choice("strategy.target", st.target, TARGET_RULES)
+        _choice("strategy.branch", st.branch, BRANCH_RULES)
+        _choice("strategy.surface", st.surface, SURFACE_RULES)
         _non_negative("interaction.epsilon", it.epsilon)
         _positive("interaction.gamma_t", it.gamma_t)
         _positive("run.dt", r.dt)

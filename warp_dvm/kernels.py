@@ -15,10 +15,18 @@ does the same).
 import warp as wp
 
 from .interaction import dequantize_force, grid_point, minimum_image, quantize_force, vec3l, wca_force
-from .light import day_cycle, day_cycle_rate, day_phase, light_intensity_rate, target_depth
+from .light import (
+    day_cycle,
+    day_cycle_rate,
+    day_phase,
+    isolume_depth,
+    isolume_intensity,
+    light_intensity_rate,
+    target_depth,
+)
 from .motion import UP, gyrotactic_torque, rotational_diffusion_step, swimming_velocity
 from .random import STREAM_MOTION, STREAM_PHENOTYPE, STREAM_PLACEMENT, rayleigh, stream_state, unit_disk_point
-from .strategy import vertical_swimming_velocity
+from .strategy import surface_condition, too_bright, vertical_swimming_velocity
 
 # forward kernels only (no autodiff): half the compile time; -O3 on the CPU as on CUDA.
 # fast_math (CUDA only; the CPU build ignores it): hardware sin, cos, exp and log, approximate
@@ -70,10 +78,14 @@ class ModelParams:
     tau0: float
     b: float
     i_star: float
+    i_star_relative_to: int  # light.I_STAR_OF_*
     strategy_on: int
     h: float
     sensitivity: float  # L
     rheobase: float  # R
+    target_rule: int  # light.TARGET_*
+    branch_rule: int  # strategy.BRANCH_*
+    surface_rule: int  # strategy.SURFACE_*
     interaction_on: int
     epsilon: float
     cutoff: float  # 2^(1/6) sigma
@@ -271,24 +283,28 @@ def with_phenotype(p: wp.vec3, w_down: float) -> wp.vec4:
 # ---------------------------------------------------------------------------- physics glue
 @wp.struct
 class DayState:
-    """The light field's quantities at one step that every swimmer shares: z_*(t) (Eq. 2) and
-    d tau / dt (Eq. 1)."""
+    """The light field's quantities at one step that every swimmer shares: z_*(t) (Eq. 2), the
+    isolume z_iso(t) (I >= I_* above it; -inf in the dark) and d tau / dt (Eq. 1)."""
 
     z_star: float
+    z_iso: float
     tau_rate: float
 
 
 @wp.func
 def day_state_at(step: int, params: ModelParams) -> DayState:
-    """z_*(t) and d tau / dt at t = step dt (Eqs. 1-2); H and 0 in permanent night."""
+    """z_*(t), z_iso(t) and d tau / dt at t = step dt (Eqs. 1-2); H, -inf and 0 in permanent night."""
     day = DayState()
     day.z_star = params.h
+    day.z_iso = -wp.inf
     day.tau_rate = 0.0
     if params.light_on != 0:
         theta = day_phase(step, params.dt, params.tau_day, params.phase)
+        tau_t = day_cycle(theta, params.tau0, params.b)
         day.tau_rate = day_cycle_rate(theta, params.tau0, params.b, params.tau_day)
-        day.z_star = target_depth(day_cycle(theta, params.tau0, params.b), params.i0, params.i_star, params.k_d,
-                                  params.h)
+        isolume = isolume_intensity(tau_t, params.i0, params.i_star, params.i_star_relative_to)
+        day.z_iso = isolume_depth(tau_t, params.i0, isolume, params.k_d)
+        day.z_star = target_depth(tau_t, params.i0, isolume, params.k_d, params.h, params.target_rule)
     return day
 
 
@@ -298,8 +314,10 @@ def strategy_velocity(z: float, w_down: float, day: DayState, params: ModelParam
     light_rate = 0.0
     if params.light_on != 0:
         light_rate = light_intensity_rate(z, day.tau_rate, params.i0, params.k_d)
-    return vertical_swimming_velocity(z, day.z_star, light_rate, params.k_d, params.w_up, w_down,
-                                      params.sensitivity, params.rheobase)
+    dive = too_bright(z, day.z_star, day.z_iso, params.branch_rule)
+    w = vertical_swimming_velocity(dive, light_rate, params.k_d, params.w_up, w_down,
+                                   params.sensitivity, params.rheobase)
+    return surface_condition(w, z, params.surface_rule)
 
 
 @wp.func
@@ -793,15 +811,15 @@ def copy_swarm(positions: wp.array(dtype=wp.vec4), swarm: Swarm,
 # ---------------------------------------------------------------------------- initial state
 @wp.kernel
 def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtype=float),
-                    u0: float, poisson: int, n_per_replica: int, positions: wp.array(dtype=wp.vec4)):
-    """w_down,i = u0 k_i, k_i ~ Poisson(w_down / u0), or the mean for every swimmer (into the
-    fourth component of the positions, before the placements)."""
+                    quantum: float, poisson: int, n_per_replica: int, positions: wp.array(dtype=wp.vec4)):
+    """w_down,i = q k_i, k_i ~ Poisson(w_down / q) with the quantum q [sigma / tau_G], or the mean
+    for every swimmer (into the fourth component of the positions, before the placements)."""
     i = wp.tid()
     r = replica_of(i, n_per_replica)
     w_down = mean_w_down[r]
     if poisson != 0:
         state = stream_state(replicas.seed[r], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
-        w_down = u0 * float(wp.poisson(state, mean_w_down[r] / u0))
+        w_down = quantum * float(wp.poisson(state, mean_w_down[r] / quantum))
     positions[i] = with_phenotype(wp.vec3(), w_down)
 
 

@@ -5,6 +5,8 @@ Depth z is positive downward from the surface z = 0; time t is in tau_G.
 
 import warp as wp
 
+from .config import I_STAR_REFERENCES, TARGET_RULES
+
 
 @wp.func
 def day_phase(step: int, dt: float, tau_day: float, phase: float) -> float:
@@ -42,13 +44,48 @@ def light_intensity_rate(z: float, tau_rate: float, i0: float, k_d: float) -> fl
     return i0 * wp.exp(-k_d * z) * tau_rate
 
 
-@wp.func
-def target_depth(tau_t: float, i0: float, i_star: float, k_d: float, h: float) -> float:
-    """z_*(t) = max(H, z_iso(t)), z_iso = ln(I0 tau(t) / I_*) / k_d where I0 tau(t) > I_* (Eq. 2).
+#: Device codes of the target-depth rules and of what I_* is a fraction of: their places in
+#: the config's lists.
+TARGET_ISOLUME = wp.constant(TARGET_RULES.index("isolume"))
+TARGET_PRINTED = wp.constant(TARGET_RULES.index("printed"))
+I_STAR_OF_SURFACE_NOW = wp.constant(I_STAR_REFERENCES.index("surface_now"))
 
-    Where no depth is as bright as I_* (night, dawn and dusk) the target is the niche H.
-    """
+
+@wp.func
+def isolume_intensity(tau_t: float, i0: float, i_star: float, relative_to: int) -> float:
+    """I_*(t): i_star I0 (a fixed intensity), or i_star I0 tau(t) (a fraction of the light at the
+    surface now)."""
+    if relative_to == I_STAR_OF_SURFACE_NOW:
+        return i_star * i0 * tau_t
+    return i_star * i0
+
+
+@wp.func
+def isolume_depth(tau_t: float, i0: float, isolume: float, k_d: float) -> float:
+    """z_iso(t) = ln(I0 tau(t) / I_*) / k_d, the depth where I(z, t) = I_*: above the surface
+    (negative) when the surface is dimmer than I_*, and -inf in the dark (tau = 0), where no depth
+    is as bright as I_*. I(z, t) >= I_* exactly where z <= z_iso."""
     surface = i0 * tau_t
-    if surface > i_star:
-        return wp.max(h, wp.log(surface / i_star) / k_d)
+    if surface > 0.0 and isolume > 0.0:
+        return wp.log(surface / isolume) / k_d
+    return -wp.inf
+
+
+@wp.func
+def target_depth(tau_t: float, i0: float, isolume: float, k_d: float, h: float, rule: int) -> float:
+    """z_*(t) (paper Eq. 2) by ``rule``, with z_iso = ``isolume_depth``:
+
+    - niche floor: max(H, z_iso) while the surface is brighter than I_*, else H: the target is
+      the isolume where it lies below the nocturnal niche H, H otherwise;
+    - isolume: z_iso while the surface is brighter than I_* (the isolume lies in the water), else H;
+    - printed: z_iso whenever tau(t) > 0 (above the surface, so that no swimmer lies above it,
+      while the surface is dimmer than I_*), H when tau(t) = 0.
+    """
+    z_iso = isolume_depth(tau_t, i0, isolume, k_d)
+    if rule == TARGET_PRINTED:
+        return wp.where(tau_t > 0.0, z_iso, h)
+    if i0 * tau_t > isolume:
+        if rule == TARGET_ISOLUME:
+            return z_iso
+        return wp.max(h, z_iso)
     return h

@@ -26,7 +26,7 @@ import numpy as np
 import warp as wp
 
 from . import kernels as K
-from .config import SIGMA, WCA_CUTOFF, Config, ConfigError
+from .config import BRANCH_RULES, I_STAR_REFERENCES, SIGMA, SURFACE_RULES, TARGET_RULES, WCA_CUTOFF, Config, ConfigError
 from .interaction import grid_cells
 
 log = logging.getLogger("warp_dvm")
@@ -328,9 +328,13 @@ class Simulation:
         p.light_on = int(li.enabled)
         p.i0, p.k_d, p.tau_day, p.phase, p.tau0, p.b, p.i_star = (
             li.i0, cfg.k_d, li.tau_day, li.phase, li.tau0, li.b, li.i_star)
+        p.i_star_relative_to = I_STAR_REFERENCES.index(li.i_star_relative_to)
         st = cfg.strategy
         p.strategy_on = int(st.enabled)
         p.h, p.sensitivity, p.rheobase = st.h, st.l, st.r
+        p.target_rule = TARGET_RULES.index(st.target)
+        p.branch_rule = BRANCH_RULES.index(st.branch)
+        p.surface_rule = SURFACE_RULES.index(st.surface)
         p.interaction_on = int(self._interacting)
         p.epsilon = cfg.interaction.epsilon
         p.cutoff = WCA_CUTOFF
@@ -429,8 +433,9 @@ class Simulation:
         sw = cfg.swarm
         layer = sw.initial == "layer"
         pos = self._positions[0]
-        wp.launch(K.draw_phenotypes, n, inputs=[self._swarm, self._replicas, self._mean_w_down,
-                                                cfg.motility.u0, int(sw.phenotype == "poisson"), self.n, pos])
+        quantum = sw.phenotype_quantum * cfg.motility.u0
+        wp.launch(K.draw_phenotypes, n, inputs=[self._swarm, self._replicas, self._mean_w_down, quantum,
+                                                int(sw.phenotype == "poisson"), self.n, pos])
         redraw = wp.full(n, 1, dtype=int)
         count = wp.zeros(1, dtype=int)
         layer_sd = sw.layer_width * cfg.strategy.h
