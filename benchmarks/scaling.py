@@ -41,13 +41,23 @@ AREAL_DENSITY = 6.25  # swimmers per sigma^2, as the paper scale (10^4 on 40 x 4
 LAYER_SD = 5.0  # sigma
 
 
+#: The model of every case, written out rather than taken from the config's defaults, so that the
+#: benchmark times the same physics whatever the calibration chooses (these are the values the
+#: results in benchmarks/results were measured with).
+CASE_MODEL = {"light": {"tau_day": 1500.0, "k_d": None, "i_star": 0.85},
+              "strategy": {"h": 400.0, "l": 0.00125, "r": 0.0, "target": "niche_floor", "branch": "target",
+                           "surface": "clamp"},
+              "swarm": {"phenotype": "poisson", "phenotype_quantum": 1.0}}
+
+
 def case_config(n: int, layout: str, device: str, **perf) -> Config:
     side = math.sqrt(n / AREAL_DENSITY)
     side = max(side, 8.0)
     return Config.from_dict({
-        "swarm": {"n": n, "initial": "layer" if layout == "layer" else "uniform",
+        **CASE_MODEL,
+        "swarm": {**CASE_MODEL["swarm"], "n": n, "initial": "layer" if layout == "layer" else "uniform",
                   "layer_width": LAYER_SD / 400.0},
-        "domain": {"lx": side, "ly": side},
+        "domain": {"lx": side, "ly": side, "lz": 4000.0},
         "motility": {"pe": 10.0, "w": 0.8},
         "run": {"dt": 0.002, "device": device},
         "output": {"every": 100, "bins": 400, "tracks": 16},

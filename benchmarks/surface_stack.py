@@ -41,8 +41,8 @@ def run(dt: float, days: float, seed: int, device: str, checks: int) -> dict:
             out["fault_step"] = err.step
             break
         sim.frames()
-        force = float(np.linalg.norm(sim.forces(), axis=1).max())
-        z = sim.positions()[:, 2]
+        force = float(np.linalg.norm(sim.forces()[0], axis=1).max())
+        z = sim.positions()[0][:, 2]
         out["checks"].append({"step": sim.step, "max_force": force, "near_surface": int((z < 5.0).sum())})
     out["seconds"] = time.perf_counter() - t
     return out

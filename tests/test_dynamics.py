@@ -5,6 +5,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, Simulation
+from warp_dvm.stepping import Stepper
 
 
 @pytest.mark.parametrize("lam", [2.0, 10.0])
@@ -23,11 +24,11 @@ def test_gyrotaxis_reaches_langevin_alignment(ideal, lam):
 def test_free_rotation_decorrelates_as_exp_minus_2_dr_t(ideal):
     cfg = ideal(**{"swarm.n": 10000, "motility.pe": 2.0, "motility.tau_g": None})
     sim = Simulation(cfg)
-    p0 = sim.orientations()
+    p0 = sim.orientations()[0]
     d_r = cfg.rotational_diffusion
     for t in (0.1, 0.25, 0.5, 1.0):
         sim.advance(int(round(t / cfg.run.dt)) - sim.step)
-        corr = (sim.orientations() * p0).sum(1).mean()
+        corr = (sim.orientations()[0] * p0).sum(1).mean()
         # sd of p(t).p(0) <= 0.6 over 1e4 swimmers: 0.006; the exact-rotation scheme's bias in
         # the decay rate is (2 D_R dt) / 6 ~ 1e-4 relative. Tolerance 0.025 = 4 sd.
         assert corr == pytest.approx(np.exp(-2 * d_r * t), abs=0.025), t
@@ -36,11 +37,11 @@ def test_free_rotation_decorrelates_as_exp_minus_2_dr_t(ideal):
 def test_free_swimmers_follow_active_brownian_msd(ideal):
     cfg = ideal(**{"swarm.n": 8000, "motility.pe": 1.0, "motility.tau_g": None, "motility.d_t": 0.05})
     sim = Simulation(cfg)
-    r0 = sim.positions(unwrapped=True)
+    r0 = sim.positions(unwrapped=True)[0]
     d_r = cfg.rotational_diffusion
     for t in (0.2, 1.0, 3.0, 8.0):
         sim.advance(int(round(t / cfg.run.dt)) - sim.step)
-        msd = ((sim.positions(unwrapped=True) - r0) ** 2).sum(1).mean()
+        msd = ((sim.positions(unwrapped=True)[0] - r0) ** 2).sum(1).mean()
         want = ref.abp_msd(t, cfg.motility.u0, d_r, cfg.motility.d_t)
         # the squared displacement has a relative sd of about sqrt(2/3) per swimmer, so the mean
         # over 8000 has ~1%; tolerance 4% (the swimmers start at H = 400: no surface contact)
@@ -59,8 +60,8 @@ def test_surface_is_never_crossed_and_counts_add_up(device):
     pressed = 0
     for _ in range(30):
         sim.advance(100)
-        pos = sim.positions()
-        inside = sim.active()
+        pos = sim.positions()[0]
+        inside = sim.active()[0]
         assert pos[inside, 2].min() >= 0.0
         exited = int((~inside).sum())
         assert exited >= exited_before  # exited swimmers never come back
@@ -91,7 +92,7 @@ def test_crowded_layer_keeps_swimmers_apart(device):
     thickness = []
     for _ in range(10):
         sim.advance(500)
-        pos = sim.positions()
+        pos = sim.positions()[0]
         assert ref.min_pair_distance(pos, lx, ly) > 0.8
         thickness.append(pos[:, 2].std())
     # the layer is really crowded: 1200 swimmers over 144 sigma^2 packed into a few sigma
@@ -126,7 +127,7 @@ def test_day_of_each_step_is_the_light_field_then(ideal):
     # ideal swimmers: no rebuild stops a group, so the last advance is one group of 30 steps
     # (t = 0.8 to 0.86, late morning: z_* rises from 6 to 12)
     sim = Simulation(cfg).advance(400).advance(30)
-    days = sim._days.numpy()[:30]
+    days = sim.stepper.days.numpy()[:30, 0]  # the day table of the last group, of the one parameter set
     t = (400 + np.arange(30)) * cfg.run.dt
     np.testing.assert_allclose(days["tau_rate"], ref.day_cycle_rate(t, 4.0), rtol=2e-5)
     np.testing.assert_allclose(days["z_star"], ref.target_depth(t, 4.0, 0.01, 5.0), rtol=2e-5)
@@ -168,10 +169,12 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     runs = []
     for prepare in (False, True):
         sim = Simulation(cfg).advance(137)
-        made = [len(sim._graphs_launched)] + ([sim.prepare_graphs(), sim.prepare_graphs()] if prepare else [])
-        graphs = len(sim._graphs)
+        made = [sim.engine_statistics()["graphs_launched"]] + (
+            [sim.prepare_graphs(), sim.prepare_graphs()] if prepare else [])
+        graphs = sim.engine_statistics()["graphs_captured"]
         sim.advance(463)
-        runs.append((sim.state(), sim.frames(), sim.rebuild_count(), made, len(sim._graphs) - graphs))
+        runs.append((sim.state(), sim.frames(), sim.rebuild_count(), made,
+                     sim.engine_statistics()["graphs_captured"] - graphs))
     (plain, plain_frames, plain_builds, _, captured), (state, frames, builds, made, captured_prepared) = runs
     assert made[1:] == [14 - made[0], 0] and made[1] > 0  # the lengths met by step 137, then all the others
     assert captured_prepared == 0 and captured > 0
@@ -194,7 +197,7 @@ def advance_counted(sim: Simulation, steps: int, monkeypatch) -> tuple[dict, int
     """Advance ``steps`` steps, counting the host's reads of the device and the step launches
     (skipped or not); returns the counts and the list builds done."""
     counts = {"reads": 0, "launched": 0}
-    read, run_group = Simulation._read_control, Simulation._run_group
+    read, run_group = Stepper.read_control, Stepper.run_group
 
     def counted_read(self):
         counts["reads"] += 1
@@ -204,8 +207,8 @@ def advance_counted(sim: Simulation, steps: int, monkeypatch) -> tuple[dict, int
         counts["launched"] += k
         run_group(self, k)
 
-    monkeypatch.setattr(Simulation, "_read_control", counted_read)
-    monkeypatch.setattr(Simulation, "_run_group", counted_group)
+    monkeypatch.setattr(Stepper, "read_control", counted_read)
+    monkeypatch.setattr(Stepper, "run_group", counted_group)
     builds = sim.rebuild_count()
     sim.advance(steps)
     return counts, sim.rebuild_count() - builds

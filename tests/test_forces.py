@@ -57,11 +57,15 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
     w_down = Config().motility.u0 * rng.poisson(3.0, n)
     sim = simulation_at(pos, device, lx, ly, w_down=w_down, budget_cap=cap, budget_split=split,
                        neighbours=96)
-    assert sim._swarm.neighbour_count.numpy().max() <= 96  # no list overflowed
-    # the engine's own lists and parameters; the budgets b_i = min(top speed x budget per speed, cap)
-    p = sim._params
+    lists = sim.neighbours
+    assert lists.counts().max() <= 96  # no list overflowed
+    # the engine's own lists and parameters; the budgets b_i = min(top speed x budget per speed, cap),
+    # the top speed as the strategy defines it, evaluated on the host
+    p = sim.parameters.model
     speed = np.array([sim.config.top_speed(float(w)) for w in w_down])
     budget = np.minimum(p.budget_per_speed * speed, p.budget_cap)
+    np.testing.assert_allclose(lists.budgets(), budget, rtol=1e-5)  # the device's, from the same function
+    budget = lists.budgets().astype(np.float64)
     reference = p.budget_cap / cap
     assert budget.min() <= reference and budget.max() == pytest.approx(p.budget_max)
     fast = budget > p.budget_split
@@ -77,14 +81,11 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
     r = np.sqrt((d.astype(np.float64) ** 2).sum(-1))
     reach = p.cutoff + budget[:, None] + budget[None, :]
     np.fill_diagonal(r, np.inf)
-    slot_of = np.argsort(sim._swarm.swimmer.numpy())  # swimmer id -> slot
-    counts = sim._swarm.neighbour_count.numpy()
-    lists = sim._swarm.neighbours.numpy()
-    swimmer = sim._swarm.swimmer.numpy()
+    counts = lists.counts()
+    partners = lists.partners()
     for i in range(n):
-        s = slot_of[i]
-        listed = {int(swimmer[j]) for j in lists[:counts[s], s]}
-        assert len(listed) == counts[s]  # no one twice
+        listed = partners[i]
+        assert len(listed) == counts[i]  # no one twice
         sure = set(np.flatnonzero(r[i] < reach[i] - 1e-4))
         maybe = set(np.flatnonzero(r[i] < reach[i] + 1e-4))
         assert sure <= listed <= maybe, (i, sorted(sure - listed), sorted(listed - maybe))
@@ -96,7 +97,7 @@ def test_wca_forces_match_reference(device, lx, ly):
     rng = np.random.default_rng(3)
     pos = random_packing(400, lx, ly, 10.0, rng)
     sim = simulation_at(pos, device, lx, ly)
-    got = sim.forces()
+    got = sim.forces()[0]
     want = ref.wca_forces(pos, lx, ly)
     # float32 pair forces: relative 1e-6 of each term; terms reach 24*2/0.85^13 ~ 400, so an
     # absolute 1e-3 bounds the rounding of a sum of a dozen of them; fixed point adds 2e-10 a pair
@@ -113,10 +114,10 @@ def test_wca_forces_when_neighbour_lists_overflow(device, n, lx, ly):
     must give the same forces as the lists (built by walking the grid a row of cells at a time),
     also on a grid one cell wide in x (a row that wraps onto itself) and three in y (3.1 x 5.2)."""
     pos = random_packing(n, lx, ly, 10.0, np.random.default_rng(4))
-    full = simulation_at(pos, device, lx, ly).forces()
+    full = simulation_at(pos, device, lx, ly).forces()[0]
     tight = simulation_at(pos, device, lx, ly, neighbours=1)
     assert tight.neighbour_capacity == 1
-    np.testing.assert_array_equal(tight.forces(), full)  # bit for bit: same pairs, fixed-point sum
+    np.testing.assert_array_equal(tight.forces()[0], full)  # bit for bit: same pairs, fixed-point sum
     tight.advance(1)  # the overflow is noticed and the lists grow
     assert tight.neighbour_capacity > 1
 
@@ -126,8 +127,8 @@ def test_forces_do_not_depend_on_slot_order(device):
     lx = ly = 8.0
     pos = random_packing(400, lx, ly, 10.0, np.random.default_rng(5))
     perm = np.random.default_rng(6).permutation(len(pos))
-    a = simulation_at(pos, device, lx, ly, sort_every=0).forces()
-    b = simulation_at(pos[perm], device, lx, ly, sort_every=1).forces()
+    a = simulation_at(pos, device, lx, ly, sort_every=0).forces()[0]
+    b = simulation_at(pos[perm], device, lx, ly, sort_every=1).forces()[0]
     np.testing.assert_array_equal(a[perm], b)
 
 
@@ -147,9 +148,9 @@ def test_forces_stay_exact_between_list_builds(device, graph_steps, cap, split):
     builds = sim.rebuild_count()
     for k in range(8):
         sim.advance(37 + 11 * k)
-        pos = sim.positions()
-        inside = sim.active()
-        got = sim.forces()[inside]
+        pos = sim.positions()[0]
+        inside = sim.active()[0]
+        got = sim.forces()[0][inside]
         want = ref.wca_forces(pos[inside], lx, lx)
         # float32 terms, as above; the sum runs over every pair within the cutoff or it fails by O(1)
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=2e-3)

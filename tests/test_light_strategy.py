@@ -7,9 +7,17 @@ import reference as ref
 import warp as wp
 
 from warp_dvm.config import BRANCH_RULES, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
-from warp_dvm.light import (day_cycle, day_cycle_rate, day_phase, isolume_depth, isolume_intensity, light_intensity,
-                            light_intensity_rate, target_depth)
-from warp_dvm.strategy import surface_condition, too_bright, vertical_swimming_velocity
+from warp_dvm.light import (
+    day_cycle,
+    day_cycle_rate,
+    day_phase,
+    isolume_depth,
+    isolume_intensity,
+    light_intensity,
+    light_intensity_rate,
+    target_depth,
+)
+from warp_dvm.strategies.paper import surface_condition, too_bright, vertical_swimming_velocity
 
 TAU_DAY, DT, PHASE, K_D, H = 2000.0, 0.002, float(np.pi), float(np.log(20.0) / 4000.0), 400.0
 

@@ -41,9 +41,9 @@ def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz, cap, spl
                               "performance.budget_split": split})
     replicas = [Replica(0.1, 0.1, 3), Replica(10.0, 0.8, 4), Replica(10.0, 1.5, 5)]
     batch = Simulation(cfg, replicas)
-    column = batch._nz_full * batch._params.grid_width
-    assert (batch._params.replica_offset < column) == (lz > 1000)
-    assert batch._some_fast == (cap > split)
+    column = batch.parameters.nz_full * batch.parameters.model.grid_width
+    assert (batch.parameters.model.replica_offset < column) == (lz > 1000)
+    assert batch.neighbours.some_fast == (cap > split)
     batch.advance(800)
     frames = batch.frames()
     state = batch.state()
@@ -55,7 +55,7 @@ def test_batched_replicas_equal_their_solo_runs_bit_for_bit(device, lz, cap, spl
         f = solo.frames()
         for name in FIELDS:
             got = getattr(frames, name)
-            got = got if name == "z_star" else got[r:r + 1]
+            got = got[r:r + 1]
             np.testing.assert_array_equal(got, getattr(f, name), err_msg=name)
         s = solo.state()
         for key in ("position", "orientation", "image", "w_down"):
@@ -202,7 +202,8 @@ def test_sweep_parts_partition_the_grid(parts):
 
 def test_floating_line_zeroes_the_net_night_velocity():
     """floating_w solves w + u0 <up.p> = 0 with Eq. 3 at night (the NumPy twin of the model),
-    and its L >> k_d limit is W = 1 + <up.p> (w_up = 2 u0). Tolerance: float64 round-off."""
+    and its L >> k_d limit is W = 1 + <up.p> (w_up = 2 u0). floating_w asks the strategy itself,
+    in float32 (Warp runs its function on the host): relative 1e-6 of speeds of O(1)."""
     from reference import strategy
 
     from warp_dvm.phase_diagram import floating_w, langevin
@@ -214,5 +215,5 @@ def test_floating_line_zeroes_the_net_night_velocity():
         w = floating_w(pe, tau_g, cfg)
         night = np.array([strategy(500.0, 400.0, 0.0, cfg.k_d, cfg.w_up, wi * cfg.w_up, cfg.strategy.l, cfg.strategy.r)
                           for wi in w])
-        np.testing.assert_allclose(night + cfg.motility.u0 * up_p, 0.0, atol=1e-12)
-        np.testing.assert_allclose(floating_w(pe, tau_g, cfg, sharp=True), 1.0 + up_p, rtol=1e-12)
+        np.testing.assert_allclose(night + cfg.motility.u0 * up_p, 0.0, atol=2e-6)
+        np.testing.assert_allclose(floating_w(pe, tau_g, cfg, sharp=True), 1.0 + up_p, rtol=2e-6)

@@ -6,15 +6,15 @@ gyrotaxis, rotational noise and WCA excluded volume in a periodic water column u
 day-night light cycle.
 """
 
-__version__ = "0.1.0"
-
-import warp as _wp  # noqa: E402
-
-# no banner nor module-load lines: the app logs what matters
-_wp.config.log_level = getattr(_wp, "LOG_WARNING", 30)
-_wp.config.quiet = True
+__version__ = "0.2.0"
 
 from .config import Config, ConfigError  # noqa: E402
-from .simulation import Frames, NumericalFault, Replica, Simulation  # noqa: E402
+from .forces import PairForce  # noqa: E402
+from .observers import Frames  # noqa: E402
+from .parameters import Replica  # noqa: E402
+from .simulation import NumericalFault, Simulation  # noqa: E402
+from .state import SwarmState  # noqa: E402
+from .strategies import Strategy  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "Frames", "NumericalFault", "Replica", "Simulation", "__version__"]
+__all__ = ["Config", "ConfigError", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
+           "SwarmState", "__version__"]

@@ -110,30 +110,34 @@ class ProfileSummary:
 
 
 def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, p_up: np.ndarray,
-              n_active: np.ndarray) -> list[ProfileSummary]:
-    """Analyse C_h ([replica,] time, z) of a run: one summary per replica."""
+              n_active: np.ndarray, replica_configs: list | None = None) -> list[ProfileSummary]:
+    """Analyse C_h ([replica,] time, z) of a run: one summary per replica, each by its own config
+    (``replica_configs``; the run's by default), whose day length and niche H set its window and
+    its regime."""
     c = torch.as_tensor(np.asarray(c_h, np.float64))
     if c.ndim == 2:
         c = c[None]
     t = torch.as_tensor(np.asarray(time, np.float64))
-    a = config.analysis
-    mask = window_mask(t, config.light.tau_day, a.window_start, a.window_end)
-    n = depth_profile(c, mask)
-    mu, alpha = profile_moments(n, torch.as_tensor(z))
-    codes = classify(mu, alpha, config.domain.lz, config.strategy.h, a)
-    p = torch.as_tensor(np.asarray(p_up, np.float64)).reshape(c.shape[0], -1)[:, mask]
+    configs = replica_configs or [config] * c.shape[0]
+    p_all = torch.as_tensor(np.asarray(p_up, np.float64)).reshape(c.shape[0], -1)
     act = np.asarray(n_active).reshape(c.shape[0], -1)
-    sel = t[mask]
-    if sel.numel() == 0:
-        raise ConfigError("analysis.window_start", "the analysis window holds no output frame")
-    window = (float(sel.min()) / config.light.tau_day, float(sel.max()) / config.light.tau_day)
     out = []
-    for r in range(c.shape[0]):
+    for r, cfg in enumerate(configs):
+        a = cfg.analysis
+        mask = window_mask(t, cfg.light.tau_day, a.window_start, a.window_end)
+        sel = t[mask]
+        if sel.numel() == 0:
+            raise ConfigError("analysis.window_start", "the analysis window holds no output frame")
+        n = depth_profile(c[r:r + 1], mask)
+        mu, alpha = profile_moments(n, torch.as_tensor(z))
+        code = classify(mu, alpha, cfg.domain.lz, cfg.strategy.h, a)
+        p = p_all[r][mask]
         valid = act[r] >= 0
         last = act[r][valid][-1] if valid.any() else 0
         out.append(ProfileSummary(
-            mu=float(mu[r]), mu_over_lz=float(mu[r] / config.domain.lz), alpha=float(alpha[r]),
-            regime=REGIMES[int(codes[r])], window_days=window,
-            mean_p_up=float(torch.nanmean(p[r])) if p.numel() else math.nan,
-            final_active_fraction=float(last) / config.swarm.n))
+            mu=float(mu[0]), mu_over_lz=float(mu[0] / cfg.domain.lz), alpha=float(alpha[0]),
+            regime=REGIMES[int(code[0])],
+            window_days=(float(sel.min()) / cfg.light.tau_day, float(sel.max()) / cfg.light.tau_day),
+            mean_p_up=float(torch.nanmean(p)) if p.numel() else math.nan,
+            final_active_fraction=float(last) / cfg.swarm.n))
     return out

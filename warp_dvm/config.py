@@ -26,7 +26,7 @@ import dataclasses
 import math
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 #: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
 #: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
@@ -36,8 +36,6 @@ MAX_ROTATIONAL_STEP = 0.1
 MAX_DISPLACEMENT_STEP = 0.05
 #: Diameter of the swimmers: the unit of length.
 SIGMA = 1.0
-#: WCA cutoff 2^(1/6) sigma.
-WCA_CUTOFF = 2.0 ** (1.0 / 6.0) * SIGMA
 
 
 #: The readings of the paper's ambiguous formulas (docs/model.md), in the order of their codes
@@ -129,6 +127,12 @@ class LightConfig:
 class StrategyConfig:
     #: ``false`` = no photokinetic velocity (w = 0).
     enabled: bool = True
+    #: The swimming strategy: ``paper`` (Eq. 3, with the keys below), ``target_depth`` (swim toward
+    #: z_*(t) at a fixed speed, with a dead band), or ``package.module:Name``, a
+    #: :class:`warp_dvm.strategies.Strategy` of the user's own.
+    kind: str = "paper"
+    #: The parameters of a strategy other than ``paper`` (its own typed section).
+    params: Dict[str, Any] = field(default_factory=dict)
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
     #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated).
@@ -153,8 +157,13 @@ class StrategyConfig:
 
 @dataclass
 class InteractionConfig:
-    #: ``false`` = ideal swimmers (no WCA).
+    #: ``false`` = ideal swimmers (no pair force).
     enabled: bool = True
+    #: The pair force: ``wca`` (the paper's, of strength ``epsilon``), ``harmonic`` (a soft
+    #: repulsion), or ``package.module:Name``, a :class:`warp_dvm.forces.PairForce` of the user's own.
+    kind: str = "wca"
+    #: The parameters of a force other than ``wca`` (its own typed section).
+    params: Dict[str, Any] = field(default_factory=dict)
     #: WCA strength epsilon [energy].
     epsilon: float = 1.0
     #: Translational friction gamma_T.
@@ -317,9 +326,21 @@ class Config:
         return self.motility.w * self.w_up
 
     def top_speed(self, w_down: float) -> float:
-        """Fastest a swimmer of phenotype w_down swims: u0 + max(1.5 w_down, w_up + w_down / 2) (Eq. 3)."""
-        strategy = max(1.5 * w_down, self.w_up + 0.5 * w_down) if self.strategy.enabled else 0.0
-        return self.motility.u0 + strategy
+        """Fastest a swimmer of phenotype w_down swims: u0 plus its strategy's top speed (for Eq. 3
+        max(1.5 w_down, w_up + w_down / 2)), as the strategy defines it."""
+        if not self.strategy.enabled:
+            return self.motility.u0
+        from .plugins import resolved_plugins
+
+        plugins = resolved_plugins(self)
+        return self.motility.u0 + plugins.strategy.host_top_speed(w_down, plugins.strategy_params)
+
+    @property
+    def cutoff(self) -> float:
+        """The pair force's cutoff [sigma] (2^(1/6) for WCA)."""
+        from .plugins import resolved_plugins
+
+        return resolved_plugins(self).cutoff
 
     @property
     def k_d(self) -> float:
@@ -350,11 +371,14 @@ class Config:
         _positive("swarm.phenotype_quantum", s.phenotype_quantum)
         _choice("swarm.initial", s.initial, ("layer", "uniform"))
         _positive("swarm.layer_width", s.layer_width)
+        from .plugins import resolved_plugins
+
+        plugins = resolved_plugins(self)  # the strategy and force named, their parameter sections checked
         for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
             _finite(key, value)
-            if value < 2.0 * (WCA_CUTOFF + pf.skin):
+            if value < 2.0 * (plugins.cutoff + pf.skin):
                 raise ConfigError(key, f"must be at least 2 (cutoff + skin) = "
-                                       f"{2 * (WCA_CUTOFF + pf.skin):.3g} sigma, got {value}")
+                                       f"{2 * (plugins.cutoff + pf.skin):.3g} sigma, got {value}")
         _positive("domain.lz", d.lz)
         _positive("motility.u0", m.u0)
         _positive("motility.pe", m.pe)
@@ -520,6 +544,10 @@ def _coerce(key: str, annotation: Any, value: Any) -> Any:
         if not isinstance(value, str):
             raise ConfigError(key, f"must be a string, got {value!r}")
         return value
+    if typing.get_origin(annotation) is dict:
+        if not hasattr(value, "keys"):
+            raise ConfigError(key, f"must be a mapping, got {value!r}")
+        return dict(value)
     raise TypeError(f"unsupported annotation {annotation} for {key}")
 
 

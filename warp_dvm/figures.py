@@ -35,9 +35,14 @@ def _title(config, summary=None) -> str:
     return head
 
 
+def _config(store: RunStore, replica: int | None):
+    """The config of a run, or of one replica of a batch (its own niche, light and strategy)."""
+    return store.config if replica is None else store.replica_configs()[replica]
+
+
 def concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
     """C_h(z, t) over the whole run with z_*(t)/H dashed (paper Fig. 3)."""
-    cfg = store.config
+    cfg = _config(store, replica)
     written = store.frames_written
     t_days = store.read("time")[:written] / cfg.light.tau_day
     c = store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written]
@@ -50,7 +55,8 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
     cmap.set_bad(cmap(0.0))  # empty bins (zero on the log scale) in the darkest colour
     mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
-    ax.plot(t_days, store.read("z_star")[:written] / h, "w--", lw=1.2, label="z$_*$(t)/H")
+    z_star = store.group["z_star"][replica, :written] if replica is not None else store.read("z_star")[:written]
+    ax.plot(t_days, z_star / h, "w--", lw=1.2, label="z$_*$(t)/H")
     ax.set_ylim(cfg.domain.lz / h, 0)
     ax.set_xlabel("t / $\\tau_{day}$")
     ax.set_ylabel("z / H (depth)")
@@ -63,7 +69,7 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
 
 def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
     """n(z) as a histogram with its smoothed PDF, H marked (paper Fig. 4)."""
-    cfg = store.config
+    cfg = _config(store, replica)
     written = store.frames_written
     c = torch.as_tensor(np.asarray(store.group["C_h"][replica, :written] if replica is not None
                                    else store.group["C_h"][:written], np.float64))

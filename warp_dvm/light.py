@@ -89,3 +89,86 @@ def target_depth(tau_t: float, i0: float, isolume: float, k_d: float, h: float, 
             return z_iso
         return wp.max(h, z_iso)
     return h
+
+
+# ---------------------------------------------------------------------------- the environment
+@wp.struct
+class Environment:
+    """The light field and the niche of one parameter set (a batch may hold several)."""
+
+    light_on: int  # 0: permanent night (z_* = H, dI/dt = 0)
+    i0: float
+    k_d: float
+    tau_day: float
+    phase: float
+    tau0: float
+    b: float
+    i_star: float
+    i_star_relative_to: int  # config.I_STAR_REFERENCES
+    h: float  # the nocturnal niche H
+    target_rule: int  # config.TARGET_RULES
+    strategy_on: int  # 0: no photokinetic velocity (w = 0)
+
+
+@wp.struct
+class DayState:
+    """The light field at one step, shared by every swimmer of a parameter set: z_*(t) (Eq. 2),
+    the isolume z_iso(t) (I >= I_* above it; -inf in the dark), I_*(t), tau(t), d tau / dt (Eq. 1)
+    and the time of day (the fraction of the day, in [0, 1))."""
+
+    z_star: float
+    z_iso: float
+    isolume: float
+    tau: float
+    tau_rate: float
+    time_of_day: float
+
+
+@wp.struct
+class LocalLight:
+    """The light as one swimmer senses it at one step: what a swimming strategy may respond to."""
+
+    intensity: float  # I(z, t)
+    rate: float  # dI/dt (z, t)
+    k_d: float  # attenuation [1 / sigma]
+    isolume: float  # I_*(t)
+    z_iso: float  # depth of the isolume I = I_* (-inf in the dark)
+    z_star: float  # the target depth z_*(t) (Eq. 2)
+    time_of_day: float  # fraction of the day, in [0, 1); midday at (phi / 2 pi + 1 / 4) mod 1
+
+
+@wp.func
+def day_state_at(step: int, dt: float, env: Environment) -> DayState:
+    """The light field at t = step dt (Eqs. 1-2); in permanent night z_* = H, z_iso = -inf and
+    every rate is 0."""
+    day = DayState()
+    day.z_star = env.h
+    day.z_iso = -wp.inf
+    day.isolume = env.i_star * env.i0
+    day.tau = 0.0
+    day.tau_rate = 0.0
+    days = wp.float64(step) * wp.float64(dt) / wp.float64(env.tau_day)
+    day.time_of_day = wp.float32(days - wp.floor(days))
+    if env.light_on != 0:
+        theta = day_phase(step, dt, env.tau_day, env.phase)
+        day.tau = day_cycle(theta, env.tau0, env.b)
+        day.tau_rate = day_cycle_rate(theta, env.tau0, env.b, env.tau_day)
+        day.isolume = isolume_intensity(day.tau, env.i0, env.i_star, env.i_star_relative_to)
+        day.z_iso = isolume_depth(day.tau, env.i0, day.isolume, env.k_d)
+        day.z_star = target_depth(day.tau, env.i0, day.isolume, env.k_d, env.h, env.target_rule)
+    return day
+
+
+@wp.func
+def light_at(z: float, day: DayState, env: Environment) -> LocalLight:
+    """I and dI/dt at depth z on the day ``day``, with what the strategy may also use."""
+    here = LocalLight()
+    attenuation = env.i0 * wp.exp(-env.k_d * z)
+    here.intensity = attenuation * day.tau
+    here.rate = attenuation * day.tau_rate
+    here.k_d = env.k_d
+    here.isolume = day.isolume
+    here.z_iso = day.z_iso
+    here.z_star = day.z_star
+    here.time_of_day = day.time_of_day
+    return here

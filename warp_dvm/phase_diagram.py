@@ -28,7 +28,7 @@ import zarr
 
 from .analysis import REGIMES, classify, depth_profile, profile_moments, window_mask
 from .config import Config, ConfigError, first_difference
-from .simulation import Replica
+from .parameters import Replica
 from .store import STORE_NAME, RunStore, StoreError, consolidate
 
 log = logging.getLogger("warp_dvm")
@@ -325,19 +325,27 @@ def langevin(lam):
 
 
 def floating_w(pe, tau_g: float, config: Config, sharp: bool = False) -> np.ndarray:
-    """The floating line W(Pe): net night-time w + u0 <up.p> = 0 below the niche (paper Eq. 9).
+    """The floating line W(Pe): net night-time w + u0 <up.p> = 0 just below the niche (paper Eq. 9).
 
-    At night S = k_d, so Eq. 3 gives w = 1/2 w_up (1 + tanh A1) + 1/2 W w_up (2 tanh A2 - 1);
-    with <up.p> = coth(lambda) - 1/lambda, lambda = Pe sigma / (u0 tau_G), solve for W.
-    ``sharp``: the limit L >> k_d + |R| (tanh A1 = tanh A2 = 0), where W = 1 + 2 u0 <up.p> / w_up,
-    which the paper draws (W >= 1).
+    The night-time velocity w(W) is the strategy's own (``Strategy.night_velocity``, asked on a
+    grid of W and interpolated; for Eq. 3 it is linear in W), with <up.p> = coth(lambda) -
+    1/lambda, lambda = Pe sigma / (u0 tau_G). ``sharp``: the paper's limit L >> k_d + |R| of Eq. 3
+    (tanh A1 = tanh A2 = 0), where W = 1 + 2 u0 <up.p> / w_up; other strategies have no such limit.
+    NaN where no W in [0, 5] floats.
     """
-    m, st = config.motility, config.strategy
-    w_up = config.w_up
-    t1 = 0.0 if sharp else math.tanh(-(config.k_d + st.r) / st.l)
-    t2 = 0.0 if sharp else math.tanh(-(config.k_d - st.r) / st.l)
-    lam = np.asarray(pe, float) / (m.u0 * tau_g)
-    return (0.5 * w_up * (1 + t1) + m.u0 * langevin(lam)) / (0.5 * w_up * (1 - 2 * t2))
+    from .plugins import resolved_plugins
+
+    if sharp and config.strategy.kind == "paper":
+        config = config.replace(**{"strategy.l": 1e30, "strategy.r": 0.0})
+    plugins = resolved_plugins(config)
+    ws = np.linspace(0.0, 5.0, 2001)
+    night = np.array([plugins.strategy.night_velocity(config, plugins.strategy_params, w * config.w_up)
+                      for w in ws])
+    lam = np.asarray(pe, float) / (config.motility.u0 * tau_g)
+    need = -config.motility.u0 * langevin(lam)  # the night velocity that cancels the upswimming
+    order = np.argsort(night)  # night(W) decreases with W for every built-in strategy
+    inside = (need >= night.min()) & (need <= night.max())
+    return np.where(inside, np.interp(need, night[order], ws[order]), np.nan)
 
 
 def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,9 @@ import numpy as np
 
 from .analysis import summarize
 from .config import Config, ConfigError, first_difference
-from .simulation import Frames, NumericalFault, Replica, Simulation
+from .observers import Frames
+from .parameters import Replica
+from .simulation import NumericalFault, Simulation
 from .store import FORMAT_VERSION, STORE_NAME, RunStore, StoreError
 
 log = logging.getLogger("warp_dvm")
@@ -272,7 +274,7 @@ def analyze_run(run_dir: str | Path) -> dict:
     written = store.frames_written
     summaries = summarize(config, store.read("time")[:written], store.read("z"),
                           store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
-                          store.group["n_active"][..., :written])
+                          store.group["n_active"][..., :written], store.replica_configs())
     if store.batched:
         result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s.to_dict()} for pe, w, seed, s
                                in zip(store.read("pe"), store.read("w"), store.read("seed"), summaries)]}

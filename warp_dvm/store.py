@@ -11,7 +11,7 @@ array                  dims                        meaning
 ``z``                  (z)                         depth-bin centres [sigma], positive down
 ``z_edges``            (z_edge)                    depth-bin edges [sigma]
 ``C_h``                ([replica,] time, z)        swimmers per bin / (lx ly dz) [sigma^-3]
-``z_star``             (time)                      target depth z_*(t) [sigma]
+``z_star``             ([replica,] time)           target depth z_*(t) [sigma]
 ``n_active``           ([replica,] time)           swimmers still in the column
 ``p_up_mean``          ([replica,] time)           mean up.p over swimmers in the column
 ``tracks/position``    ([replica,] time, track,    tracked swimmers, x and y unwrapped, NaN
@@ -109,7 +109,7 @@ class RunStore:
 
         make("time", (n_frames,), ["time"], "float64", np.nan, 8)
         make("step", (n_frames,), ["time"], "int64", -1, 8)
-        make("z_star", (n_frames,), ["time"], "float32", np.nan, 4)
+        make("z_star", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
         edges = np.linspace(0.0, config.domain.lz, bins + 1)
         make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
         z = make("z", (bins,), ["z"], "float64", np.nan, 0)
@@ -137,6 +137,8 @@ class RunStore:
             "frames_written": 0,
             "n_frames": n_frames,
             "batched": bool(replicas),
+            **({"replica_overrides": [dict(r.overrides) for r in replicas]}
+               if replicas and any(r.overrides for r in replicas) else {}),
             **(attrs or {}),
         })
         consolidate(making)
@@ -179,6 +181,22 @@ class RunStore:
         self.consolidate()
 
     @property
+    def replicas(self) -> list:
+        """The batch's replicas (Pe, W, seed and overrides), or [] for a solo run."""
+        if not self.batched:
+            return []
+        from .parameters import Replica
+
+        overrides = self.group.attrs.get("replica_overrides") or [{}] * self.group["pe"].shape[0]
+        return [Replica(float(pe), float(w), int(seed), dict(o)) for pe, w, seed, o in
+                zip(self.read("pe"), self.read("w"), self.read("seed"), overrides)]
+
+    def replica_configs(self) -> list:
+        """Each replica's own config (the run's for a solo run)."""
+        config = self.config
+        return [r.config(config) for r in self.replicas] or [config]
+
+    @property
     def frames_written(self) -> int:
         return int(self.group.attrs.get("frames_written", 0))
 
@@ -208,7 +226,7 @@ class RunStore:
 
         g["time"][sl] = frames.step * config.run.dt
         g["step"][sl] = frames.step
-        g["z_star"][sl] = frames.z_star
+        put("z_star", frames.z_star.astype(np.float32))
         put("C_h", frames.c_h(domain.lx, domain.ly, domain.lz).astype(np.float32))
         put("n_active", frames.n_active.astype(np.int32))
         put("p_up_mean", frames.p_up_mean.astype(np.float32))

@@ -1,0 +1,44 @@
+"""The periodic geometry of the water column, and where a swimmer goes in the hash grid.
+
+x and y are periodic on [0, lx) x [0, ly); z is depth, not periodic.
+"""
+
+import math
+
+import warp as wp
+
+
+@wp.func
+def minimum_image(d: wp.vec3, lx: float, ly: float) -> wp.vec3:
+    """Separation d of two points of the box, with the minimum image in x and y; none in z.
+
+    Both points lie in [0, lx) x [0, ly), so one conditional shift per axis suffices.
+    """
+    x = d[0]
+    y = d[1]
+    if x > 0.5 * lx:
+        x -= lx
+    elif x < -0.5 * lx:
+        x += lx
+    if y > 0.5 * ly:
+        y -= ly
+    elif y < -0.5 * ly:
+        y += ly
+    return wp.vec3(x, y, d[2])
+
+
+@wp.func
+def grid_point(p: wp.vec3, scale_x: float, scale_y: float, z_offset: float) -> wp.vec3:
+    """Where swimmer position p goes in the hash grid.
+
+    x and y are scaled so that a whole number of cells spans lx and ly whatever their ratio
+    (``HashGrid`` has one cell width): the grid's own wrap, cell index modulo the grid
+    dimension, is then the periodic wrap of the box. z is shifted by the replica's offset, so
+    that the replicas of a batch are filed in different cells (z is not periodic).
+    """
+    return wp.vec3(p[0] * scale_x, p[1] * scale_y, p[2] + z_offset)
+
+
+def grid_cells(length: float, min_width: float) -> int:
+    """Cells along a periodic side, each at least ``min_width`` wide, that tile it exactly."""
+    return max(1, int(math.floor(length / min_width * (1.0 - 1e-6))))

@@ -1,0 +1,262 @@
+"""The observers: what a run records every ``output.every`` steps, on the device (paper, Methods).
+
+Each frame holds, per replica, the depth histogram of the swimmers in the column (C_h(z, t) once
+divided by lx ly dz), how many are still in the column, the summed up.p, the target depth
+z_*(t), and the tracked swimmers' positions (x and y unwrapped), orientations and strategy
+velocities. Frames stay on the device (``performance.frames_on_device`` of them) until
+:meth:`FrameRecorder.frames` or a full buffer copies them to the host.
+"""
+
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import warp as wp
+
+from .light import DayState, Environment, day_state_at
+from .motion import UP
+from .parameters import ModelParams, Replicas
+from .slots import Swarm, replica_of, xyz
+from .warp_settings import KERNEL_OPTIONS
+
+wp.set_module_options(KERNEL_OPTIONS)
+
+#: Fixed-point scale of the summed up.p (per swimmer in [-1, 1]).
+UP_SCALE = wp.constant(1073741824.0)
+#: Consecutive slots one observer thread sums before its atomics.
+OBSERVE_SLOTS_PER_THREAD = 64
+
+
+@dataclass
+class Frames:
+    """Output frames recorded on the device, copied to the host. Leading axis: replica."""
+
+    step: np.ndarray  # (frame,)
+    z_star: np.ndarray  # (replica, frame) target depth z_*(t)
+    counts: np.ndarray  # (replica, frame, bin) swimmers per depth bin
+    n_active: np.ndarray  # (replica, frame)
+    p_up_mean: np.ndarray  # (replica, frame)
+    track_position: np.ndarray  # (replica, frame, track, 3), x and y unwrapped, NaN once exited
+    track_orientation: np.ndarray  # (replica, frame, track, 3)
+    track_w: np.ndarray  # (replica, frame, track) strategy velocity w, positive up
+
+    def __len__(self) -> int:
+        return len(self.step)
+
+    def c_h(self, lx: float, ly: float, lz: float) -> np.ndarray:
+        """C_h(z, t), the horizontally averaged concentration: swimmers per depth bin / (lx ly dz), sigma^-3."""
+        return self.counts / (lx * ly * lz / self.counts.shape[-1])
+
+    @staticmethod
+    def concatenate(parts: Sequence["Frames"]) -> "Frames":
+        fields = [f.name for f in dataclasses.fields(Frames)]
+        return Frames(**{name: np.concatenate([getattr(p, name) for p in parts], axis=0 if name == "step" else 1)
+                         for name in fields})
+
+
+@wp.kernel
+def record_targets(params: ModelParams, environments: wp.array(dtype=Environment), replicas: Replicas, step: int,
+                   frame: int, z_star: wp.array2d(dtype=float)):
+    """z_*(t) of each replica at this frame (its parameter set's)."""
+    r = wp.tid()
+    z_star[frame, r] = day_state_at(step, params.dt, environments[replicas.parameter_set[r]]).z_star
+
+
+@wp.kernel
+def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec4), lx: float, ly: float,
+                      wrapped: wp.array(dtype=wp.vec3), unwrapped: wp.array(dtype=wp.vec3),
+                      orientation: wp.array(dtype=wp.vec3), w_down: wp.array(dtype=float)):
+    """Swimmer-ordered copies of the state, for the host."""
+    i = wp.tid()
+    s = swarm.swimmer[i]
+    p_w = positions[i]
+    p = xyz(p_w)
+    img = swarm.image[i]
+    wrapped[s] = p
+    unwrapped[s] = wp.vec3(p[0] + float(img[0]) * lx, p[1] + float(img[1]) * ly, p[2])
+    orientation[s] = swarm.orientation[i]
+    w_down[s] = p_w[3]
+
+
+_observers: dict = {}
+
+
+def observe_kernel(kernels):
+    """The observer kernel of an engine variant (``step_kernel.engine_kernels``): it asks the
+    variant's strategy for the tracked swimmers' w."""
+    if kernels.module in _observers:
+        return _observers[kernels.module]
+    strategy_velocity, set_of, env_of, strategy_of = (kernels.strategy_velocity, kernels.set_of, kernels.env_of,
+                                                      kernels.strategy_of)
+    env_type, sp_type = kernels.env_type, kernels.strategy_params_type
+
+    @wp.kernel(module=kernels.module)
+    def observe(
+        params: ModelParams,
+        environments: env_type,
+        strategies: sp_type,
+        swarm: Swarm,
+        replicas: Replicas,
+        positions: wp.array(dtype=wp.vec4),
+        frame: int,
+        step: int,
+        inv_bin_width: float,
+        n_tracks: int,
+        slots_per_thread: int,
+        histogram: wp.array3d(dtype=int),  # [frame, replica, bin]
+        active: wp.array2d(dtype=int),  # [frame, replica]
+        up_sum: wp.array2d(dtype=wp.int64),  # [frame, replica], fixed point
+        track_position: wp.array3d(dtype=wp.vec3),  # [frame, replica, track]
+        track_orientation: wp.array3d(dtype=wp.vec3),
+        track_w: wp.array3d(dtype=float),  # strategy velocity w of the tracked swimmers
+    ):
+        """Depth histogram, active count, summed up.p and tracks of one output frame.
+
+        Each thread takes a run of consecutive slots and adds up runs of equal (replica, bin)
+        before one atomic: slots are in cell order, one slab of depth after another, so a crowded
+        layer costs few atomics.
+        """
+        t = wp.tid()
+        bins = histogram.shape[2]
+        n = positions.shape[0]
+        run_replica = int(-1)
+        run_bin = int(-1)
+        run_count = int(0)
+        sum_replica = int(-1)
+        sum_count = int(0)
+        sum_up = wp.int64(0)
+        day_replica = int(-1)
+        day = DayState()
+        for i in range(t * slots_per_thread, wp.min((t + 1) * slots_per_thread, n)):
+            p_w = positions[i]
+            p = xyz(p_w)
+            r = replica_of(i, params.n_per_replica)
+            e = swarm.orientation[i]
+            inside = p[2] <= params.lz
+            if inside:
+                b = wp.min(int(p[2] * inv_bin_width), bins - 1)
+                if r != run_replica or b != run_bin:
+                    if run_count > 0:
+                        wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
+                    run_replica = r
+                    run_bin = b
+                    run_count = 0
+                run_count += 1
+                if r != sum_replica:
+                    if sum_count > 0:
+                        wp.atomic_add(active, frame, sum_replica, sum_count)
+                        wp.atomic_add(up_sum, frame, sum_replica, sum_up)
+                    sum_replica = r
+                    sum_count = 0
+                    sum_up = wp.int64(0)
+                sum_count += 1
+                sum_up += wp.int64(wp.dot(UP, e) * UP_SCALE)
+            local = swarm.swimmer[i] - r * params.n_per_replica
+            if local < n_tracks:
+                s = set_of(replicas, r)
+                env = env_of(environments, s)
+                if r != day_replica:
+                    day = day_state_at(step, params.dt, env)
+                    day_replica = r
+                if inside:
+                    img = swarm.image[i]
+                    track_position[frame, r, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
+                                                              p[1] + float(img[1]) * params.ly, p[2])
+                else:
+                    track_position[frame, r, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
+                track_orientation[frame, r, local] = e
+                w = float(0.0)
+                if inside:
+                    w = strategy_velocity(p[2], p_w[3], day, env, strategy_of(strategies, s))
+                track_w[frame, r, local] = w
+        if run_count > 0:
+            wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
+        if sum_count > 0:
+            wp.atomic_add(active, frame, sum_replica, sum_count)
+            wp.atomic_add(up_sum, frame, sum_replica, sum_up)
+
+    _observers[kernels.module] = observe
+    return observe
+
+
+class FrameRecorder:
+    """The device buffers of the output frames, filled by the observer kernel and copied to the
+    host in blocks (``performance.frames_on_device`` frames at a time)."""
+
+    def __init__(self, engine, bins: int, tracks: int, frames_on_device: int, lz: float):
+        self.engine = engine  # the Simulation's parts: params, kernels, swarm, positions (simulation.Engine)
+        r, f, t = engine.n_replicas, frames_on_device, max(tracks, 1)
+        self.n_tracks, self.bins, self.capacity = tracks, bins, frames_on_device
+        self.inv_bin_width = bins / lz
+        self.frame_step = np.zeros(f, np.int64)
+        self.histogram = wp.zeros((f, r, bins), dtype=int)
+        self.active = wp.zeros((f, r), dtype=int)
+        self.up_sum = wp.zeros((f, r), dtype=wp.int64)
+        self.track_position = wp.zeros((f, r, t), dtype=wp.vec3)
+        self.track_orientation = wp.zeros((f, r, t), dtype=wp.vec3)
+        self.track_w = wp.zeros((f, r, t), dtype=float)
+        self.z_star = wp.zeros((f, r), dtype=float)
+        self.slot = 0
+        self.parts: list[Frames] = []
+        self.observe = observe_kernel(engine.kernels)
+
+    def arrays(self) -> list:
+        return [self.histogram, self.active, self.up_sum, self.track_position, self.track_orientation,
+                self.track_w, self.z_star]
+
+    def record(self, step: int) -> None:
+        """Record the frame of ``step`` from the engine's current positions."""
+        e, slot = self.engine, self.slot
+        self.frame_step[slot] = step
+        per_thread = OBSERVE_SLOTS_PER_THREAD
+        wp.launch(self.observe, (e.n_slots + per_thread - 1) // per_thread, inputs=[
+            e.model, e.environments_arg, e.strategies_arg, e.swarm, e.replicas, e.positions, slot, step,
+            self.inv_bin_width, self.n_tracks, per_thread, self.histogram, self.active, self.up_sum,
+            self.track_position, self.track_orientation, self.track_w])
+        wp.launch(record_targets, e.n_replicas, inputs=[e.model, e.environments, e.replicas, step, slot, self.z_star])
+        self.slot += 1
+        if self.slot == self.capacity:
+            self.download()
+
+    def download(self) -> None:
+        """Copy the frames on the device to the host and clear the buffers."""
+        f = self.slot
+        if f == 0:
+            return
+        active = self.active.numpy()[:f]
+        up = self.up_sum.numpy()[:f].astype(np.float64) / float(UP_SCALE)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            p_up = np.where(active > 0, up / np.maximum(active, 1), np.nan)
+        t = self.n_tracks
+        self.parts.append(Frames(
+            step=self.frame_step[:f].copy(),
+            z_star=self.z_star.numpy()[:f].T.astype(np.float64),
+            counts=np.moveaxis(self.histogram.numpy()[:f], 0, 1).copy(),
+            n_active=active.T.copy(),
+            p_up_mean=p_up.T.copy(),
+            track_position=np.moveaxis(self.track_position.numpy()[:f, :, :t], 0, 1).copy(),
+            track_orientation=np.moveaxis(self.track_orientation.numpy()[:f, :, :t], 0, 1).copy(),
+            track_w=np.moveaxis(self.track_w.numpy()[:f, :, :t], 0, 1).copy(),
+        ))
+        self.histogram.zero_()
+        self.active.zero_()
+        self.up_sum.zero_()
+        self.slot = 0
+
+    def frames(self) -> Frames:
+        """The frames recorded since the last call."""
+        self.download()
+        parts, self.parts = self.parts, []
+        if not parts:
+            return self.empty()
+        return Frames.concatenate(parts)
+
+    def empty(self) -> Frames:
+        r, b, t = self.engine.n_replicas, self.bins, self.n_tracks
+        return Frames(step=np.zeros(0, np.int64), z_star=np.zeros((r, 0)), counts=np.zeros((r, 0, b), np.int32),
+                      n_active=np.zeros((r, 0), np.int32), p_up_mean=np.zeros((r, 0)),
+                      track_position=np.zeros((r, 0, t, 3), np.float32),
+                      track_orientation=np.zeros((r, 0, t, 3), np.float32),
+                      track_w=np.zeros((r, 0, t), np.float32))

@@ -1,0 +1,233 @@
+"""The kernel parameters of a simulation, built from a config and its replicas by one pure
+function, :func:`build_parameters` (no device, no arrays: what the engine then uploads).
+
+A batch holds replicas (each its own Pe, W, seed, and optionally its own light, niche and
+strategy parameters: ``Replica.overrides``). Replicas that share the light, the niche and the
+strategy parameters share a *parameter set*; most batches (a phase diagram over Pe and W) hold
+one, and the step kernel then takes that set by value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import warp as wp
+
+from .config import I_STAR_REFERENCES, SIGMA, TARGET_RULES, Config, ConfigError
+from .geometry import grid_cells
+from .light import Environment
+from .plugins import ResolvedPlugins, resolved_plugins
+
+#: Config keys that a replica may set for itself (``Replica.overrides``): those of the light, the
+#: niche, the strategy and the gyrotaxis. Everything else (the box, N, dt, the force) is shared.
+REPLICA_KEYS = frozenset({
+    "light.enabled", "light.tau_day", "light.i_star", "light.i_star_relative_to", "light.k_d", "light.phase",
+    "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.l", "strategy.r",
+    "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
+    "motility.w_up", "swarm.phenotype", "swarm.phenotype_quantum",
+})
+
+
+@dataclass(frozen=True)
+class Replica:
+    """One member of a batch: its Peclet number, asymmetry W and seed, and optionally its own
+    values of :data:`REPLICA_KEYS` (dotted config keys)."""
+
+    pe: float
+    w: float
+    seed: int
+    overrides: dict = field(default_factory=dict, hash=False, compare=True)
+
+    def config(self, base: Config) -> Config:
+        """The replica's own config: ``base`` with its Pe, W, seed and overrides."""
+        unknown = sorted(set(self.overrides) - REPLICA_KEYS)
+        if unknown:
+            raise ConfigError(unknown[0], "a replica may set only the light, the niche, the strategy and the "
+                                          "gyrotaxis (parameters.REPLICA_KEYS)")
+        return base.replace(**{"motility.pe": self.pe, "motility.w": self.w, "run.seed": self.seed, **self.overrides})
+
+    def to_dict(self) -> dict:
+        return {"pe": self.pe, "w": self.w, "seed": self.seed, **({"overrides": dict(self.overrides)}
+                                                                  if self.overrides else {})}
+
+
+@wp.struct
+class ModelParams:
+    """The scalars every swimmer shares: the box, the motion and the engine, in simulation units."""
+
+    lx: float
+    ly: float
+    lz: float
+    park_depth: float  # where exited swimmers are parked, below the bottom and beyond any cutoff
+    dt: float
+    u0: float
+    gamma_t: float
+    translational_amplitude: float  # sqrt(2 D_T dt)
+    interaction_on: int
+    cutoff: float  # the pair force's cutoff [sigma]
+    cutoff2: float
+    budget_per_speed: float  # displacement budget per unit of a swimmer's top speed [tau_G]
+    budget_max: float  # the largest budget of any swimmer [sigma]
+    budget_cap: float  # no budget is larger [sigma]
+    budget_split: float  # a swimmer of a larger budget is fast: it finds its partners, they do not find it [sigma]
+    grid_width: float  # cell width in grid coordinates
+    replica_offset: float  # z shift in the grid from one replica to the next [sigma]
+    grid_rounding: float  # float32 rounding of the grid coordinates, added to every reach [sigma]
+    grid_scale_x: float
+    grid_scale_y: float
+    neighbour_capacity: int
+    n_per_replica: int
+    fault_distance: float  # a step longer than this is a numerical fault [sigma]
+
+
+@wp.struct
+class Replicas:
+    """Per-replica parameters (arrays indexed by replica)."""
+
+    seed: wp.array(dtype=wp.uint32)
+    rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
+    gyrotactic_rate: wp.array(dtype=float)  # 1 / tau_G, 0 without gyrotaxis
+    parameter_set: wp.array(dtype=int)  # the replica's light, niche and strategy parameters
+
+
+@dataclass
+class EngineParameters:
+    """Everything :func:`build_parameters` derives: device structs (host copies) and host arrays."""
+
+    model: ModelParams
+    plugins: ResolvedPlugins  # of the base config
+    replica_configs: list  # each replica's own config
+    environments: list  # Environment of each parameter set
+    strategy_params: list  # the strategy's Params of each parameter set
+    set_of_replica: np.ndarray  # (replica,) int32
+    seed: np.ndarray  # (replica,) uint32
+    rotational_amplitude: np.ndarray  # (replica,) float32
+    gyrotactic_rate: np.ndarray  # (replica,) float32
+    mean_w_down: np.ndarray  # (replica,) float32, W w_up
+    phenotype_quantum: np.ndarray  # (replica,) float32 [sigma / tau_G]
+    poisson: np.ndarray  # (replica,) int32, 1 for Poisson phenotypes
+    grid_dims: tuple  # the hash grid's cells (nx, ny, nz)
+    nz_full: int  # cells of one replica's whole column
+    budget_split: float  # as set [sigma]; model.budget_split is the one in use once phenotypes are drawn
+    interacting: bool
+
+    @property
+    def n_sets(self) -> int:
+        return len(self.environments)
+
+
+def environment(config: Config) -> Environment:
+    """The light field and niche of ``config`` (paper Eqs. 1-2)."""
+    li, st = config.light, config.strategy
+    e = Environment()
+    e.light_on = int(li.enabled)
+    e.i0, e.k_d, e.tau_day, e.phase, e.tau0, e.b, e.i_star = li.i0, config.k_d, li.tau_day, li.phase, li.tau0, li.b, \
+        li.i_star
+    e.i_star_relative_to = I_STAR_REFERENCES.index(li.i_star_relative_to)
+    e.h = st.h
+    e.target_rule = TARGET_RULES.index(st.target)
+    e.strategy_on = int(st.enabled)
+    return e
+
+
+def struct_values(s) -> dict:
+    """The fields of a wp.struct instance and their values."""
+    return {name: getattr(s, name) for name in s._cls.vars}
+
+
+def _struct_key(s) -> tuple:
+    """The values of a wp.struct instance, to tell parameter sets apart."""
+    return tuple(struct_values(s).items())
+
+
+def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParameters:
+    """The kernel parameters of ``config`` with ``replicas`` (validated first)."""
+    config.validate()
+    plugins = resolved_plugins(config)
+    n, n_replicas = config.swarm.n, len(replicas)
+    configs = []
+    for r, rep in enumerate(replicas):
+        try:
+            own = rep.config(config).validate()
+        except ConfigError as err:
+            raise ConfigError(f"replicas[{r}].{err.key}", err.message) from None
+        if own.strategy.kind != config.strategy.kind:
+            raise ConfigError(f"replicas[{r}].strategy.kind", "every replica runs the strategy of the config")
+        configs.append(own)
+    # parameter sets: replicas of equal light, niche and strategy parameters
+    keys, environments, strategy_params, set_of = [], [], [], []
+    for own in configs:
+        env = environment(own)
+        sp = resolved_plugins(own).strategy_params
+        key = (_struct_key(env), _struct_key(sp))
+        if key not in keys:
+            keys.append(key)
+            environments.append(env)
+            strategy_params.append(sp)
+        set_of.append(keys.index(key))
+
+    pf = config.performance
+    interacting = config.interaction.enabled and not (config.interaction.kind == "wca"
+                                                       and config.interaction.epsilon <= 0)
+    budget = 0.5 * pf.skin  # of a swimmer of the reference speed
+    budget_cap = pf.budget_cap * budget
+    budget_split = min(pf.budget_split, pf.budget_cap) * budget  # at the cap or above: none is fast
+    # the query radius of a reference swimmer for its partners that are not fast: 27 cells
+    cutoff = plugins.cutoff
+    cell = cutoff + budget + budget_split
+    nx = grid_cells(config.domain.lx, cell)
+    ny = grid_cells(config.domain.ly, cell)
+    park_depth = config.domain.lz + 3.0 * cell
+    # cells of one replica's column, from the surface to below the park depth
+    nz_full = int(math.ceil(park_depth / cell)) + 3
+    # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then also
+    # holds swimmers of other depths or replicas, which the queries reject). Replica r is filed
+    # r * offset cells deeper: whole columns apart when they fit, else with their surfaces spread
+    # evenly over the grid's depth (replicas then share cells, at a cost in speed only, where one's
+    # swimmers lie offset cells below another's).
+    slots = n * n_replicas
+    nz = max(3, min(nz_full * n_replicas, max(4 * slots, 1 << 16) // (nx * ny)))
+    offset_cells = nz_full if nz >= nz_full * n_replicas else max(1, nz // n_replicas)
+
+    p = ModelParams()
+    p.lx, p.ly, p.lz = config.domain.lx, config.domain.ly, config.domain.lz
+    p.park_depth = park_depth
+    p.dt = config.run.dt
+    p.u0 = config.motility.u0
+    p.gamma_t = config.interaction.gamma_t
+    p.translational_amplitude = math.sqrt(2.0 * config.motility.d_t * config.run.dt)
+    p.interaction_on = int(interacting)
+    p.cutoff = cutoff
+    p.cutoff2 = cutoff**2
+    # the reference swimmer: w_down = 0, the fastest parameter set's strategy
+    strategy_speed = max((plugins.strategy.host_top_speed(0.0, sp) if own.strategy.enabled else 0.0)
+                         for own, sp in zip(configs, (resolved_plugins(c).strategy_params for c in configs)))
+    p.budget_per_speed = budget / (config.motility.u0 + strategy_speed)
+    p.budget_cap = budget_cap
+    p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
+    p.grid_width = cell
+    p.replica_offset = offset_cells * cell
+    # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
+    largest = max((n_replicas - 1) * p.replica_offset + park_depth + cell, config.domain.lx, config.domain.ly)
+    p.grid_rounding = float(4.0 * np.spacing(np.float32(largest)))
+    p.grid_scale_x = cell / (config.domain.lx / nx)
+    p.grid_scale_y = cell / (config.domain.ly / ny)
+    p.neighbour_capacity = pf.neighbours
+    p.n_per_replica = n
+    p.fault_distance = SIGMA
+
+    dt = config.run.dt
+    return EngineParameters(
+        model=p, plugins=plugins, replica_configs=configs, environments=environments,
+        strategy_params=strategy_params, set_of_replica=np.asarray(set_of, np.int32),
+        seed=np.array([c.run.seed for c in configs], np.uint32),
+        rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in configs], np.float32),
+        gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in configs],
+                                 np.float32),
+        mean_w_down=np.array([c.w_down for c in configs], np.float32),
+        phenotype_quantum=np.array([c.swarm.phenotype_quantum * c.motility.u0 for c in configs], np.float32),
+        poisson=np.array([int(c.swarm.phenotype == "poisson") for c in configs], np.int32),
+        grid_dims=(nx, ny, nz), nz_full=nz_full, budget_split=budget_split, interacting=interacting)

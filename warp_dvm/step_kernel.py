@@ -1,0 +1,320 @@
+"""The one step kernel, compiled from the configured swimming strategy and pair force.
+
+:func:`engine_kernels` builds, once per (strategy, force, one parameter set or several), the
+kernels that call the plug-ins: the step, the force check, the displacement budgets, the
+strategy's samples and the observers. They share one Warp module, so that a variant compiles
+once. The physics lives in the small functions of ``light``, ``motion``, ``random`` and the
+plug-ins; the kernels only wire them together.
+"""
+
+
+from types import SimpleNamespace
+
+import warp as wp
+
+from .control import BUILT_AT, END, FAULT, INTERVAL, NO_STOP, REBUILD, STEP, STOP
+from .forces import dequantize_force, quantize_force, vec3l
+from .geometry import minimum_image
+from .light import DayState, Environment, day_state_at, light_at
+from .motion import gyrotactic_torque, rotational_diffusion_step, swimming_velocity
+from .neighbour_kernels import filed_at
+from .parameters import ModelParams, Replicas
+from .random import STREAM_MOTION, stream_state, unit_disk_point
+from .slots import Swarm, in_replica, load_position, replica_of, store_position, with_w, xyz
+from .warp_settings import KERNEL_OPTIONS
+
+wp.set_module_options(KERNEL_OPTIONS)
+
+
+@wp.kernel
+def day_states(params: ModelParams, environments: wp.array(dtype=Environment), control: wp.array(dtype=int),
+               days: wp.array2d(dtype=DayState)):
+    """Before a group of steps: the day of each of its steps and parameter sets, once for all
+    swimmers."""
+    offset, s = wp.tid()
+    days[offset, s] = day_state_at(control[STEP] + offset, params.dt, environments[s])
+
+
+@wp.kernel
+def end_group(control: wp.array(dtype=int), steps: int):
+    """After a group of ``steps`` launches: count the steps done (up to the stop, and not past
+    the end); when a step stopped the group, mark the lists due for a rebuild and record the
+    interval since the last build (the host plans the next groups by it); clear the stop for the
+    next group."""
+    stopped = control[STOP] < steps
+    done = wp.min(wp.where(stopped, control[STOP] + 1, steps), control[END] - control[STEP])
+    control[STEP] = control[STEP] + done
+    control[REBUILD] = wp.where(stopped, 1, 0)
+    if stopped:
+        control[INTERVAL] = control[STEP] - control[BUILT_AT]
+    control[STOP] = NO_STOP
+
+
+_variants: dict = {}
+
+
+def _qualified(plugin) -> str:
+    """A plug-in's class by module and name: stable across processes, so that a variant's
+    compiled module is found in Warp's kernel cache by the next run."""
+    cls = type(plugin)
+    return f"{cls.__module__}.{cls.__qualname__}".replace(".", "_")
+
+
+def engine_kernels(strategy, force, one_set: bool) -> SimpleNamespace:
+    """The kernels that call ``strategy`` and ``force``; ``one_set``: every replica shares one
+    parameter set, which the kernels then take by value (no per-swimmer load of it)."""
+    key = (type(strategy), type(force), one_set)
+    if key not in _variants:
+        _variants[key] = _build(strategy, force, one_set)
+    return _variants[key]
+
+
+def _build(strategy, force, one_set: bool) -> SimpleNamespace:
+    module = f"warp_dvm_engine.{_qualified(strategy)}.{_qualified(force)}.{'one_set' if one_set else 'sets'}"
+    wp.set_module_options(KERNEL_OPTIONS, module=module)
+    velocity, top_speed, pair = strategy.velocity, strategy.top_speed, force.force
+    StrategyParams, ForceParams = strategy.Params, force.Params
+    env_type = Environment if one_set else wp.array(dtype=Environment)
+    sp_type = StrategyParams if one_set else wp.array(dtype=StrategyParams)
+
+    if one_set:
+        @wp.func
+        def set_of(replicas: Replicas, r: int) -> int:
+            return 0
+
+        @wp.func
+        def env_of(environments: env_type, s: int):
+            return environments
+
+        @wp.func
+        def strategy_of(strategies: sp_type, s: int):
+            return strategies
+    else:
+        @wp.func
+        def set_of(replicas: Replicas, r: int) -> int:
+            return replicas.parameter_set[r]
+
+        @wp.func
+        def env_of(environments: env_type, s: int):
+            return environments[s]
+
+        @wp.func
+        def strategy_of(strategies: sp_type, s: int):
+            return strategies[s]
+
+    @wp.func
+    def strategy_velocity(z: float, w_down: float, day: DayState, env: Environment,
+                          sp: StrategyParams) -> float:
+        """The strategy's w (positive up) at depth z on the day ``day``; 0 with the strategy off."""
+        if env.strategy_on == 0:
+            return 0.0
+        return velocity(z, w_down, light_at(z, day, env), sp)
+
+    @wp.func
+    def pair_force(p: wp.vec3, q: wp.vec3, params: ModelParams, fp: ForceParams) -> vec3l:
+        """The pair force on a swimmer at p from one at q, in fixed point (zero beyond the cutoff)."""
+        d = minimum_image(p - q, params.lx, params.ly)
+        r2 = wp.dot(d, d)
+        if r2 < params.cutoff2:
+            return quantize_force(pair(d, r2, fp))
+        return vec3l()
+
+    @wp.func
+    def total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec4), swarm: Swarm,
+                    grid: wp.uint64, params: ModelParams, fp: ForceParams) -> wp.vec3:
+        """F_i = sum_j F(r_ij) over i's neighbour list (``count`` long at its last build), or over
+        the hash grid when the list overflowed. Both visit every pair within the cutoff."""
+        total = vec3l()
+        if count <= params.neighbour_capacity:
+            # two neighbours at a time: both indices, then both positions, are loaded together, so
+            # that a list costs half as many round trips to memory
+            k = int(0)
+            while k + 1 < count:
+                j0 = swarm.neighbours[k, i]
+                j1 = swarm.neighbours[k + 1, i]
+                q0 = load_position(positions, j0)
+                q1 = load_position(positions, j1)
+                total += pair_force(p, xyz(q0), params, fp)
+                total += pair_force(p, xyz(q1), params, fp)
+                k += 2
+            if k < count:
+                total += pair_force(p, xyz(load_position(positions, swarm.neighbours[k, i])), params, fp)
+        else:
+            # the grid was built with the lists: a neighbour within the cutoff now was filed within
+            # cutoff + its budget of p
+            r = replica_of(i, params.n_per_replica)
+            query = wp.hash_grid_query(grid, filed_at(p, r, params),
+                                       params.cutoff + params.budget_max + params.grid_rounding)
+            j = int(0)
+            while wp.hash_grid_query_next(query, j):
+                if j != i and in_replica(j, r, params.n_per_replica):
+                    total += pair_force(p, xyz(load_position(positions, j)), params, fp)
+        return dequantize_force(total)
+
+    @wp.kernel(module=module)
+    def step_kernel(
+        params: ModelParams,
+        environments: env_type,
+        strategies: sp_type,
+        fp: ForceParams,
+        swarm: Swarm,
+        replicas: Replicas,
+        grid: wp.uint64,
+        control: wp.array(dtype=int),
+        step_offset: int,
+        group_steps: int,
+        days: wp.array2d(dtype=DayState),
+        positions: wp.array(dtype=wp.vec4),
+        new_positions: wp.array(dtype=wp.vec4),
+        flags: wp.array(dtype=int),
+        fault: wp.array(dtype=wp.int64),
+    ):
+        """One Euler-Maruyama step of every swimmer (paper Eqs. 4-5): forces, strategy,
+        self-propulsion, rotational noise, gyrotaxis, the surface and the open bottom.
+
+        Steps are launched in groups of ``group_steps`` (a graph each); ``step_offset`` is this
+        step's place in its group, and ``days[step_offset]`` its day (``day_states``). A step in
+        which a swimmer used up its displacement budget writes its offset to ``control[STOP]``
+        (every writer writes the same value); every later step of the group, and every step from
+        ``control[END]`` on, is skipped, and the lists are rebuilt before the next group
+        (``end_group``). The host expects the group's result in the buffer its last launch writes:
+        a skipped last launch copies the positions over where the last step taken wrote them into
+        its input buffer (the buffers alternate), and every other skipped launch does nothing.
+        """
+        i = wp.tid()
+        start = control[STEP]
+        step = start + step_offset
+        last_taken = wp.min(control[STOP], control[END] - start - 1)
+        if last_taken < step_offset:
+            # the last step taken wrote buffer parity ^ (last_taken + 1); this launch reads parity ^ step_offset
+            result_in_input = (step_offset - last_taken) % 2 == 1
+            if step_offset == group_steps - 1 and result_in_input:
+                store_position(new_positions, i, load_position(positions, i))
+            return
+        p_w = load_position(positions, i)
+        # Every load that depends on no other is issued here, before any branch but the skip test
+        # above (which needs only the control array), so that they are in flight together: a step
+        # waits on the latency of its chains of loads more than on their bytes. A parked swimmer
+        # (one that left through the open bottom) goes through the arithmetic up to the force too,
+        # and is then left where it is.
+        p = xyz(p_w)
+        w_down = p_w[3]
+        r = replica_of(i, params.n_per_replica)
+        swimmer = swarm.swimmer[i]
+        e = swarm.orientation[i]
+        count = swarm.neighbour_count[i]
+        at_build = swarm.position_at_build[i]  # and the budget
+        s = set_of(replicas, r)
+        day = days[step_offset, s]
+        seed = replicas.seed[r]
+        rotational_amplitude = replicas.rotational_amplitude[r]
+        gyrotactic_rate = replicas.gyrotactic_rate[r]
+
+        w = strategy_velocity(p[2], w_down, day, env_of(environments, s), strategy_of(strategies, s))
+        # Everything that does not need the force comes before the neighbour loop, so that fewer
+        # values stay live across it: the step at F = 0 (Eq. 4), the new orientation (Eq. 5,
+        # stored), the translational noise; the force's displacement dt F / gamma_T is added last.
+        q = p + params.dt * swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w)
+        state = stream_state(seed, STREAM_MOTION, step, swimmer - r * params.n_per_replica)
+        u, v, s2, state = unit_disk_point(state)
+        inv = 1.0 / wp.sqrt(s2)
+        turned = rotational_diffusion_step(e, rotational_amplitude, wp.sqrt(-2.0 * wp.log(s2)), u * inv, v * inv)
+        e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, gyrotactic_rate))
+        if params.translational_amplitude > 0.0:
+            u1, v1, t1, state = unit_disk_point(state)
+            u2, v2, t2, state = unit_disk_point(state)
+            f1 = wp.sqrt(-2.0 * wp.log(t1) / t1)
+            f2 = wp.sqrt(-2.0 * wp.log(t2) / t2)
+            q += params.translational_amplitude * wp.vec3(u1 * f1, v1 * f1, u2 * f2)
+        if p[2] > params.lz:  # exited through the bottom: parked, no longer moved
+            store_position(new_positions, i, p_w)
+            return
+        swarm.orientation[i] = e_new
+        finite = wp.isfinite(e_new)
+        if params.interaction_on != 0:
+            q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp)
+
+        q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: z <- max(z, 0)
+        moved = q - p
+        too_far = wp.dot(moved, moved) > params.fault_distance * params.fault_distance
+        if too_far or not (wp.isfinite(q) and finite):
+            flags[FAULT] = 1
+            wp.atomic_min(fault, 0, wp.int64(step) * wp.int64(4294967296) + wp.int64(swimmer))
+
+        exited = q[2] > params.lz
+        if exited:  # left the column through the open bottom: parked out of every swimmer's reach
+            q = wp.vec3(q[0], q[1], params.park_depth)
+
+        img = wp.vec2i(0, 0)
+        wrapped = False
+        if q[0] >= params.lx:
+            q = wp.vec3(q[0] - params.lx, q[1], q[2])
+            img = wp.vec2i(1, 0)
+            wrapped = True
+        elif q[0] < 0.0:
+            q = wp.vec3(q[0] + params.lx, q[1], q[2])
+            img = wp.vec2i(-1, 0)
+            wrapped = True
+        if q[1] >= params.ly:
+            q = wp.vec3(q[0], q[1] - params.ly, q[2])
+            img = img + wp.vec2i(0, 1)
+            wrapped = True
+        elif q[1] < 0.0:
+            q = wp.vec3(q[0], q[1] + params.ly, q[2])
+            img = img + wp.vec2i(0, -1)
+            wrapped = True
+        if wrapped:
+            swarm.image[i] = swarm.image[i] + img
+
+        store_position(new_positions, i, with_w(q, w_down))
+
+        if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
+            since_build = minimum_image(q - xyz(at_build), params.lx, params.ly)
+            budget = at_build[3]
+            if wp.dot(since_build, since_build) > budget * budget:
+                control[STOP] = step_offset
+
+    @wp.kernel(module=module)
+    def forces_by_swimmer(params: ModelParams, fp: ForceParams, swarm: Swarm, grid: wp.uint64,
+                          positions: wp.array(dtype=wp.vec4), forces: wp.array(dtype=wp.vec3)):
+        """The pair force on every swimmer as the step kernel sums it (for checks)."""
+        i = wp.tid()
+        f = wp.vec3()
+        p = xyz(positions[i])
+        if p[2] <= params.lz:
+            f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp)
+        forces[swarm.swimmer[i]] = f
+
+    @wp.kernel(module=module)
+    def slot_budgets(params: ModelParams, environments: env_type, strategies: sp_type, replicas: Replicas,
+                     positions: wp.array(dtype=wp.vec4), budgets: wp.array(dtype=float)):
+        """Each slot's displacement budget: how far its swimmer may move before the lists are
+        rebuilt [sigma], proportional to its top speed u0 + the strategy's top speed (so that the
+        rare fast phenotypes of a Poisson swarm do not force rebuilds for everyone), up to the cap.
+        A pair is listed when closer than cutoff + b_i + b_j, so no pair can come within the
+        cutoff before one of the two has used up its budget."""
+        i = wp.tid()
+        s = set_of(replicas, replica_of(i, params.n_per_replica))
+        speed = params.u0
+        if env_of(environments, s).strategy_on != 0:
+            speed += top_speed(positions[i][3], strategy_of(strategies, s))
+        budgets[i] = wp.min(params.budget_per_speed * speed, params.budget_cap)
+
+    @wp.kernel(module=module)
+    def sample_strategy(dt: float, environment: Environment, sp: StrategyParams, steps: wp.array(dtype=int),
+                        z: wp.array(dtype=float), w_down: wp.array(dtype=float), w: wp.array(dtype=float),
+                        top: wp.array(dtype=float), z_star: wp.array(dtype=float), rate: wp.array(dtype=float)):
+        """The strategy's w at (step, z, w_down) samples, its top speed, and the target depth and
+        dI/dt there: what the strategy does where the step would ask it (Fig. 1c, Fig. 5d, Fig. S1,
+        the bound test)."""
+        k = wp.tid()
+        day = day_state_at(steps[k], dt, environment)
+        w[k] = strategy_velocity(z[k], w_down[k], day, environment, sp)
+        top[k] = wp.where(environment.strategy_on != 0, top_speed(w_down[k], sp), 0.0)
+        z_star[k] = day.z_star
+        rate[k] = light_at(z[k], day, environment).rate
+
+    return SimpleNamespace(module=module, step=step_kernel, forces_by_swimmer=forces_by_swimmer,
+                           slot_budgets=slot_budgets, sample_strategy=sample_strategy,
+                           strategy_velocity=strategy_velocity, set_of=set_of, env_of=env_of,
+                           strategy_of=strategy_of, env_type=env_type, strategy_params_type=sp_type)

@@ -1,0 +1,98 @@
+"""The photokinetic swimming strategy of the paper (Eq. 3), in every reading of its ambiguous
+branch and surface condition (docs/model.md)."""
+
+import warp as wp
+
+from ..config import BRANCH_RULES, SURFACE_RULES
+from ..light import LocalLight
+from .base import Strategy
+
+#: Device codes of the branch and surface rules: their places in the config's lists.
+BRANCH_LIGHT = wp.constant(BRANCH_RULES.index("light"))
+SURFACE_DIRICHLET = wp.constant(SURFACE_RULES.index("dirichlet"))
+
+
+@wp.func
+def too_bright(z: float, z_star: float, z_iso: float, branch: int) -> bool:
+    """Whether a swimmer at depth z takes Eq. 3's first branch (dive): above the target depth,
+    z < z_*(t) (``target``), or where the light is at least I_*, I(z, t) >= I_*, that is
+    z <= z_iso(t) (``light``, Eq. 3 as printed)."""
+    if branch == BRANCH_LIGHT:
+        return z <= z_iso
+    return z < z_star
+
+
+@wp.func
+def vertical_swimming_velocity(
+    dive: bool, light_rate: float, k_d: float,
+    w_up: float, w_down: float, sensitivity: float, rheobase: float,
+) -> float:
+    """Strategy velocity w(z, t), positive upward (paper Eq. 3).
+
+    - too bright (``dive``): w = -w_down;
+    - else: w = 1/2 w_up [1 + tanh A1] + 1/2 w_down [2 tanh A2 - 1],
+      A1 = -(S + R) / L, A2 = -(S - R) / L, S = dI/dt + k_d.
+
+    ``light_rate`` is dI/dt at the swimmer, ``sensitivity`` is L and ``rheobase`` is R. Every
+    value lies in [-1.5 w_down, w_up + w_down / 2] (``paper_top_speed``).
+    """
+    if dive:
+        return -w_down
+    s = light_rate + k_d
+    a1 = -(s + rheobase) / sensitivity
+    a2 = -(s - rheobase) / sensitivity
+    return 0.5 * w_up * (1.0 + wp.tanh(a1)) + 0.5 * w_down * (2.0 * wp.tanh(a2) - 1.0)
+
+
+@wp.func
+def surface_condition(w: float, z: float, rule: int) -> float:
+    """The strategy velocity at the surface: unchanged (``clamp``: the step's z <- max(z, 0) alone
+    keeps swimmers in the water), or zero at z = 0 (``dirichlet``: the paper's w(z = 0) = 0)."""
+    if rule == SURFACE_DIRICHLET and z <= 0.0:
+        return 0.0
+    return w
+
+
+@wp.struct
+class PaperParams:
+    w_up: float  # upward strategy speed [sigma / tau_G]
+    sensitivity: float  # L
+    rheobase: float  # R
+    branch_rule: int  # config.BRANCH_RULES
+    surface_rule: int  # config.SURFACE_RULES
+
+
+@wp.func
+def paper_velocity(z: float, w_down: float, light: LocalLight, params: PaperParams) -> float:
+    """Eq. 3 in the config's reading of its branch and of the surface condition."""
+    dive = too_bright(z, light.z_star, light.z_iso, params.branch_rule)
+    w = vertical_swimming_velocity(dive, light.rate, light.k_d, params.w_up, w_down, params.sensitivity,
+                                   params.rheobase)
+    return surface_condition(w, z, params.surface_rule)
+
+
+@wp.func
+def paper_top_speed(w_down: float, params: PaperParams) -> float:
+    """max(1.5 w_down, w_up + w_down / 2): the morning dive of Eq. 3 (tanh -> -1) or its
+    afternoon rise (tanh -> 1); the dive above z_*, w_down, is slower than the first."""
+    return wp.max(1.5 * w_down, params.w_up + 0.5 * w_down)
+
+
+class Paper(Strategy):
+    """Paper Eq. 3 (``strategy.kind=paper``, the default): dive at w_down,i above the target depth
+    (or where I >= I_*), below it the tanh response to S = dI/dt + k_d of sensitivity L and
+    rheobase R (``strategy.l``, ``strategy.r``, ``strategy.branch``, ``strategy.surface``)."""
+
+    key = "paper"
+    Params = PaperParams
+    velocity = paper_velocity
+    top_speed = paper_top_speed
+
+    def device_params(self, config, section) -> PaperParams:
+        st = config.strategy
+        p = PaperParams()
+        p.w_up = config.w_up
+        p.sensitivity, p.rheobase = st.l, st.r
+        p.branch_rule = BRANCH_RULES.index(st.branch)
+        p.surface_rule = SURFACE_RULES.index(st.surface)
+        return p
