@@ -1,0 +1,60 @@
+"""The reproduction scorecard: its measures against known answers, and a reduced card on the
+CPU in which configs built to break a claim turn that claim's verdict to "fails"."""
+
+import numpy as np
+import pytest
+
+from warp_dvm import Config
+from warp_dvm.scorecard import contexts, evaluate, measures, runs
+
+
+def test_measures_on_known_samples():
+    """KS distance, two modes and the daily periodicity on samples whose answers are known. The
+    tolerances are the sampling errors of 20000 samples (KS: 1.36 / sqrt(n) ~ 0.01 at 95 %)."""
+    rng = np.random.default_rng(0)
+    assert measures.ks_uniform(rng.random(20000)) < 0.015
+    assert measures.ks_uniform(rng.random(20000) ** 2) > 0.2
+    two = np.concatenate([rng.normal(0.3, 0.1, 10000), rng.normal(2.5, 0.2, 10000)])
+    assert measures.two_modes(np.abs(two))["bimodal"]
+    assert not measures.two_modes(np.abs(rng.normal(1.0, 0.3, 20000)))["bimodal"]
+    t = np.linspace(0, 4000, 4001)
+    daily = 100 * np.sin(2 * np.pi * t / 1000) + rng.normal(0, 10, len(t))
+    p = measures.periodicity(t, daily, 1000.0)
+    assert p["r2"] > 0.9 and p["range"] == pytest.approx(200, rel=0.1)
+    assert abs(p["peak_time_of_day"] - 0.25) < 1 / 24 + 1e-9
+    assert measures.periodicity(t, rng.normal(0, 1, len(t)), 1000.0)["r2"] < 0.1
+
+
+TINY = runs.Scale("tiny", preset_n=40, grid_n=20, seeds=1, pe=(0.1, 10.0, 1000.0), w=(0.1, 0.8, 1.35), singles=4,
+                  frame_tau=2.0, single_frame_tau=0.5)
+#: configs built to break one claim each: no gyrotaxis (Surface Accumulation needs it), no
+#: photokinetic strategy (Fig. 1c's dive and rise), and light that barely dims with depth (5 % at
+#: the bottom)
+BREAKERS = {"sa_upper": {"motility.tau_g": None}, "isolume_dive_rise": {"strategy.enabled": False},
+            "bottom_light": {"light.k_d": 1e-4}}
+
+
+@pytest.fixture(scope="module")
+def cards(tmp_path_factory):
+    base = Config().replace(**{"run.device": "cpu", "light.tau_day": 40.0, "domain.lz": 400.0, "strategy.h": 40.0,
+                               "strategy.l": 2e-3, "light.k_d": None, "swarm.n": 400, "domain.lx": 20.0,
+                               "domain.ly": 20.0, "run.dt": 0.004})
+    candidates = [{}] + list(BREAKERS.values())
+    results = runs.run_in_memory(runs.plan(base, TINY, candidates), progress=False)
+    configs = [base.replace(**c) for c in candidates]
+    return [{r["id"]: r for r in evaluate(ctx)} for ctx in contexts(results, configs)]
+
+
+def test_every_claim_is_measured(cards):
+    reference = cards[0]
+    assert len(reference) >= 20
+    broken = [k for k, r in reference.items() if r["ours"].startswith("not measured")]
+    assert not broken, {k: reference[k]["ours"] for k in broken}
+    assert all(r["verdict"] in ("holds", "partly", "fails") for r in reference.values())
+
+
+@pytest.mark.parametrize("claim", list(BREAKERS))
+def test_a_config_built_to_break_a_claim_fails_it(cards, claim):
+    reference, broken = cards[0], cards[1 + list(BREAKERS).index(claim)]
+    assert reference[claim]["verdict"] == "holds", reference[claim]["ours"]
+    assert broken[claim]["verdict"] == "fails", broken[claim]["ours"]

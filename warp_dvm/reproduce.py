@@ -1,0 +1,121 @@
+"""``python -m warp_dvm.reproduce``: the paper's claims, one by one, on the shared parameter set.
+
+    python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 20 minutes
+    python -m warp_dvm.reproduce --scale paper --device cuda   # one GPU, under 30 minutes
+    python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
+
+runs the simulations the claims rest on (three batched Simulations: the presets, the phase
+diagram with 1 or 3 seeds per point, and single swimmers) into ``--out`` (resumable: an unfinished
+run continues from its checkpoint), measures every claim, prints the table, and writes
+``reproduction.json``, the figures and ``reproduction.md`` there. ``--set KEY=VALUE`` changes the
+shared set (e.g. ``--set strategy.l=0.002``), which is how a reading is tried.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .config import Config, ConfigError
+
+
+def parse_value(text: str):
+    """A --set value: JSON where it parses (numbers, true, null, lists), else the string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def base_config(device: str, settings: list[str]) -> Config:
+    """The shared parameter set (the config's defaults, docs/calibration.md) with ``settings``."""
+    changes = {"run.device": device}
+    for item in settings:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(item, "--set takes KEY=VALUE")
+        changes[key] = parse_value(value)
+    return Config().replace(**changes).validate()
+
+
+def commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).parent, timeout=10).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def parameter_text(config: Config) -> str:
+    li, st, sw = config.light, config.strategy, config.swarm
+    bottom = 100 * math.exp(-config.k_d * config.domain.lz)
+    return ("The shared parameter set (only Pe and W vary between the presets and over the diagram): "
+            f"k_d = {config.k_d:.4g} (light at the bottom {bottom:.0f} %), "
+            f"I_* = {li.i_star:g} of {li.i_star_relative_to}, H = {st.h:g}, tau_day = {li.tau_day:g}, "
+            f"L = {st.l:g}, R = {st.r:g}, target `{st.target}`, branch `{st.branch}`, surface `{st.surface}`, "
+            f"phenotype quantum {sw.phenotype_quantum:g} u0, dt = {config.run.dt:g}, "
+            f"{config.swarm.n / (config.domain.lx * config.domain.ly):.3g} swimmers per sigma^2 of area, "
+            f"Lz = {config.domain.lz:g}, initial layer sd {sw.layer_width:g} H, {config.run.days:g} days "
+            "(docs/calibration.md).")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m warp_dvm.reproduce", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scale", choices=("small", "paper"), default="small")
+    parser.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:K")
+    parser.add_argument("--out", type=Path, default=None, help="default: outputs/reproduction/SCALE")
+    parser.add_argument("--docs", type=Path, default=None, help="also write DOCS/reproduction.md and its figures")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the shared set")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
+    from .scorecard.report import make_figures, table_text, write_json, write_markdown
+
+    try:
+        config = base_config(args.device, args.set)
+    except ConfigError as err:
+        print(f"warp_dvm: error: {err}", file=sys.stderr)
+        return 2
+    out = args.out or Path("outputs") / "reproduction" / args.scale
+    out.mkdir(parents=True, exist_ok=True)
+    scale = SCALES[args.scale]
+    batches = plan(config, scale)
+    began = time.monotonic()
+    results = run_batches(batches, out / "runs", progress=not args.no_progress)
+    seconds = time.monotonic() - began
+    (ctx,) = contexts(results, [config])
+    rows = evaluate(ctx)
+    import warp as wp
+
+    from .simulation import resolve_device
+
+    device = resolve_device(config.run.device)
+    meta = {"scale": args.scale, "device": f"{device} ({wp.get_device(device).name})",
+            "date": datetime.date.today().isoformat(), "commit": commit(), "seconds": seconds,
+            "runs": ", ".join(f"{b.name}: {len(b.replicas)} replicas of {b.config.swarm.n}" for b in batches),
+            "config": config.to_dict(), "score": score(rows)}
+    figures = out / "figures"
+    make_figures(ctx, figures)
+    write_json(out / "reproduction.json", rows, meta)
+    print(table_text(rows))
+    if args.docs:
+        target = args.docs / "figures" / "reproduction" / args.scale
+        target.mkdir(parents=True, exist_ok=True)
+        for png in figures.glob("*.png"):
+            shutil.copy(png, target / png.name)
+        shutil.copy(out / "reproduction.json", args.docs / f"reproduction_{args.scale}.json")
+        page = write_markdown(args.docs, parameter_text(config))
+        print(f"wrote {page}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,277 @@
+"""The simulations the scorecard's claims rest on, batched into as few ``Simulation``s as
+possible, run (resumably) into a folder, and read back.
+
+Three batches, since a batch shares N: the presets (the paper's four (Pe, W) points and the
+preset without gyrotaxis) at the preset N; the phase diagram (Pe x W x seeds, Pe = 1000 added,
+and a W column at a larger tau_G) at the grid N; and independent single swimmers in the dark and
+under the day-night cycle. Each replica can carry a *candidate*'s overrides (the search puts
+hundreds of candidate parameter sets into one batch).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis import summarize
+from ..config import Config
+from ..parameters import Replica
+from ..store import STORE_NAME, RunStore
+
+#: The four presets of the paper (Figs. 3-4): name, Pe, W.
+PRESETS = (("surface_accumulation", 100.0, 0.1), ("shallow_dvm", 0.1, 0.1), ("deep_dvm", 10.0, 0.8),
+           ("sinking", 10.0, 1.2))
+#: The paper's grid (Fig. 5; conf/sweep/phase_diagram.yaml), with Pe = 1000 added (the paper's
+#: claim that Pe > 100 sustains Deep DVM).
+PAPER_PE = (0.1, 0.2154, 0.4642, 1.0, 2.154, 4.642, 10.0, 21.54, 46.42, 100.0, 1000.0)
+PAPER_W = (0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5)
+#: The W column at another gyrotactic time (the paper: a larger tau_G shrinks the DVM region).
+GYROTAXIS_PE, GYROTAXIS_TAU = 10.0, 10.0
+GYROTAXIS_W = (0.5, 0.65, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5)
+#: The single swimmer of Fig. 2: Pe = 0.1 (D_R = 10), the mean phenotype.
+SINGLE_PE = 0.1
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big the scorecard's runs are."""
+
+    name: str
+    preset_n: int
+    grid_n: int
+    seeds: int
+    pe: tuple
+    w: tuple
+    singles: int  # independent single swimmers, in the dark and in the light each
+    frame_tau: float  # tau_G between output frames of the swarms
+    single_frame_tau: float  # of the single swimmers
+
+
+SCALES = {
+    "small": Scale("small", preset_n=400, grid_n=60, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
+                   w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=32, frame_tau=10.0, single_frame_tau=1.0),
+    "paper": Scale("paper", preset_n=10_000, grid_n=10_000, seeds=3, pe=PAPER_PE, w=PAPER_W, singles=64,
+                   frame_tau=10.0, single_frame_tau=0.5),
+    # the calibration search: hundreds of candidate sets in one batch each (docs/calibration.md)
+    "search": Scale("search", preset_n=200, grid_n=100, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
+                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=1.0),
+}
+
+
+@dataclass(frozen=True)
+class Role:
+    """What a replica is for: its batch, kind (preset, grid, gyrotaxis, single), name, candidate."""
+
+    batch: str
+    kind: str
+    name: str
+    candidate: int = 0
+
+
+def box_for(base: Config, n: int) -> tuple[float, float]:
+    """lx = ly keeping the base config's swimmers per unit area (so that a layer packs alike), and
+    never narrower than the neighbour lists allow (a single swimmer meets no one anyway)."""
+    density = base.swarm.n / (base.domain.lx * base.domain.ly)
+    side = max(math.sqrt(n / density), 2.0 * (base.cutoff + base.performance.skin) + 1.0)
+    return side, side
+
+
+@dataclass
+class Batch:
+    name: str
+    config: Config
+    replicas: list
+    roles: list
+
+
+def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days: float | None = None) -> list[Batch]:
+    """The batches of the scorecard for ``base`` at ``scale``; each candidate (a dict of
+    ``parameters.REPLICA_KEYS``) gets every replica of its own. ``days``: the run's length (each
+    replica is analysed over its own first ``base.run.days`` days; with candidates of several day
+    lengths the batch runs as long as the longest needs)."""
+    candidates = candidates or [{}]
+    longest = max(float(c.get("light.tau_day", base.light.tau_day)) for c in candidates)
+    steps = int(round((days or base.run.days) * longest / base.run.dt))
+    window = {"analysis.window_start": None, "analysis.window_end": base.run.days}
+
+    def batch_config(n: int, frame_tau: float, tracks: int) -> Config:
+        lx, ly = box_for(base, n)
+        every = max(1, int(round(frame_tau / base.run.dt)))
+        return base.replace(**{"swarm.n": n, "domain.lx": lx, "domain.ly": ly, "run.steps": steps // every * every,
+                               "output.every": every, "output.tracks": min(tracks, n), "output.figures": False,
+                               **window})
+
+    batches = []
+    presets = Batch("presets", batch_config(scale.preset_n, scale.frame_tau, 16), [], [])
+    grid = Batch("grid", batch_config(scale.grid_n, scale.frame_tau, 8), [], [])
+    singles = Batch("singles", batch_config(1, scale.single_frame_tau, 1).replace(**{"swarm.phenotype": "none"}),
+                    [], [])
+    default_single_w = single_w(base)
+    for k, cand in enumerate(candidates):
+        cand = dict(cand)
+        w_single = float(cand.pop("single_w", default_single_w))  # the search may choose Fig. 2's W too
+        for name, pe, w in PRESETS:
+            presets.replicas.append(Replica(pe, w, base.run.seed, dict(cand)))
+            presets.roles.append(Role("presets", "preset", name, k))
+        presets.replicas.append(Replica(100.0, 0.1, base.run.seed, {**cand, "motility.tau_g": None}))
+        presets.roles.append(Role("presets", "no_gyrotaxis", "surface_accumulation", k))
+        for pe in scale.pe:
+            for w in scale.w:
+                for s in range(scale.seeds):
+                    grid.replicas.append(Replica(pe, w, base.run.seed + s, dict(cand)))
+                    grid.roles.append(Role("grid", "grid", f"pe={pe:g},w={w:g},seed={s}", k))
+        for w in GYROTAXIS_W:
+            grid.replicas.append(Replica(GYROTAXIS_PE, w, base.run.seed, {**cand, "motility.tau_g": GYROTAXIS_TAU}))
+            grid.roles.append(Role("grid", "gyrotaxis", f"tau_g={GYROTAXIS_TAU:g},w={w:g}", k))
+        for light in (False, True):
+            for s in range(scale.singles):
+                singles.replicas.append(Replica(SINGLE_PE, w_single, base.run.seed + s,
+                                                {**cand, "light.enabled": light}))
+                singles.roles.append(Role("singles", "single", "light" if light else "dark", k))
+    for b in (presets, grid, singles):
+        batches.append(b)
+    return batches
+
+
+def single_w(base: Config) -> float:
+    """W of the single swimmer of Fig. 2 (the paper leaves it open): the one of
+    conf/experiment/single_swimmer_dark.yaml."""
+    import yaml
+
+    from ..app import CONFIG_DIR
+
+    data = yaml.safe_load((Path(CONFIG_DIR) / "experiment" / "single_swimmer_dark.yaml").read_text())
+    return float(data["motility"]["w"])
+
+
+@dataclass
+class ReplicaResult:
+    """One replica's output, read back."""
+
+    role: Role
+    replica: Replica
+    config: Config  # its own
+    time: np.ndarray
+    z: np.ndarray
+    c_h: np.ndarray  # (time, z)
+    z_star: np.ndarray
+    n_active: np.ndarray
+    p_up_mean: np.ndarray
+    track_position: np.ndarray  # (time, track, 3)
+    track_orientation: np.ndarray
+    track_w: np.ndarray  # (time, track)
+    mu_over_lz: float = math.nan
+    alpha: float = math.nan
+    regime: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def pe(self) -> float:
+        return self.replica.pe
+
+    @property
+    def w(self) -> float:
+        return self.replica.w
+
+    @property
+    def days(self) -> np.ndarray:
+        return self.time / self.config.light.tau_day
+
+    def window(self) -> np.ndarray:
+        """Frames of the analysis window (the first run.days days of this replica)."""
+        a = self.config.analysis
+        end = math.inf if a.window_end is None else a.window_end
+        start = 0.0 if a.window_start is None else a.window_start
+        return (self.days >= start) & (self.days < end + 1e-9)
+
+    def n_z(self) -> np.ndarray:
+        """n(z) over the analysis window."""
+        c = self.c_h[self.window()]
+        return np.nanmean(c, axis=0)
+
+
+def read_batch(store: RunStore, roles: list) -> list[ReplicaResult]:
+    """Every replica of a batched store, with its analysis."""
+    written = store.frames_written
+    configs = store.replica_configs()
+    g = store.group
+    time, z = store.read("time")[:written], store.read("z")
+    summaries = summarize(store.config, time, z, g["C_h"][:, :written], g["p_up_mean"][:, :written],
+                          g["n_active"][:, :written], configs)
+    out = []
+    for r, (role, rep, cfg, s) in enumerate(zip(roles, store.replicas, configs, summaries)):
+        out.append(ReplicaResult(
+            role=role, replica=rep, config=cfg, time=time, z=z, c_h=np.asarray(g["C_h"][r, :written], np.float64),
+            z_star=np.asarray(g["z_star"][r, :written], np.float64), n_active=np.asarray(g["n_active"][r, :written]),
+            p_up_mean=np.asarray(g["p_up_mean"][r, :written], np.float64),
+            track_position=np.asarray(g["tracks/position"][r, :written]),
+            track_orientation=np.asarray(g["tracks/orientation"][r, :written]),
+            track_w=np.asarray(g["tracks/w"][r, :written]), mu_over_lz=s.mu_over_lz, alpha=s.alpha, regime=s.regime))
+    return out
+
+
+def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True) -> dict:
+    """Run every batch into ``out_dir/NAME`` (a complete store is reused, an unfinished one
+    resumed from its last checkpoint), and read them back: {batch name: [ReplicaResult]}."""
+    from tqdm import tqdm
+
+    from ..runner import run_experiment
+
+    results = {}
+    with tqdm(total=len(batches), unit="simulation", disable=not progress, desc="scorecard") as bar:
+        for b in batches:
+            run_dir = Path(out_dir) / b.name
+            path = run_dir / STORE_NAME
+            done = path.exists() and RunStore.open(path).status == "complete"
+            if not done:
+                config = b.config.replace(**{"run.resume": path.exists(), "output.checkpoint_minutes": 2.0})
+                bar.set_postfix_str(f"{b.name}: {len(b.replicas)} x {b.config.swarm.n} swimmers")
+                run_experiment(config, run_dir, replicas=b.replicas, progress=progress)
+            results[b.name] = read_batch(RunStore.open(path), b.roles)
+            bar.update()
+    return results
+
+
+def run_in_memory(batches: list[Batch], progress: bool = True) -> dict:
+    """Run every batch without a store (the search: hundreds of candidates, results kept in
+    memory), and return {batch name: [ReplicaResult]}."""
+    from tqdm import tqdm
+
+    from ..simulation import Simulation
+
+    results = {}
+    for b in batches:
+        sim = Simulation(b.config, b.replicas)
+        steps = b.config.n_steps
+        chunk = b.config.output.every * 64
+        parts = [sim.frames()]
+        with tqdm(total=steps, unit="step", disable=not progress, desc=f"{b.name} ({len(b.replicas)} replicas)") as bar:
+            while sim.step < steps:
+                k = min(chunk, steps - sim.step)
+                sim.advance(k)
+                parts.append(sim.frames())
+                bar.update(k)
+        from ..observers import Frames
+
+        frames = Frames.concatenate(parts)
+        results[b.name] = results_from_frames(b, sim.parameters.replica_configs, frames)
+    return results
+
+
+def results_from_frames(batch: Batch, configs: list, frames) -> list[ReplicaResult]:
+    """ReplicaResults of a batch from its frames (as a store would hold them)."""
+    cfg = batch.config
+    lz, bins = cfg.domain.lz, cfg.output.bins
+    edges = np.linspace(0.0, lz, bins + 1)
+    z = 0.5 * (edges[1:] + edges[:-1])
+    time = frames.step * cfg.run.dt
+    c_h = frames.c_h(cfg.domain.lx, cfg.domain.ly, lz)
+    summaries = summarize(cfg, time, z, c_h, frames.p_up_mean, frames.n_active, configs)
+    return [ReplicaResult(role=role, replica=rep, config=own, time=time, z=z, c_h=c_h[r].astype(np.float64),
+                          z_star=frames.z_star[r], n_active=frames.n_active[r], p_up_mean=frames.p_up_mean[r],
+                          track_position=frames.track_position[r], track_orientation=frames.track_orientation[r],
+                          track_w=frames.track_w[r], mu_over_lz=s.mu_over_lz, alpha=s.alpha, regime=s.regime)
+            for r, (role, rep, own, s) in enumerate(zip(batch.roles, batch.replicas, configs, summaries))]

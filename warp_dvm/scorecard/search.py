@@ -1,0 +1,109 @@
+"""The calibration search: candidate readings and unknowns of the paper, each scored by the
+whole scorecard, hundreds at a time in one batch per kind of run.
+
+    python -m warp_dvm.scorecard.search SPACE.json --out DIR [--device cuda] [--chunk 100]
+
+SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``. The fixed keys set
+the shared config (the time step, the box, N: what a batch shares); the axes (keys a replica may
+set, ``parameters.REPLICA_KEYS``) span the candidates, every combination. Each candidate's score
+and verdicts go to ``DIR/candidates.jsonl`` as it is done, so that an interrupted search resumes
+where it stopped; ``DIR/ranking.json`` lists them best first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from ..config import Config, ConfigError
+from ..parameters import REPLICA_KEYS
+from . import contexts, evaluate, score
+from .runs import SCALES, plan, run_in_memory
+
+#: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
+#: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
+#: night-time strategy velocity vanishes below H: 1/2 w_up (1 + T) + W w_up (T - 1/2) = 0, T = tanh(-c).
+DERIVED_AXES = {"night_bias", "single_w"}
+
+
+def candidates(space: dict) -> list[dict]:
+    """Every combination of the space's axes, as replica overrides (derived axes resolved)."""
+    axes = space.get("axes", {})
+    bad = sorted(set(axes) - REPLICA_KEYS - DERIVED_AXES)
+    if bad:
+        raise ConfigError(bad[0], "a search axis must be a key a replica may set (parameters.REPLICA_KEYS)")
+    names = list(axes)
+    out = []
+    for values in itertools.product(*(axes[n] for n in names)):
+        cand = dict(zip(names, values))
+        if "night_bias" in cand:
+            c = float(cand.pop("night_bias"))
+            k_d = cand.get("light.k_d")
+            if k_d is None:
+                raise ConfigError("night_bias", "needs light.k_d on an axis")
+            cand["strategy.l"] = float(k_d) / c
+            t = math.tanh(-c)
+            cand.setdefault("single_w", (1.0 + t) / (1.0 - 2.0 * t))
+        out.append(cand)
+    # candidates of one day length run together: a batch runs as long as its longest day needs
+    return sorted(out, key=lambda c: float(c.get("light.tau_day", 0.0)))
+
+
+def key_of(candidate: dict) -> str:
+    return json.dumps(candidate, sort_keys=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m warp_dvm.scorecard.search", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("space", type=Path)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--device", default="auto")
+    parser.add_argument("--scale", default="search", choices=sorted(SCALES))
+    parser.add_argument("--chunk", type=int, default=100, help="candidates per batch")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    space = json.loads(args.space.read_text())
+    base = Config().replace(**{"run.device": args.device, **space.get("fixed", {})}).validate()
+    todo = candidates(space)
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = args.out / "candidates.jsonl"
+    done = {}
+    if log.exists():
+        for line in log.read_text().splitlines():
+            row = json.loads(line)
+            done[key_of(row["candidate"])] = row
+    todo = [c for c in todo if key_of(c) not in done]
+    print(f"{len(done)} candidates done, {len(todo)} to go", file=sys.stderr)
+    chunks = []
+    for _, group in itertools.groupby(todo, key=lambda c: c.get("light.tau_day")):
+        group = list(group)
+        chunks += [group[k:k + args.chunk] for k in range(0, len(group), args.chunk)]
+    for chunk in chunks:
+        began = time.monotonic()
+        results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+        configs = [base.replace(**{k: v for k, v in c.items() if k != "single_w"}) for c in chunk]
+        with log.open("a") as f:
+            for cand, ctx in zip(chunk, contexts(results, configs)):
+                rows = evaluate(ctx)
+                row = {"candidate": cand, "score": score(rows),
+                       "verdicts": {r["id"]: r["verdict"] for r in rows}, "ours": {r["id"]: r["ours"] for r in rows}}
+                done[key_of(cand)] = row
+                f.write(json.dumps(row) + "\n")
+        print(f"{len(chunk)} candidates in {time.monotonic() - began:.0f} s", file=sys.stderr)
+    ranking = sorted(done.values(), key=lambda r: -r["score"]["score"])
+    (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "ranking": ranking},
+                                                      indent=1) + "\n")
+    for r in ranking[:10]:
+        s = r["score"]
+        print(f"{s['score']:5.1f}  {s['holds']:2d} hold {s['partly']:2d} partly  {json.dumps(r['candidate'])}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
