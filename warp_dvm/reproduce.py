@@ -74,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/reproduction/SCALE")
     parser.add_argument("--docs", type=Path, default=None, help="also write DOCS/reproduction.md and its figures")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the shared set")
+    parser.add_argument("--single-w", type=float, default=None,
+                        help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
@@ -87,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("outputs") / "reproduction" / args.scale
     out.mkdir(parents=True, exist_ok=True)
     scale = SCALES[args.scale]
-    batches = plan(config, scale)
+    batches = plan(config, scale, [{"single_w": args.single_w}] if args.single_w is not None else None)
     began = time.monotonic()
     results = run_batches(batches, out / "runs", progress=not args.no_progress)
     seconds = time.monotonic() - began

@@ -57,7 +57,7 @@ SCALES = {
                    frame_tau=10.0, single_frame_tau=0.5),
     # the calibration search: hundreds of candidate sets in one batch each (docs/calibration.md)
     "search": Scale("search", preset_n=200, grid_n=100, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
-                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=1.0),
+                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=2.0),
 }
 
 
@@ -107,8 +107,9 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
     batches = []
     presets = Batch("presets", batch_config(scale.preset_n, scale.frame_tau, 16), [], [])
     grid = Batch("grid", batch_config(scale.grid_n, scale.frame_tau, 8), [], [])
-    singles = Batch("singles", batch_config(1, scale.single_frame_tau, 1).replace(**{"swarm.phenotype": "none"}),
-                    [], [])
+    # the single swimmers' claims read their tracks only: a coarse C_h keeps the frames small
+    singles = Batch("singles", batch_config(1, scale.single_frame_tau, 1).replace(
+        **{"swarm.phenotype": "none", "output.bins": 20}), [], [])
     default_single_w = single_w(base)
     for k, cand in enumerate(candidates):
         cand = dict(cand)
