@@ -6,6 +6,7 @@ import pytest
 import reference as ref
 import warp as wp
 
+from warp_dvm import Simulation
 from warp_dvm.light import day_cycle, day_cycle_rate, day_phase, light_intensity, light_intensity_rate, target_depth
 from warp_dvm.strategy import vertical_swimming_velocity
 
@@ -13,9 +14,9 @@ TAU_DAY, DT, PHASE, K_D, H = 2000.0, 0.002, float(np.pi), float(np.log(20.0) / 4
 
 
 @wp.kernel
-def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), out: wp.array2d(dtype=float)):
+def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), phase: float, out: wp.array2d(dtype=float)):
     i = wp.tid()
-    theta = day_phase(steps[i], DT, TAU_DAY, PHASE)
+    theta = day_phase(steps[i], DT, TAU_DAY, phase)
     tau_t = day_cycle(theta, 1.0 / 16.0, 4.0)
     rate = day_cycle_rate(theta, 1.0 / 16.0, 4.0, TAU_DAY)
     out[i, 0] = light_intensity(z[i], tau_t, 1.0, K_D)
@@ -32,10 +33,11 @@ def evaluate_strategy(z: wp.array(dtype=float), z_star: wp.array(dtype=float), r
     out[i] = vertical_swimming_velocity(z[i], z_star[i], rate[i], k_d, w_up, w_down[i], L, R)
 
 
-def run_light(device, steps, z):
+def run_light(device, steps, z, phase=PHASE):
     out = wp.zeros((len(steps), 4), dtype=float, device=device)
     wp.launch(evaluate_light, len(steps), inputs=[wp.array(steps, dtype=int, device=device),
-                                                  wp.array(z, dtype=float, device=device), out], device=device)
+                                                  wp.array(z, dtype=float, device=device), phase, out],
+              device=device)
     return out.numpy().astype(np.float64)
 
 
@@ -47,18 +49,23 @@ def samples():
     return steps, z
 
 
-def test_light_matches_model(device, samples):
+@pytest.mark.parametrize("phase", [PHASE, 1.0, -2.5])
+def test_light_matches_model(device, samples, phase):
+    """At the default phase pi and at two others: sin(x + pi) = sin(x - pi), so at pi alone a
+    clock that adds the phase instead of subtracting it gives the same light; at 1 and -2.5 rad
+    it is off by 2 and 5 rad, far beyond the tolerances."""
     steps, z = samples
     t = steps.astype(np.float64) * DT
-    got = run_light(device, steps, z)
+    got = run_light(device, steps, z, phase)
+    kw = {"phase": phase}
     # float32 arithmetic: relative 1e-5 on O(1) values, plus the phase angle's float32 rounding
     # (2 pi * 2^-24 ~ 4e-7 rad, times a slope of at most b = 4 in tau)
-    np.testing.assert_allclose(got[:, 3], ref.day_cycle(t, TAU_DAY), rtol=2e-5, atol=2e-6)
-    np.testing.assert_allclose(got[:, 0], ref.light(z, t, TAU_DAY, K_D), rtol=2e-5, atol=2e-6)
+    np.testing.assert_allclose(got[:, 3], ref.day_cycle(t, TAU_DAY, **kw), rtol=2e-5, atol=2e-6)
+    np.testing.assert_allclose(got[:, 0], ref.light(z, t, TAU_DAY, K_D, **kw), rtol=2e-5, atol=2e-6)
     # dI/dt: the float32 phase angle is off by up to 2 pi 2^-23 ~ 7.5e-7 rad, and
     # |d(dI/dt)/d theta| <= 1e-2 here, so an absolute 1e-8 on values up to 3e-3
-    np.testing.assert_allclose(got[:, 1], ref.light_rate(z, t, TAU_DAY, K_D), rtol=2e-5, atol=1e-8)
-    np.testing.assert_allclose(got[:, 2], ref.target_depth(t, TAU_DAY, K_D, H), rtol=1e-5)
+    np.testing.assert_allclose(got[:, 1], ref.light_rate(z, t, TAU_DAY, K_D, **kw), rtol=2e-5, atol=1e-8)
+    np.testing.assert_allclose(got[:, 2], ref.target_depth(t, TAU_DAY, K_D, H, **kw), rtol=1e-5)
 
 
 def test_light_rate_is_the_time_derivative(device):
@@ -107,3 +114,20 @@ def test_strategy_limits():
     assert ref.strategy(300.0, 400.0, 0.0, k_d, w_up, w_down, 1.0, 0.0) == -w_down
     assert ref.strategy(500.0, 400.0, 1.0, k_d, w_up, w_down, 1e-3, 0.0) == pytest.approx(-1.5 * w_down)
     assert ref.strategy(500.0, 400.0, -1.0, k_d, w_up, w_down, 1e-3, 0.0) == pytest.approx(w_up + 0.5 * w_down)
+
+
+def test_output_frames_follow_the_configured_phase(ideal):
+    """The run's own z_*(t), as its output frames record it, follows light.phase = 1 rad: the
+    config's phase reaches the step's clock with its sign. A 4 tau_G day, frames every 20 steps
+    over a whole day; k_d = 0.01 and H = 5 put the isolume below H for a tenth of it (z_* up to
+    16 sigma), so z_* follows the light there. The day peaks at t / tau_day = (phase - pi / 2) /
+    (2 pi) mod 1 = 0.909; a clock that adds the phase peaks at 0.591 instead, z_* off by 11 sigma.
+    The tolerance, 2e-5 relative, is float32 rounding of the phase and of the powers."""
+    phase = 1.0
+    cfg = ideal(**{"swarm.n": 50, "light.enabled": True, "strategy.enabled": True, "light.tau_day": 4.0,
+                   "light.phase": phase, "strategy.h": 5.0, "light.k_d": 0.01, "output.every": 20})
+    frames = Simulation(cfg).advance(2000).frames()
+    t = frames.step * cfg.run.dt
+    want = ref.target_depth(t, 4.0, 0.01, 5.0, phase=phase)
+    np.testing.assert_allclose(frames.z_star, want, rtol=2e-5)
+    assert len(t) == 101 and np.ptp(want) > 10.0  # the day is in the frames
