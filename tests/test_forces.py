@@ -4,8 +4,10 @@ an O(N^2) NumPy reference with the minimum image."""
 import numpy as np
 import pytest
 import reference as ref
+import warp as wp
 
 from warp_dvm import Config, Simulation
+from warp_dvm.interaction import minimum_image
 
 
 def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
@@ -31,9 +33,10 @@ def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
     return np.asarray(pos, np.float32)
 
 
-def simulation_at(pos, device, lx, ly, w_down=None, **perf):
+def simulation_at(pos, device, lx, ly, w_down=None, lz=100.0, **perf):
     n = len(pos)
-    cfg = Config.from_dict({"swarm": {"n": n}, "domain": {"lx": lx, "ly": ly, "lz": 100.0}, "strategy": {"h": 50.0},
+    # (the state is given: ``initial`` only tells the config's density check where swimmers lie)
+    cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": ly, "lz": lz}, "strategy": {"h": lz / 2},
                             "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
              "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)),
@@ -105,6 +108,54 @@ def test_wca_forces_match_reference(device, lx, ly):
     edge = (pos[:, 0] < 1.2) | (pos[:, 0] > lx - 1.2) | (pos[:, 1] < 1.2) | (pos[:, 1] > ly - 1.2)
     assert np.abs(want[edge]).sum(1).min() < np.inf and (np.abs(want[edge]).sum(1) > 1).sum() > 30
     assert (np.abs(want[pos[:, 2] < 1.2]).sum(1) > 1).sum() > 10
+
+
+@wp.kernel
+def separations(d: wp.array(dtype=wp.vec3), lx: float, ly: float, out: wp.array(dtype=wp.vec3)):
+    i = wp.tid()
+    out[i] = minimum_image(d[i], lx, ly)
+
+
+def test_minimum_image_wraps_x_and_y_and_never_z(device):
+    """The separation of two points of the box: x and y to the nearest image, z as it is (the
+    column is not periodic). The separations span the whole box, up to +-lz = 60 sigma in z,
+    far beyond lx / 2 = 4 and ly / 2 = 5.5: a z wrapped with the period of x, of y or of the
+    column moves most of them by a whole period. Separations within 1e-4 of a half period are
+    left out (either image is right there). Against NumPy in float64: x and y to float32
+    rounding of x - lx (1e-6), z exactly."""
+    lx, ly, lz = 8.0, 11.0, 60.0
+    rng = np.random.default_rng(12)
+    d = rng.uniform([-lx, -ly, -lz], [lx, ly, lz], (4000, 3)).astype(np.float32)
+    half = np.array([lx / 2, ly / 2])
+    d = d[(np.abs(np.abs(d[:, :2]) - half) > 1e-4).all(1)]
+    out = wp.zeros(len(d), dtype=wp.vec3, device=device)
+    wp.launch(separations, len(d), inputs=[wp.array(d, dtype=wp.vec3, device=device), lx, ly, out], device=device)
+    got = out.numpy()
+    want = d.astype(np.float64)
+    want[:, 0] -= lx * np.round(want[:, 0] / lx)
+    want[:, 1] -= ly * np.round(want[:, 1] / ly)
+    np.testing.assert_allclose(got[:, :2], want[:, :2], rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(got[:, 2], d[:, 2])
+    assert (np.abs(d[:, 2]) > lx).mean() > 0.8 and (np.abs(d[:, :2]) > half).mean() > 0.4
+
+
+def test_wca_forces_in_a_shallow_column_do_not_wrap_z(device):
+    """A column only 2 sigma deep, crowded from the surface to the bottom: pairs listed (closer
+    than the reach, ~1.3 sigma) are often more than lz / 2 = 1 apart in z, where a z wrapped with
+    the period of the column would bring them within the cutoff of each other. The forces must
+    be those of the reference, which has no image in z. Tolerances as in
+    test_wca_forces_match_reference."""
+    lx = ly = 8.0
+    lz = 2.0
+    pos = random_packing(100, lx, ly, lz, np.random.default_rng(8), edge_fraction=0.0)
+    sim = simulation_at(pos, device, lx, ly, lz=lz)
+    np.testing.assert_allclose(sim.forces(), ref.wca_forces(pos, lx, ly), rtol=1e-5, atol=1e-3)
+    # the configuration does hold pairs that a z wrapped by lz would change
+    d, r2 = ref.pair_separations(pos, lx, ly)
+    wrapped = d.copy()
+    wrapped[..., 2] -= lz * np.round(wrapped[..., 2] / lz)
+    changed = ((wrapped**2).sum(-1) < ref.WCA_CUTOFF**2) & (r2 < 1.3**2) & (np.abs(d[..., 2]) > lz / 2)
+    assert changed.sum() // 2 > 10
 
 
 @pytest.mark.parametrize("n,lx,ly", [(400, 8.0, 8.0), (100, 3.1, 5.2)])
