@@ -245,3 +245,23 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
     assert sim.step == 2500
     assert 2000 / 100 < builds < 2000 / 50  # intervals between 50 and 100
     assert counts["launched"] <= 2250
+
+
+def test_phenotypes_are_poisson_multiples_of_u0_with_mean_w_w_up(ideal):
+    """w_down,i = u0 k_i, k_i ~ Poisson(W w_up / u0) (docs/model.md), against the Poisson law.
+    u0 = 0.5, w_up = 1.5 and W = 0.6 keep the three apart (mean k = 1.8), so a mean of W u0 or
+    of W instead of W w_up is off by a factor of 3 or 1.5.
+    Over 20000 swimmers the sample mean of k has an sd of sqrt(1.8 / 20000) = 0.0095, its
+    sample variance one of sqrt((mu + 2 mu^2) / N) = 0.020 and the fraction of k = 0 one of
+    0.0028: tolerances of four of each. With ``phenotype: none`` every swimmer has the mean."""
+    u0, w_up, w = 0.5, 1.5, 0.6
+    cfg = ideal(**{"swarm.n": 20000, "motility.u0": u0, "motility.w_up": w_up, "motility.w": w})
+    w_down = Simulation(cfg).w_down().astype(np.float64)
+    k = w_down / u0
+    np.testing.assert_array_equal(k, np.round(k))
+    mean = w * w_up / u0
+    assert k.mean() == pytest.approx(mean, abs=4 * 0.0095)
+    assert k.var() == pytest.approx(mean, abs=4 * 0.020)
+    assert (k == 0).mean() == pytest.approx(np.exp(-mean), abs=4 * 0.0028)
+    same = Simulation(cfg.replace(**{"swarm.phenotype": "none"})).w_down()
+    np.testing.assert_allclose(same, w * w_up, rtol=1e-6)
