@@ -343,3 +343,21 @@ def test_a_store_from_before_the_timing_is_timed_from_its_first_resume(tmp_path,
     timing = clock.run(tmp_path, resume=True).summary["timing"]
     assert timing["steps"] == 2000
     assert timing["stepping_seconds"] == kept + clock.calls - second_resume
+
+
+def test_resume_after_a_crash_writes_what_the_uninterrupted_run_wrote(tmp_path, monkeypatch):
+    """A run that crashed at step 1500, after its checkpoint at 1000, and was then resumed holds
+    every array of the uninterrupted run bit for bit (in process, so in seconds: the subprocess
+    kills above take a minute). The resume starts from the checkpoint's full state and step, so
+    one that lost a part of it (an orientation not restored, a phenotype, a step one output frame
+    late, that is 500 steps on with the state of step 1000) writes other numbers from frame 2 on."""
+    clock = SteppingClock(monkeypatch)
+    clock.run(tmp_path / "whole")
+    clock.run(tmp_path / "crashed", crash_at=1500)
+    state, frames = RunStore.open(tmp_path / "crashed" / "run.zarr").read_checkpoint()
+    assert state["step"] == 1000 and frames == 3
+    clock.run(tmp_path / "crashed", resume=True)
+    whole, resumed = (RunStore.open(tmp_path / name / "run.zarr") for name in ("whole", "crashed"))
+    assert resumed.status == "complete" and resumed.frames_written == whole.frames_written == 7
+    for name in ARRAYS:
+        np.testing.assert_array_equal(resumed.read(name), whole.read(name), err_msg=name)
