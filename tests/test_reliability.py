@@ -95,25 +95,67 @@ def test_signal_stops_checkpoints_and_resume_is_bit_identical(tmp_path, referenc
     assert_same_as_reference(run_dir, reference)
 
 
-def test_sigkill_at_random_moments_then_resume(tmp_path, reference):
-    xr = pytest.importorskip("xarray")
+def progress(run_dir):
+    """(frames written, step of the last complete checkpoint or None) as a reader of the store
+    sees them now; None while there is no store to read yet."""
+    try:
+        store = RunStore.open(Path(run_dir) / "run.zarr")
+        checkpoint = store.read_checkpoint()
+        return store.frames_written, None if checkpoint is None else int(checkpoint[0]["step"])
+    except Exception:  # noqa: BLE001 - not made yet
+        return None
+
+
+def kill_when(run_dir, proc, ready, timeout=120):
+    """SIGKILL ``proc`` as soon as ``ready(frames, checkpoint step)`` holds of the store; returns
+    the store's progress after the kill."""
+    t0 = time.monotonic()
+    while not ((seen := progress(run_dir)) is not None and ready(*seen)):
+        assert proc.poll() is None, f"the run ended first ({seen}): {proc.stderr.read()[-2000:]}"
+        assert time.monotonic() - t0 < timeout, f"the run never got there: {seen}"
+        time.sleep(0.01)
+    proc.kill()
+    proc.communicate()
+    store = RunStore.open(Path(run_dir) / "run.zarr")
+    assert store.status == "running"
+    pytest.importorskip("xarray").open_zarr(run_dir / "run.zarr")  # still a valid store
+    return progress(run_dir)
+
+
+def test_sigkill_before_and_after_checkpoints_then_resume(tmp_path, reference):
+    """SIGKILL, which leaves the run no handler, three times, each when the store shows the run
+    at a given point, and each resumed:
+
+    1. a fresh run, once it is stepping (its first frame is written after its first block of
+       steps), with no checkpoint: its resume starts over from step 0. This first process runs
+       with no checkpoint schedule (``output.checkpoint_every`` changes no result, so the
+       resumes may have another), so the kill lands before any checkpoint however fast the
+       machine;
+    2. that resumed run, at its first checkpoint (step 20000): resumed from it;
+    3. that run, once it has stepped from there to a checkpoint of its own, with more frames
+       than it resumed with: resumed from that one.
+
+    Each kill waits on the store, not on the clock, so each hits what it says on any machine,
+    and the store must say so afterwards. The last resume runs to the end, and its store must
+    equal the uninterrupted run's bit for bit: kills 2 and 3 are resumed from checkpoints mid-run,
+    so a resume that loses or shifts anything of a checkpoint (one that starts an output frame
+    late, say) fails it every time."""
     run_dir = tmp_path / "run"
-    rng = random.Random(11)
-    first = True
-    # the first kill lands after frames beyond the initial one but before the first checkpoint
-    # (frame 10, some 0.5 s later)
-    for frames, pause in ((2, 0.0), (1, rng.uniform(0.2, 2.0)), (1, rng.uniform(0.2, 2.0))):
-        proc = cli(run_dir, *([] if first else ["run.resume=true"]), wait=False)
-        wait_for_frames(run_dir, proc, frames=frames)
-        time.sleep(pause)
-        proc.kill()
-        proc.communicate()
-        first = False
-        store = RunStore.open(run_dir / "run.zarr")
-        if store.status == "complete":
-            break
-        assert store.status == "running"
-        xr.open_zarr(run_dir / "run.zarr")  # still a valid store
+    every, checkpoint_every, total = 2000, 20000, 240000
+
+    proc = cli(run_dir, "output.checkpoint_every=0", wait=False)
+    frames, step = kill_when(run_dir, proc, lambda frames, step: frames >= 1)
+    assert step is None and frames >= 1  # stepping, and nothing to resume from
+
+    proc = cli(run_dir, "run.resume=true", wait=False)
+    frames, first = kill_when(run_dir, proc, lambda frames, step: step is not None)
+    assert first == checkpoint_every and frames >= first // every + 1
+
+    proc = cli(run_dir, "run.resume=true", wait=False)
+    frames, second = kill_when(run_dir, proc, lambda frames, step: step is not None and step > first)
+    assert first < second < total and second % checkpoint_every == 0
+    assert frames >= second // every + 1 > first // every + 1  # frames beyond those it resumed with
+
     rc, err = cli(run_dir, "run.resume=true")
     assert rc == 0, err
     assert_same_as_reference(run_dir, reference)
