@@ -5,6 +5,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, Simulation
+from warp_dvm.config import WCA_CUTOFF
 
 
 @pytest.mark.parametrize("lam", [2.0, 10.0])
@@ -48,7 +49,11 @@ def test_free_swimmers_follow_active_brownian_msd(ideal):
 
 
 def test_surface_is_never_crossed_and_counts_add_up(device):
-    """A shallow column where the strategy drives swimmers to the surface and others out of the bottom."""
+    """A shallow column where the strategy drives swimmers to the surface and others out of the
+    bottom. A swimmer that left lies below the column beyond the reach of any swimmer in it
+    (cutoff + the largest two displacement budgets, cutoff + budget_cap skin): a list that
+    overflowed falls back on the hash grid, which pairs swimmers by distance alone, so one left
+    just below the bottom would still push those above it."""
     cfg = Config.from_dict({
         "swarm": {"n": 1500, "layer_width": 0.5}, "domain": {"lx": 20.0, "ly": 20.0, "lz": 60.0},
         "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 20.0}, "light": {"tau_day": 20.0},
@@ -63,6 +68,7 @@ def test_surface_is_never_crossed_and_counts_add_up(device):
         inside = sim.active()
         assert pos[inside, 2].min() >= 0.0
         exited = int((~inside).sum())
+        assert (pos[~inside, 2] > cfg.domain.lz + WCA_CUTOFF + cfg.performance.budget_cap * cfg.performance.skin).all()
         assert exited >= exited_before  # exited swimmers never come back
         exited_before = exited
         n_active.append(int(inside.sum()))

@@ -36,7 +36,8 @@ def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
 def simulation_at(pos, device, lx, ly, w_down=None, lz=100.0, **perf):
     n = len(pos)
     # (the state is given: ``initial`` only tells the config's density check where swimmers lie)
-    cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": ly, "lz": lz}, "strategy": {"h": lz / 2},
+    cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": ly, "lz": lz},
+                            "strategy": {"h": lz / 2},
                             "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
              "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)),

@@ -23,8 +23,8 @@ def test_stored_depths_are_the_centres_of_the_histogram_bins(tmp_path, ideal):
     edge but the surface (checked), so float32 rounding of z / dz cannot put one in another bin
     than NumPy's. The second frame, 100 steps on, has swimmers held at the surface."""
     lz, bins = 100.0, 50
-    cfg = ideal(**{"swarm.n": 4000, "swarm.initial": "uniform", "domain.lz": lz, "strategy.h": 50.0, "output.bins": bins,
-                   "run.steps": 200})
+    cfg = ideal(**{"swarm.n": 4000, "swarm.initial": "uniform", "domain.lz": lz, "strategy.h": 50.0,
+                   "output.bins": bins, "run.steps": 200})
     sim = Simulation(cfg)
     store = RunStore.create(tmp_path / "run.zarr", cfg)
     depths = [sim.positions()[sim.active(), 2]]
