@@ -1,0 +1,312 @@
+"""The mutation check: plant plausible bugs, one at a time, in a scratch copy of the project and
+run the tests that should catch each.
+
+    python scripts/mutants.py                 # every mutation, then the table
+    python scripts/mutants.py --only NAME     # one (or several: --only A --only B)
+    python scripts/mutants.py --list          # the mutations, and whether each still applies
+
+Each mutation is a file, an exact text in it, the text that replaces it and the tests (pytest
+node ids) that should fail. The real tree is never written: each mutation gets a fresh copy
+of the project's files in a temporary directory, and pytest runs there with that copy first on
+the import path. Before any mutation runs, its selected tests run once on the unmutated copy,
+so that a test that fails anyway is not counted as a catch (``--no-baseline`` skips that).
+
+A mutation whose old text is not found exactly once in its file is an error, named, before
+anything runs: the code moves, and a mutation that silently no longer applies would report a
+catch of nothing. Re-target it by editing its ``old`` text (and ``file``).
+
+Every physics mutation changes a Warp kernel, which is then compiled anew on its first run (some
+20 s on a CPU; Warp's kernel cache keeps it, so a second check of the same mutation is faster).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    file: str  # relative to the project's root
+    old: str  # found exactly once in ``file``
+    new: str
+    tests: tuple[str, ...]  # pytest node ids, any of which failing is a catch
+    bug: str  # what the planted bug is, in words
+
+
+def M(name, file, old, new, tests, bug):
+    return Mutation(name, file, old, new, tuple(tests), bug)
+
+
+LIGHT = "tests/test_light_strategy.py"
+FORCES = "tests/test_forces.py"
+DYNAMICS = "tests/test_dynamics.py"
+STORE = "tests/test_store.py"
+RELIABILITY = "tests/test_reliability.py"
+
+MUTATIONS = [
+    # ------------------------------------------------------------------ physics
+    M("light-phase-sign", "warp_dvm/light.py",
+      "    return 2.0 * wp.pi * fraction - phase",
+      "    return 2.0 * wp.pi * fraction + phase",
+      [f"{LIGHT}::test_light_matches_model", f"{LIGHT}::test_output_frames_follow_the_configured_phase"],
+      "the day's phase angle adds light.phase instead of subtracting it (equal at phase = pi)"),
+    M("minimum-image-wraps-z", "warp_dvm/interaction.py",
+      "    return wp.vec3(x, y, d[2])",
+      "    return wp.vec3(x, y, d[2] - lx * wp.round(d[2] / lx))",
+      [f"{FORCES}::test_minimum_image_wraps_x_and_y_and_never_z"],
+      "the minimum image also wraps z (with the period of x, as in a cubic box)"),
+    M("pair-force-wraps-z", "warp_dvm/kernels.py",
+      "    d = minimum_image(p - q, params.lx, params.ly)\n    r2 = wp.dot(d, d)",
+      "    d = minimum_image(p - q, params.lx, params.ly)\n"
+      "    d = wp.vec3(d[0], d[1], d[2] - params.lz * wp.round(d[2] / params.lz))\n    r2 = wp.dot(d, d)",
+      [f"{FORCES}::test_wca_forces_in_a_shallow_column_do_not_wrap_z"],
+      "the pair force takes z periodic with the column's depth"),
+    M("gyrotaxis-sign", "warp_dvm/motion.py",
+      "    return gyrotactic_rate * (UP - wp.dot(UP, p) * p)",
+      "    return -gyrotactic_rate * (UP - wp.dot(UP, p) * p)",
+      [f"{DYNAMICS}::test_gyrotaxis_reaches_langevin_alignment"],
+      "the gyrotactic torque turns swimmers down instead of up"),
+    M("rotational-noise-without-2", "warp_dvm/simulation.py",
+      "math.sqrt(2.0 * cfg.motility.u0 / (r.pe * SIGMA) * cfg.run.dt)",
+      "math.sqrt(cfg.motility.u0 / (r.pe * SIGMA) * cfg.run.dt)",
+      [f"{DYNAMICS}::test_free_rotation_decorrelates_as_exp_minus_2_dr_t"],
+      "the rotational noise amplitude is sqrt(D_R dt), not sqrt(2 D_R dt)"),
+    M("wca-force-sign", "warp_dvm/interaction.py",
+      "    return (24.0 * epsilon * inv_r6 * (2.0 * inv_r6 - 1.0) * inv_r2) * d",
+      "    return -(24.0 * epsilon * inv_r6 * (2.0 * inv_r6 - 1.0) * inv_r2) * d",
+      [f"{FORCES}::test_wca_forces_match_reference"],
+      "the WCA force attracts instead of repelling"),
+    M("wca-exponent", "warp_dvm/interaction.py",
+      "    inv_r6 = inv_r2 * inv_r2 * inv_r2",
+      "    inv_r6 = inv_r2 * inv_r2",
+      [f"{FORCES}::test_wca_forces_match_reference"],
+      "the WCA potential is 8-4 instead of 12-6"),
+    M("surface-clamp-removed", "warp_dvm/kernels.py",
+      "    q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))",
+      "    q = wp.vec3(q[0], q[1], q[2])",
+      [f"{DYNAMICS}::test_surface_is_never_crossed_and_counts_add_up"],
+      "swimmers may swim up through the surface"),
+    M("bottom-exit-not-parked", "warp_dvm/kernels.py",
+      "        q = wp.vec3(q[0], q[1], params.park_depth)",
+      "        q = wp.vec3(q[0], q[1], q[2])",
+      [f"{DYNAMICS}::test_surface_is_never_crossed_and_counts_add_up"],
+      "a swimmer that leaves through the bottom stays just below it, within reach of those above"),
+    M("phenotype-mean-in-u0", "warp_dvm/simulation.py",
+      "[r.w * cfg.w_up for r in self.replicas]",
+      "[r.w * cfg.motility.u0 for r in self.replicas]",
+      [f"{DYNAMICS}::test_phenotypes_are_poisson_multiples_of_u0_with_mean_w_w_up"],
+      "the phenotypes' mean w_down is W u0 instead of W w_up"),
+    # ------------------------------------------------------------------ observers and analysis
+    M("histogram-bin-off-by-one", "warp_dvm/kernels.py",
+      "            b = wp.min(int(p[2] * inv_bin_width), bins - 1)",
+      "            b = wp.min(int(p[2] * inv_bin_width) + 1, bins - 1)",
+      [f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "each swimmer is counted in the depth bin below its own"),
+    M("n-active-counts-exited", "warp_dvm/kernels.py",
+      "        inside = p[2] <= params.lz",
+      "        inside = p[2] <= params.park_depth",
+      [f"{DYNAMICS}::test_surface_is_never_crossed_and_counts_add_up"],
+      "the observers count the swimmers that left through the bottom as still in the column"),
+    M("analysis-window-open-start", "warp_dvm/analysis.py",
+      "    return (time >= start) & (time < end)",
+      "    return (time > start) & (time < end)",
+      ["tests/test_analysis.py::test_depth_profile_averages_the_window_and_skips_unwritten_frames"],
+      "the analysis window leaves out the frame at its start"),
+    # ------------------------------------------------------------------ store and resume
+    M("store-z-edges", "warp_dvm/store.py",
+      "        z[:] = 0.5 * (edges[1:] + edges[:-1])",
+      "        z[:] = edges[:-1]",
+      [f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "the stored depth coordinate is the bins' lower edges, not their centres"),
+    M("frames-written-not-updated", "warp_dvm/store.py",
+      '        g.attrs["frames_written"] = first + n',
+      "        pass",
+      [f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "writing frames does not move frames_written"),
+    M("checkpoint-always-slot-a", "warp_dvm/store.py",
+      '        slot = "b" if last == "a" else "a"\n',
+      '        slot = "a"\n',
+      [f"{STORE}::test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last"],
+      "every checkpoint overwrites slot a, the only complete one"),
+    M("checkpoint-pointer-first", "warp_dvm/store.py",
+      '        slot = "b" if last == "a" else "a"\n',
+      '        slot = "b" if last == "a" else "a"\n'
+      '        self.group.attrs.update(_json_attrs({"checkpoint": slot, **attrs}))\n',
+      [f"{STORE}::test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last"],
+      "the pointer names the new slot before the slot is written"),
+    M("checkpoint-orientation-not-restored", "warp_dvm/simulation.py",
+      '        self._swarm.orientation.assign(np.asarray(state["orientation"], np.float32))',
+      "        pass",
+      [f"{RELIABILITY}::test_resume_after_a_crash_writes_what_the_uninterrupted_run_wrote"],
+      "a resume leaves the orientations unset instead of loading the checkpoint's"),
+    M("resume-one-frame-late", "warp_dvm/runner.py",
+      "                state, written = checkpoint\n",
+      "                state, written = checkpoint\n                state[\"step\"] += config.output.every\n",
+      [f"{RELIABILITY}::test_sigkill_before_and_after_checkpoints_then_resume"],
+      "a resume continues one output interval after its checkpoint, from the checkpoint's state"),
+]
+
+
+class StaleMutation(RuntimeError):
+    """A mutation whose old text is not in its file exactly once."""
+
+
+def check(mutation: Mutation, root: Path = ROOT) -> str:
+    """The file's text, after checking that the mutation applies to it exactly once."""
+    path = root / mutation.file
+    if not path.is_file():
+        raise StaleMutation(f"{mutation.name}: {mutation.file} does not exist")
+    text = path.read_text()
+    count = text.count(mutation.old)
+    if count != 1:
+        raise StaleMutation(f"{mutation.name}: its old text is found {count} times in {mutation.file}, not once:\n"
+                            + "".join(f"    | {line}\n" for line in mutation.old.splitlines()))
+    return text
+
+
+def project_files() -> list[str]:
+    """The project's files as git sees them: tracked, and untracked ones not ignored."""
+    out = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard", "-z"], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    return [name for name in out.split("\0") if name and (ROOT / name).is_file()]
+
+
+def scratch_copy(files: list[str]) -> Path:
+    scratch = Path(tempfile.mkdtemp(prefix="warp_dvm_mutant_"))
+    for name in files:
+        target = scratch / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, target)
+    return scratch
+
+
+def run_tests(scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool) -> tuple[int, str, float]:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(scratch), os.environ.get("PYTHONPATH", "")]).rstrip(
+        os.pathsep), "PYTHONDONTWRITEBYTECODE": "1", "PYTHONWARNINGS": "ignore"}
+    cmd = [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-p", "no:warnings",
+           *(["-x"] if first_failure else []), *tests]
+    began = time.monotonic()
+    try:
+        res = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
+        return res.returncode, res.stdout + res.stderr, time.monotonic() - began
+    except subprocess.TimeoutExpired as err:
+        out = (err.stdout or b"").decode() if isinstance(err.stdout, bytes) else (err.stdout or "")
+        return -1, out + f"\n(timed out after {timeout:g} s)", time.monotonic() - began
+
+
+FAILED = re.compile(r"^(?:FAILED|ERROR) (\S+)", re.MULTILINE)
+
+
+def imported_from(scratch: Path) -> str:
+    env = {**os.environ, "PYTHONPATH": str(scratch)}
+    return subprocess.run([sys.executable, "-c", "import warp_dvm; print(warp_dvm.__file__)"], cwd=scratch, env=env,
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--only", action="append", metavar="NAME", help="run only this mutation (repeatable)")
+    parser.add_argument("--list", action="store_true", help="list the mutations and whether each applies")
+    parser.add_argument("--no-baseline", action="store_true",
+                        help="skip the run of the selected tests on the unmutated copy")
+    parser.add_argument("--timeout", type=float, default=900.0, help="seconds allowed to one pytest run")
+    args = parser.parse_args(argv)
+
+    names = [m.name for m in MUTATIONS]
+    assert len(set(names)) == len(names), "two mutations share a name"
+    chosen = MUTATIONS
+    if args.only:
+        unknown = [n for n in args.only if n not in names]
+        if unknown:
+            parser.error(f"no mutation named {', '.join(unknown)} (see --list)")
+        chosen = [m for m in MUTATIONS if m.name in args.only]
+
+    stale = []
+    for m in chosen:
+        try:
+            check(m)
+        except StaleMutation as err:
+            stale.append(str(err))
+    if args.list:
+        width = max(len(m.name) for m in chosen)
+        for m in chosen:
+            mark = "STALE" if any(s.startswith(m.name + ":") for s in stale) else "ok"
+            print(f"{m.name:<{width}}  {mark:<5}  {m.file}: {m.bug}")
+            for t in m.tests:
+                print(f"{'':<{width}}         {t}")
+        return 2 if stale else 0
+    if stale:
+        print("mutations that no longer apply (re-target their old text):", file=sys.stderr)
+        for s in stale:
+            print(s, file=sys.stderr)
+        return 2
+
+    files = project_files()
+    began = time.monotonic()
+    if not args.no_baseline:
+        scratch = scratch_copy(files)
+        try:
+            where = imported_from(scratch)
+            if not where.startswith(str(scratch)):
+                print(f"the scratch copy is not what Python imports ({where}): is warp_dvm installed "
+                      f"otherwise than editable?", file=sys.stderr)
+                return 2
+            tests = tuple(dict.fromkeys(t for m in chosen for t in m.tests))
+            print(f"baseline: {len(tests)} test selections on the unmutated copy ...", flush=True)
+            rc, out, seconds = run_tests(scratch, tests, args.timeout, first_failure=False)
+        finally:
+            shutil.rmtree(scratch, ignore_errors=True)
+        if rc != 0:
+            print(out[-4000:], file=sys.stderr)
+            print(f"the selected tests fail on the unmutated code (pytest exit {rc}): fix them first",
+                  file=sys.stderr)
+            return 2
+        print(f"baseline passed in {seconds:.0f} s", flush=True)
+
+    rows = []
+    for m in chosen:
+        scratch = scratch_copy(files)
+        try:
+            text = check(m, scratch)
+            (scratch / m.file).write_text(text.replace(m.old, m.new))
+            print(f"{m.name}: {m.bug} ...", flush=True)
+            rc, out, seconds = run_tests(scratch, m.tests, args.timeout, first_failure=True)
+        finally:
+            shutil.rmtree(scratch, ignore_errors=True)
+        if rc == 1:
+            found = FAILED.search(out)
+            caught, by = "yes", found.group(1) if found else "(a failure)"
+        elif rc == 0:
+            caught, by = "NO", "-"
+        else:  # collection error, unknown node id, timeout: the selection itself is wrong
+            caught, by = "ERROR", f"pytest exit {rc}"
+            print(out[-3000:], file=sys.stderr)
+        rows.append((m.name, caught, by, seconds))
+        print(f"    {caught} {by} ({seconds:.0f} s)", flush=True)
+
+    total = time.monotonic() - began
+    print()
+    print("| mutation | caught | by | seconds |")
+    print("|---|---|---|---|")
+    for name, caught, by, seconds in rows:
+        print(f"| {name} | {caught} | `{by}` | {seconds:.0f} |")
+    missed = [r[0] for r in rows if r[1] != "yes"]
+    print(f"\n{len(rows) - len(missed)} of {len(rows)} caught in {total:.0f} s"
+          + (f"; not caught: {', '.join(missed)}" if missed else ""))
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
