@@ -253,21 +253,26 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
     assert counts["launched"] <= 2250
 
 
-def test_phenotypes_are_poisson_multiples_of_u0_with_mean_w_w_up(ideal):
-    """w_down,i = u0 k_i, k_i ~ Poisson(W w_up / u0) (docs/model.md), against the Poisson law.
-    u0 = 0.5, w_up = 1.5 and W = 0.6 keep the three apart (mean k = 1.8), so a mean of W u0 or
-    of W instead of W w_up is off by a factor of 3 or 1.5.
-    Over 20000 swimmers the sample mean of k has an sd of sqrt(1.8 / 20000) = 0.0095, its
-    sample variance one of sqrt((mu + 2 mu^2) / N) = 0.020 and the fraction of k = 0 one of
-    0.0028: tolerances of four of each. With ``phenotype: none`` every swimmer has the mean."""
-    u0, w_up, w = 0.5, 1.5, 0.6
-    cfg = ideal(**{"swarm.n": 20000, "motility.u0": u0, "motility.w_up": w_up, "motility.w": w})
+@pytest.mark.parametrize("quantum", [1.0, 0.5])
+def test_phenotypes_are_poisson_multiples_of_their_quantum_with_mean_w_w_up(ideal, quantum):
+    """w_down,i = q u0 k_i, k_i ~ Poisson(W w_up / (q u0)) (docs/model.md; the quantum q is
+    ``swarm.phenotype_quantum``, 1 by default), against the Poisson law. u0 = 0.5, w_up = 1.5
+    and W = 0.6 keep the three apart (mean k = 1.8 at q = 1), so a mean of W u0 or of W instead
+    of W w_up is off by a factor of 3 or 1.5. Over N = 20000 swimmers the sample mean of k has an
+    sd of sqrt(mu / N) (0.0095 at q = 1), its sample variance one of sqrt((mu + 2 mu^2) / N)
+    (0.020) and the fraction of k = 0 one of sqrt(p0 (1 - p0) / N) (0.0028): the tolerances are
+    four of each. With ``phenotype: none`` every swimmer has the mean."""
+    u0, w_up, w, n = 0.5, 1.5, 0.6, 20000
+    cfg = ideal(**{"swarm.n": n, "motility.u0": u0, "motility.w_up": w_up, "motility.w": w,
+                   "swarm.phenotype_quantum": quantum})
     w_down = Simulation(cfg).w_down().astype(np.float64)
-    k = w_down / u0
-    np.testing.assert_array_equal(k, np.round(k))
-    mean = w * w_up / u0
-    assert k.mean() == pytest.approx(mean, abs=4 * 0.0095)
-    assert k.var() == pytest.approx(mean, abs=4 * 0.020)
-    assert (k == 0).mean() == pytest.approx(np.exp(-mean), abs=4 * 0.0028)
+    k = w_down / (quantum * u0)
+    np.testing.assert_allclose(k, np.round(k), rtol=0, atol=1e-5)  # float32 q u0 k
+    k = np.round(k)
+    mean = w * w_up / (quantum * u0)
+    p0 = np.exp(-mean)
+    assert k.mean() == pytest.approx(mean, abs=4 * np.sqrt(mean / n))
+    assert k.var() == pytest.approx(mean, abs=4 * np.sqrt((mean + 2 * mean**2) / n))
+    assert (k == 0).mean() == pytest.approx(p0, abs=4 * np.sqrt(p0 * (1 - p0) / n))
     same = Simulation(cfg.replace(**{"swarm.phenotype": "none"})).w_down()
     np.testing.assert_allclose(same, w * w_up, rtol=1e-6)
