@@ -5,6 +5,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, Simulation
+from warp_dvm.forces import WCA_CUTOFF
 from warp_dvm.stepping import Stepper
 
 
@@ -49,7 +50,11 @@ def test_free_swimmers_follow_active_brownian_msd(ideal):
 
 
 def test_surface_is_never_crossed_and_counts_add_up(device):
-    """A shallow column where the strategy drives swimmers to the surface and others out of the bottom."""
+    """A shallow column where the strategy drives swimmers to the surface and others out of the
+    bottom. A swimmer that left lies below the column beyond the reach of any swimmer in it
+    (cutoff + the largest two displacement budgets, cutoff + budget_cap skin): a list that
+    overflowed falls back on the hash grid, which pairs swimmers by distance alone, so one left
+    just below the bottom would still push those above it."""
     cfg = Config.from_dict({
         "swarm": {"n": 1500, "layer_width": 0.5}, "domain": {"lx": 20.0, "ly": 20.0, "lz": 60.0},
         "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 20.0}, "light": {"tau_day": 20.0},
@@ -64,6 +69,7 @@ def test_surface_is_never_crossed_and_counts_add_up(device):
         inside = sim.active()[0]
         assert pos[inside, 2].min() >= 0.0
         exited = int((~inside).sum())
+        assert (pos[~inside, 2] > cfg.domain.lz + WCA_CUTOFF + cfg.performance.budget_cap * cfg.performance.skin).all()
         assert exited >= exited_before  # exited swimmers never come back
         exited_before = exited
         n_active.append(int(inside.sum()))
@@ -248,3 +254,28 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
     assert sim.step == 2500
     assert 2000 / 100 < builds < 2000 / 50  # intervals between 50 and 100
     assert counts["launched"] <= 2250
+
+
+@pytest.mark.parametrize("quantum", [1.0, 0.5])
+def test_phenotypes_are_poisson_multiples_of_their_quantum_with_mean_w_w_up(ideal, quantum):
+    """w_down,i = q u0 k_i, k_i ~ Poisson(W w_up / (q u0)) (docs/model.md; the quantum q is
+    ``swarm.phenotype_quantum``, 1 by default), against the Poisson law. u0 = 0.5, w_up = 1.5
+    and W = 0.6 keep the three apart (mean k = 1.8 at q = 1), so a mean of W u0 or of W instead
+    of W w_up is off by a factor of 3 or 1.5. Over N = 20000 swimmers the sample mean of k has an
+    sd of sqrt(mu / N) (0.0095 at q = 1), its sample variance one of sqrt((mu + 2 mu^2) / N)
+    (0.020) and the fraction of k = 0 one of sqrt(p0 (1 - p0) / N) (0.0028): the tolerances are
+    four of each. With ``phenotype: none`` every swimmer has the mean."""
+    u0, w_up, w, n = 0.5, 1.5, 0.6, 20000
+    cfg = ideal(**{"swarm.n": n, "motility.u0": u0, "motility.w_up": w_up, "motility.w": w,
+                   "swarm.phenotype_quantum": quantum})
+    w_down = Simulation(cfg).w_down().astype(np.float64)
+    k = w_down / (quantum * u0)
+    np.testing.assert_allclose(k, np.round(k), rtol=0, atol=1e-5)  # float32 q u0 k
+    k = np.round(k)
+    mean = w * w_up / (quantum * u0)
+    p0 = np.exp(-mean)
+    assert k.mean() == pytest.approx(mean, abs=4 * np.sqrt(mean / n))
+    assert k.var() == pytest.approx(mean, abs=4 * np.sqrt((mean + 2 * mean**2) / n))
+    assert (k == 0).mean() == pytest.approx(p0, abs=4 * np.sqrt(p0 * (1 - p0) / n))
+    same = Simulation(cfg.replace(**{"swarm.phenotype": "none"})).w_down()
+    np.testing.assert_allclose(same, w * w_up, rtol=1e-6)
