@@ -12,3 +12,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  # the job writes .hydra/ itself once it holds the run folder's lock (warp_dvm/lock.py), so
+  # that a run refused because another writes into the folder leaves that one's record alone
+  output_subdir: null

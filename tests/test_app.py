@@ -114,6 +114,12 @@ BAD = [
     ("swarm.phenotype=gamma", "swarm.phenotype"),
     ("swarm.nn=3", "swarm.nn"),
     ("+experiment=no_such_experiment", "experiment"),
+    # sizes that passed the checks of the config alone: the run's memory, Warp's array limits,
+    # the disk (the store's frames, uncompressed, against the free space of the run folder)
+    ("output.bins=100000000", "output.bins"),  # about 150 GB: 64 frames of 10^8 bins, and their copies
+    ("output.bins=2000000000", "output.bins"),  # beyond Warp's 32-bit strides
+    ("swarm.n=200000000 output.tracks=200000000 interaction.enabled=false", "output.tracks"),
+    ("output.every=1 run.steps=1000000000", "output.every"),  # 10^9 frames: some 2 TB
 ]
 
 
@@ -121,13 +127,26 @@ BAD = [
 def test_bad_input_fails_in_one_line_naming_the_key(tmp_path, override, key):
     run_dir = tmp_path / "run"
     base = ["+experiment=shallow_dvm"] if not override.startswith("+experiment") else []
-    res = run_cli(run_dir, *base, override)
+    res = run_cli(run_dir, *base, *override.split())
     assert res.returncode != 0
     lines = [line for line in res.stderr.strip().splitlines() if line.strip()
              and not line.startswith("Warp CUDA warning")]
     assert len(lines) == 1, res.stderr
     assert key in lines[0] and "Traceback" not in res.stderr
     assert not run_dir.exists()  # nothing left behind: no store, no Hydra folder
+
+
+@pytest.mark.parametrize("folder", ["/proc/nope", "/proc"])  # cannot be made; cannot be written
+def test_an_output_folder_that_cannot_be_made_or_written_is_one_line(tmp_path, folder):
+    """Hydra makes the folder and its log file before the job starts: their OSError is named
+    as the folder's, in one line."""
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+experiment=shallow_dvm", *TINY,
+                          f"hydra.run.dir={folder}"], capture_output=True, text=True, env=env, cwd=tmp_path,
+                         timeout=600)
+    lines = [line for line in res.stderr.strip().splitlines() if not line.startswith("Warp CUDA warning")]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"warp_dvm: error: hydra.run.dir: the output folder {folder} cannot be")
 
 
 def test_stored_configs_of_older_versions_load():

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+from pathlib import Path
 
 
 class _Stopped(BaseException):
@@ -16,6 +17,22 @@ class _Stopped(BaseException):
 
 def _stop(signum, _frame):
     raise _Stopped(signum)
+
+
+def _output_folder_error(err: BaseException) -> str | None:
+    """The one line of an OSError that Hydra met making the output folder or its log file,
+    before the job started; None for any other error."""
+    from . import app
+
+    if app.JOB_STARTED:
+        return None
+    cause = err if isinstance(err, OSError) else err.__cause__ or err.__context__
+    if not isinstance(cause, OSError) or not cause.filename:
+        return None
+    path = Path(str(cause.filename))
+    folder = path.parent if path.suffix == ".log" else path
+    key = "hydra.sweep.dir" if {"-m", "--multirun"} & set(sys.argv[1:]) else "hydra.run.dir"
+    return f"{key}: the output folder {folder} cannot be made or written ({cause.strerror or cause})"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,6 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:
         if type(err).__module__.startswith(("hydra", "omegaconf")):
             print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
+            return 2
+        folder = _output_folder_error(err)
+        if folder is not None:
+            print(f"warp_dvm: error: {folder}", file=sys.stderr)
             return 2
         raise
     except (_Stopped, KeyboardInterrupt) as err:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import re
-import shutil
 import sys
 from dataclasses import dataclass, field
 from importlib import resources
@@ -23,13 +22,16 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, ConfigError
+from .lock import LockHeld, RunLock
 from .simulation import NumericalFault, resolve_device
-from .store import StoreError
+from .store import StoreError, StoreWriteError
 
 log = logging.getLogger("warp_dvm")
 
 #: Failures that end a run with a one-line message rather than a traceback.
 KNOWN_ERRORS = (ConfigError, StoreError, NumericalFault)
+#: Set once a Hydra job has started: an OSError before it is Hydra's, making the output folder.
+JOB_STARTED = False
 
 
 
@@ -116,41 +118,99 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     return resolve_scale(config, overridden).validate()
 
 
-def _remove_hydra_leftovers(run_dir: Path) -> None:
-    """After a failed validation, remove what Hydra put in a run folder (its .hydra/ and log)."""
-    if not run_dir.is_dir():
-        return
-    for entry in run_dir.iterdir():
-        if entry.name == ".hydra":
-            shutil.rmtree(entry, ignore_errors=True)
-        elif entry.suffix == ".log":
-            entry.unlink(missing_ok=True)
-    if not any(run_dir.iterdir()):
-        run_dir.rmdir()
+def _empty_files(run_dir: Path) -> list[Path]:
+    """Hydra's log files in ``run_dir`` that hold nothing yet: made by this job, or by none that
+    wrote anything."""
+    try:
+        return [p for p in run_dir.glob("*.log") if p.is_file() and p.stat().st_size == 0]
+    except OSError:
+        return []
+
+
+def _remove_hydra_leftovers(run_dir: Path, made: list[Path]) -> None:
+    """After a failed validation, remove what this job put in the run folder: the log files it
+    made (``made``, where they are still empty or hold only this job's lines) and the folder if
+    nothing else is in it. A run folder that holds another run is left as it is."""
+    for path in made:
+        path.unlink(missing_ok=True)
+    try:
+        if run_dir.is_dir() and not any(run_dir.iterdir()):
+            run_dir.rmdir()
+    except OSError:
+        pass
+
+
+def _save_hydra_files(cfg: DictConfig, hc, run_dir: Path) -> None:
+    """What Hydra writes into ``.hydra/`` of a run folder, written here once the job holds the
+    folder's lock (``hydra.output_subdir`` is null in conf/config.yaml): a run refused because
+    another writes into the folder leaves that run's record as it is."""
+    out = run_dir / ".hydra"
+    out.mkdir(exist_ok=True)
+    for name, node in (("config.yaml", cfg), ("hydra.yaml", HydraConfig.instance().cfg),
+                       ("overrides.yaml", hc.overrides.task)):
+        (out / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
+
+
+def _take_lock(cfg: DictConfig, run_dir: Path) -> RunLock:
+    """The run folder's lock, or the one-line error of a folder that another run writes into
+    (:class:`LockHeld`) or that cannot be written (a ConfigError naming hydra.run.dir)."""
+    from .cluster import job_identity
+
+    try:
+        stale = float(cfg.run.lock_stale_minutes)
+    except Exception:  # noqa: BLE001 - a bad value is named by the validation that follows
+        stale = 5.0
+    try:
+        return RunLock.acquire(run_dir, stale if stale > 0 else 5.0, job=job_identity())
+    except StoreWriteError as err:
+        reason = err.os_error.strerror or str(err.os_error)
+        raise ConfigError("hydra.run.dir", f"the output folder {run_dir} cannot be written ({reason})") from None
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def hydra_main(cfg: DictConfig):
     """One Hydra job. Known failures end in one line: a single run exits with the code of
-    :func:`exit_code`; in a multirun the job logs the line and returns it, and the sweep goes on."""
+    :func:`exit_code`; in a multirun the job logs the line and returns it, and the sweep goes on.
+
+    The job takes the run folder's lock first, before it logs or writes anything there."""
     from .runner import RunInterrupted
 
+    global JOB_STARTED
+    JOB_STARTED = True
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
+    made = _empty_files(run_dir)
+    lock = None
     try:
-        return _run_job(cfg, hc, run_dir, multirun)
+        lock = _take_lock(cfg, run_dir)
+        return _run_job(cfg, hc, run_dir, multirun, lock, made)
     except KNOWN_ERRORS + (RunInterrupted,) as err:
         message = one_line(err)
+        if isinstance(err, RunInterrupted) and err.requeue:
+            log.warning(message)
+            if lock is not None:
+                lock.release()
+            err.hand_over()  # submitit requeues the job and exits
         if multirun and not isinstance(err, RunInterrupted):
-            log.error(message)
+            if isinstance(err, LockHeld):  # the log file is the other run's
+                print(f"warp_dvm: error: {message}", file=sys.stderr)
+            else:
+                log.error(message)
             return {"error": message}
         logging.shutdown()
         print(f"warp_dvm: {'' if isinstance(err, RunInterrupted) else 'error: '}{message}", file=sys.stderr)
         sys.exit(exit_code(err))
+    finally:
+        if lock is not None:
+            lock.release()
 
 
-def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool):
+def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool, lock: RunLock, made: list[Path]):
+    from .memory import check_resources
+
+    sweep = OmegaConf.to_container(cfg.sweep, resolve=True) if "sweep" in cfg else {}
+    batched = sweep.get("mode") == "batched"
     try:
         config = config_from_hydra(cfg, list(hc.overrides.task))
         if multirun:
@@ -158,19 +218,26 @@ def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool):
             if device != config.run.device:
                 log.info("job %s on %s", hc.job.num, device)
                 config = config.replace(**{"run.device": device})
+        replicas = 1
+        if batched:
+            from .phase_diagram import sweep_replicas
+
+            replicas = len(sweep_replicas(config, sweep))
+        check_resources(config, resolve_device(config.run.device), run_dir, replicas)
     except ConfigError:
         logging.shutdown()
-        _remove_hydra_leftovers(run_dir)
+        lock.release()
+        _remove_hydra_leftovers(run_dir, made)
         raise
+    _save_hydra_files(cfg, hc, run_dir)
     progress = sys.stderr.isatty() and not multirun
-    sweep = OmegaConf.to_container(cfg.sweep, resolve=True) if "sweep" in cfg else {}
-    if sweep.get("mode") == "batched":
+    if batched:
         from .phase_diagram import run_batched_sweep
 
-        return run_batched_sweep(config, sweep, run_dir, progress=progress)
+        return run_batched_sweep(config, sweep, run_dir, progress=progress, lock=lock)
     from .runner import run_experiment
 
-    result = run_experiment(config, run_dir, progress=progress)
+    result = run_experiment(config, run_dir, progress=progress, lock=lock)
     s = result.summary
     log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"], result.store_path)
     return s
@@ -193,11 +260,15 @@ def one_line(err: BaseException) -> str:
 
 
 def exit_code(err: BaseException) -> int:
-    """128 + signal for an interruption, 3 for a numerical fault, 2 for bad input."""
-    from .runner import RunInterrupted
+    """128 + signal for an interruption, 3 for a numerical fault, 4 for a failed write (a full
+    disk, an I/O error: the run resumes once it is fixed), 2 for bad input (and a folder that
+    another run writes into)."""
+    from .runner import RunInterrupted, RunWriteError
 
     if isinstance(err, RunInterrupted):
         return 128 + err.signum
     if isinstance(err, NumericalFault):
         return 3
+    if isinstance(err, RunWriteError):
+        return 4
     return 2

@@ -149,6 +149,11 @@ class RunConfig:
     resume: bool = False
     #: Replace an existing store (complete or not).
     overwrite: bool = False
+    #: Minutes without a heartbeat after which the lock of a run on another host is stale (on
+    #: this host a lock is stale as soon as its process is gone); see warp_dvm/lock.py.
+    lock_stale_minutes: float = 5.0
+    #: Resume a store last written by another warp_dvm or Warp version (then not bit for bit).
+    allow_version_change: bool = False
 
 
 @dataclass
@@ -365,6 +370,7 @@ class Config:
         if not (r.device in ("auto", "cpu", "cuda") or _is_cuda_ordinal(r.device)):
             raise ConfigError("run.device", f"unknown device {r.device!r}: use auto, cpu, cuda or cuda:K")
         _choice("run.scale", r.scale, ("auto", "paper", "small"))
+        _positive("run.lock_stale_minutes", r.lock_stale_minutes)
         _positive("output.every", o.every)
         _positive("output.bins", o.bins)
         _non_negative("output.tracks", o.tracks)
@@ -410,7 +416,8 @@ class Config:
 #: Keys that change no result: a run may resume, or be aggregated with others, across them
 #: (a resume on another device continues the run, but not bit for bit).
 RESULT_FREE_KEYS = frozenset({"run.resume", "run.overwrite", "run.device", "output.figures", "output.video",
-                              "output.checkpoint_every", "output.checkpoint_minutes"})
+                              "output.checkpoint_every", "output.checkpoint_minutes", "run.lock_stale_minutes",
+                              "run.allow_version_change"})
 RESULT_FREE_SECTIONS = frozenset({"performance"})
 
 

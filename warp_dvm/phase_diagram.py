@@ -80,15 +80,16 @@ def sweep_replicas(config: Config, sweep: dict) -> list[Replica]:
     return grid[part::parts]
 
 
-def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool = True) -> dict:
-    """Every grid point as a replica of one Simulation: one store with a replica dimension."""
+def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool = True, lock=None) -> dict:
+    """Every grid point as a replica of one Simulation: one store with a replica dimension
+    (``lock``: the run folder's, if the caller holds it)."""
     from .runner import run_experiment
 
     replicas = sweep_replicas(config, sweep)
     parts, part = sweep_part(sweep)
     log.info("batched sweep: %d replicas of %d swimmers", len(replicas), config.swarm.n)
     # the whole grid goes into the store, so that the aggregation can tell missing parts
-    result = run_experiment(config, run_dir, replicas=replicas, progress=progress,
+    result = run_experiment(config, run_dir, replicas=replicas, progress=progress, lock=lock,
                             attrs={"sweep": {**sweep_grid(sweep), "parts": parts, "part": part}})
     if parts == 1:  # a part of the grid waits for python -m warp_dvm.phase_diagram
         phase = aggregate(run_dir)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import platform
 import signal
 import sys
 import time
@@ -16,10 +17,23 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
 from .analysis import summarize
+from .cluster import hand_over, job_identity, requeue_signal
 from .config import Config, ConfigError, first_difference
-from .simulation import Frames, NumericalFault, Replica, Simulation
-from .store import FORMAT_VERSION, STORE_NAME, RunStore, StoreError
+from .lock import RunLock
+from .memory import check_resources
+from .simulation import Frames, NumericalFault, Replica, Simulation, resolve_device
+from .store import (
+    FORMAT_VERSION,
+    RESUMABLE_FORMATS,
+    STORE_NAME,
+    RunStore,
+    StoreError,
+    StoreWriteError,
+    write_file,
+    writer_record,
+)
 
 log = logging.getLogger("warp_dvm")
 
@@ -32,12 +46,24 @@ LOG_SECONDS = 60.0
 
 
 class RunInterrupted(Exception):
-    """SIGINT or SIGTERM stopped the run after a checkpoint; exit with 128 + signal."""
+    """SIGINT, SIGTERM or a cluster's requeue signal stopped the run after a checkpoint; exit
+    with 128 + signal, or (``requeue``) hand the signal to the cluster job's own handler."""
 
-    def __init__(self, signum: int):
+    def __init__(self, signum: int, requeue: bool = False):
         self.signum = signum
-        super().__init__(f"interrupted by {signal.Signals(signum).name}: checkpoint written, "
-                         f"continue with run.resume=true")
+        self.requeue = requeue
+        then = "the job is requeued and resumes" if requeue else "continue with run.resume=true"
+        super().__init__(f"interrupted by {signal.Signals(signum).name}: checkpoint written, {then}")
+
+    def hand_over(self) -> None:
+        """Let the cluster job's handler requeue the job (it exits the process)."""
+        if self.requeue:
+            hand_over(self.signum)
+
+
+class RunWriteError(StoreError):
+    """A write failed (a full disk, an I/O error): the run stopped, its store readable and its
+    last checkpoint intact."""
 
 
 @dataclass
@@ -49,14 +75,17 @@ class RunResult:
 
 @contextmanager
 def _stop_on_signals():
-    """Turn SIGINT and SIGTERM into a request to stop at the next step boundary."""
+    """Turn SIGINT, SIGTERM and (in a submitit job) its requeue signal into a request to stop at
+    the next step boundary: submitit's own handler would exit wherever the signal lands, a
+    frame or a checkpoint half written."""
     received: list[int] = []
 
     def handler(signum, _frame):
         received.append(signum)
 
     previous = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    requeue = requeue_signal()
+    for sig in (signal.SIGINT, signal.SIGTERM) + ((requeue,) if requeue else ()):
         try:
             previous[sig] = signal.signal(sig, handler)
         except ValueError:  # not the main thread: leave signals alone
@@ -79,7 +108,7 @@ def _progress_bar(config: Config, initial_step: int, enabled: bool):
 
 def _check_resumable(store: RunStore, config: Config) -> None:
     attrs = store.attrs
-    if attrs.get("format_version") != FORMAT_VERSION:
+    if attrs.get("format_version") not in RESUMABLE_FORMATS:
         raise StoreError(f"{store.path}: store format {attrs.get('format_version')} cannot be resumed by "
                          f"format {FORMAT_VERSION} (warp_dvm {attrs.get('warp_dvm_version')})")
     diff = first_difference(attrs["config"], config.to_dict())
@@ -89,10 +118,45 @@ def _check_resumable(store: RunStore, config: Config) -> None:
                          f"(use run.overwrite=true)")
 
 
+def _versions(record: dict) -> tuple:
+    return record.get("warp_dvm_version"), record.get("warp_version")
+
+
+def _check_versions(store: RunStore, config: Config) -> None:
+    """A resume goes on bit for bit only with the warp_dvm and Warp that wrote the checkpoint
+    (another Warp may compile the kernels otherwise; another warp_dvm may step otherwise)."""
+    import warp
+
+    writers = store.writers
+    last = writers[-1] if writers else store.attrs
+    old_dvm, old_warp = _versions(last)
+    if old_dvm == __version__ and old_warp in (None, warp.__version__):  # None: a store from before the records
+        return
+    was = f"warp_dvm {old_dvm} with warp-lang {old_warp or 'unrecorded'}"
+    now = f"warp_dvm {__version__} with warp-lang {warp.__version__}"
+    if not config.run.allow_version_change:
+        raise StoreError(f"run.allow_version_change: {store.path} was last written by {was}, this is {now}: "
+                         f"the resumed run would not equal an uninterrupted one bit for bit; set "
+                         f"run.allow_version_change=true to resume it anyway")
+    log.warning("%s was last written by %s; resuming with %s (run.allow_version_change)", store.path, was, now)
+
+
+def device_kind(device: str) -> str:
+    """What decides a run's bits besides its config: the CPU's architecture, or the GPU's model."""
+    if device == "cpu":
+        return f"cpu ({platform.machine() or 'unknown'})"
+    import warp as wp
+
+    return wp.get_device(device).name
+
+
 def prepare_store(config: Config, run_dir: Path, replicas=None,
-                  attrs: dict | None = None) -> tuple[RunStore, dict | None, int]:
+                  attrs: dict | None = None) -> tuple[RunStore, dict | None, int, bool]:
     """Make the store (with the further attributes ``attrs``), or reopen it to resume. Returns
-    (store, checkpoint state or None, frames written)."""
+    (store, checkpoint state or None, frames written, whether the store is already complete).
+
+    A store written before by this process's own cluster job (a job requeued after its time
+    limit, a preemption or a node failure) is resumed as with ``run.resume=true``."""
     path = run_dir / STORE_NAME
     if path.exists():
         try:
@@ -100,8 +164,19 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
             status = old.status
         except StoreError:
             old, status = None, "unreadable"
-        if config.run.resume and old is not None and status != "complete":
+        job = job_identity()
+        requeued = old is not None and job is not None and (
+            old.attrs.get("job") == job or any(w.get("job") == job for w in old.writers))
+        if requeued and not config.run.resume:
+            log.info("%s was written by this job (%s) before it was requeued: resuming it", path, job)
+        if (config.run.resume or requeued) and old is not None and status == "complete":
             _check_resumable(old, config)
+            log.info("%s is complete: redoing its analysis", path)
+            return old, None, old.frames_written, True
+        if (config.run.resume or requeued) and old is not None:
+            _check_resumable(old, config)
+            _check_versions(old, config)
+            old.remove_partial_files()
             checkpoint = old.read_checkpoint()
             if checkpoint is not None:
                 state, written = checkpoint
@@ -113,46 +188,99 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
                 state, written = None, 0
                 log.info("no checkpoint in %s: starting over from step 0 (%d frames written again)", path,
                          old.frames_written)
-            old.set_attrs(status="running", frames_written=written)
-            return old, state, written
-        elif config.run.resume and status == "complete":
-            raise StoreError(f"run.resume: {path} is already complete")
+            old.truncate(written)
+            old.set_attrs(status="running")
+            return old, state, written, False
         elif not config.run.overwrite:
             resumable = status not in ("complete", "unreadable") and not config.run.resume
             raise StoreError(f"run.overwrite: {path} exists (status {status}); set run.overwrite=true to "
                              f"replace it" + (" or run.resume=true to continue it" if resumable else ""))
-    return RunStore.create(path, config, replicas=replicas, attrs={"scale": config.run.scale, **(attrs or {})}), None, 0
+    store = RunStore.create(path, config, replicas=replicas,
+                            attrs={"scale": config.run.scale, "job": job_identity(), **(attrs or {})})
+    return store, None, 0, False
 
 
 def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progress: bool = True,
-                   attrs: dict | None = None) -> RunResult:
+                   attrs: dict | None = None, lock: RunLock | None = None) -> RunResult:
     """Run ``config`` into ``run_dir``: ``run.zarr`` (with the further attributes ``attrs``),
-    ``summary.json`` and the figures."""
+    ``summary.json`` and the figures. The run holds the folder's lock throughout (``lock``, if
+    the caller took it already, else its own); its memory, disk and array sizes are checked
+    before anything is allocated."""
     config.validate()
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
     replicas = [Replica(**r) if isinstance(r, dict) else r for r in replicas] if replicas else None
-    store, state, written = prepare_store(config, run_dir, replicas, attrs)
+    check_resources(config, resolve_device(config.run.device), run_dir, len(replicas) if replicas else 1)
+    own = lock is None
+    if own:
+        lock = RunLock.acquire(run_dir, config.run.lock_stale_minutes, job=job_identity())
     try:
-        sim = Simulation(config, replicas, state=state, keep_last_good=True)
-    except ConfigError:
-        store.set_attrs(status="failed")
-        raise
-    days = config.n_steps * config.run.dt / config.light.tau_day
-    log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
-             sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
-    _advance_into(sim, store, config, progress)
-    store.set_attrs(status="complete")
-    summary = analyze_run(run_dir)
-    figures = []
-    if config.output.figures:
-        from .figures import make_run_figures
+        return _run_locked(config, run_dir, replicas, progress, attrs, lock)
+    finally:
+        if own:
+            lock.release()
 
-        figures = make_run_figures(RunStore.open(run_dir / STORE_NAME), run_dir)
+
+def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: dict | None,
+                lock: RunLock) -> RunResult:
+    try:
+        store, state, written, complete = prepare_store(config, run_dir, replicas, attrs)
+    except StoreWriteError as err:
+        raise RunWriteError(f"{err}; no step of the run is lost: once there is room, the same command "
+                            f"(with run.resume=true, if it had it) goes on") from err
+    if not complete:
+        import warp as wp
+
+        device = resolve_device(config.run.device)
+        try:
+            store.add_writer(writer_record(f"{device} ({wp.get_device(device).name})", device_kind(device),
+                                           state["step"] if state else 0, job_identity()))
+        except StoreWriteError as err:
+            raise _stopped_by_write(err, store, state["step"] if state else 0) from err
+        try:
+            sim = Simulation(config, replicas, state=state, keep_last_good=True)
+        except ConfigError:
+            store.set_attrs(status="failed")
+            raise
+        days = config.n_steps * config.run.dt / config.light.tau_day
+        log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
+                 sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
+        try:
+            _advance_into(sim, store, config, progress, lock)
+            store.set_attrs(status="complete")
+        except StoreWriteError as err:
+            raise _stopped_by_write(err, store, sim.step) from err
+    try:
+        summary = analyze_run(run_dir)
+        figures = []
+        if config.output.figures:
+            from .figures import make_run_figures
+
+            figures = make_run_figures(RunStore.open(run_dir / STORE_NAME), run_dir)
+    except (OSError, StoreWriteError) as err:
+        what = err.what if isinstance(err, StoreWriteError) else Path(err.filename or "a figure").name
+        reason = str(err).split(": ", 1)[-1] if isinstance(err, StoreWriteError) else (err.strerror or str(err))
+        raise RunWriteError(f"{what}: cannot write the analysis of the complete run ({reason}); once there is "
+                            f"room, run.resume=true (or python -m warp_dvm.analyze {run_dir}) redoes it") from err
     return RunResult(store.path, summary, figures)
 
 
-def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bool) -> None:
+def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWriteError:
+    """The one line of a run stopped by a failed write, after marking the store failed where
+    the disk still takes that."""
+    try:
+        store = RunStore.open(store.path, mode="r+")
+        checkpoint = store.checkpoint_step()
+        store.set_attrs(status="failed")
+    except (StoreError, OSError):  # the disk takes nothing more: the status stays running, as resumable
+        checkpoint = None
+    kept = (f"its last checkpoint (step {checkpoint}) is intact" if checkpoint is not None
+            else "it has no checkpoint yet, and resumes from step 0")
+    return RunWriteError(f"{err} at step {step}; {store.path} is readable and {kept}: once there is room, "
+                         f"run.resume=true finishes the run")
+
+
+def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bool,
+                  lock: RunLock | None = None) -> None:
     total = config.n_steps
     every = config.output.every
     ckpt = config.output.checkpoint_every
@@ -186,12 +314,15 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
 
     bar = _progress_bar(config, sim.step, progress)
     block = granule
+    requeue = requeue_signal()
     with _stop_on_signals() as signals, bar:
         while sim.step < total:
+            if lock is not None:
+                lock.check()  # taken over as stale (a stalled writer): another run writes now
             if signals:
                 checkpoint(sim.state())
                 store.set_attrs(status="interrupted")
-                raise RunInterrupted(signals[0])
+                raise RunInterrupted(signals[0], requeue=signals[0] == requeue)
             steps = min(block, total - sim.step)
             if ckpt:
                 steps = min(steps, (sim.step // ckpt + 1) * ckpt - sim.step)
@@ -261,12 +392,31 @@ class _SteppingClock:
         return {"stepping_seconds": self.seconds, "timed_from_step": self.from_step}
 
 
-def analyze_run(run_dir: str | Path) -> dict:
+def store_notes(store: RunStore) -> list[str]:
+    """What a reader of the results should know of how the store was written: by more than one
+    kind of device, or more than one version (a resume across them changes bits)."""
+    notes = []
+    kinds = store.device_kinds()
+    if len(kinds) > 1:
+        notes.append(f"written on more than one kind of device ({', '.join(kinds)}): the frames after a move "
+                     f"differ in their bits from those of a run on one device")
+    versions = []
+    for w in store.writers:
+        v = f"warp_dvm {w.get('warp_dvm_version')} with warp-lang {w.get('warp_version')}"
+        if v not in versions:
+            versions.append(v)
+    if len(versions) > 1:
+        notes.append(f"written by more than one version ({'; '.join(versions)})")
+    return notes
+
+
+def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
     """Redo the analysis of a run: ``summary.json`` beside the store and, unless the run is
-    still going (its writer owns the attributes), the store's ``analysis`` attribute."""
+    still going (its writer owns the attributes), the store's ``analysis`` attribute. With
+    ``write`` off (a run is writing the store) nothing is written: the summary is returned."""
     store = RunStore.open(run_dir)
     running = store.status == "running"
-    if not running:
+    if write and not running:
         store = RunStore.open(store.path, mode="r+")
     config = store.config
     written = store.frames_written
@@ -281,10 +431,19 @@ def analyze_run(run_dir: str | Path) -> dict:
     result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
     if "timing" in store.attrs:
         result["timing"] = store.attrs["timing"]
+    kinds = store.device_kinds()
+    if kinds:
+        result["devices"] = kinds
+    notes = store_notes(store)
+    if notes:
+        result["notes"] = notes
+        for note in notes:
+            log.warning("%s: %s", store.path, note)
+    if not write:
+        return result
     if not running:
         store.set_attrs(analysis=result)
-    out_dir = store.path.parent
-    (out_dir / "summary.json").write_text(json.dumps(result, indent=2, default=_plain) + "\n")
+    write_file(store.path.parent / "summary.json", (json.dumps(result, indent=2, default=_plain) + "\n").encode())
     return result
 
 

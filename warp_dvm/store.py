@@ -22,30 +22,41 @@ array                  dims                        meaning
 ``pe``, ``w``, ``seed``  (replica)                 batched runs only: each replica's values
 =====================  ==========================  =========================================
 
-Arrays are made at their full length when the run starts, filled with NaN (-1 for ``step`` and
-``n_active``),
-and written a chunk of about 1 MB at a time; the attribute ``frames_written`` says how many
-frames hold data, so the store is valid to read while the run goes on.
+Arrays start with no frames and grow as frames are written, a chunk of about 1 MB at a time.
+Every write is atomic (a file is written beside its place and renamed into it), and the root
+``zarr.json`` holds the attributes and the consolidated metadata of every array in one file, so
+a reader (``xarray.open_zarr``, ``python -m warp_dvm.analyze``) of a store that is being
+written sees the store as it was after some write of whole frames: the arrays' time extent
+equals ``frames_written``, and every frame in it is complete. (Stores of format 1 were made at
+their full length, NaN-filled; they are read the same way, cut at ``frames_written``, and
+resume as format 2.)
 
 Attributes: ``config`` (the resolved config), ``status`` (``running``, ``complete``,
-``interrupted``, ``failed``), ``warp_dvm_version``, ``frames_written`` and, after the
-analysis, ``analysis``.
+``interrupted``, ``failed``), ``warp_dvm_version``, ``warp_version``, ``frames_written``,
+``writers`` (one record per process that ran the store: host, pid, device, versions, the
+cluster job) and, after the analysis, ``analysis``.
 
 Checkpoints live in two slots, ``checkpoint/a`` and ``checkpoint/b``, written in turn; the
-attribute ``checkpoint`` names the last complete one, so a kill while one is written leaves
-the other intact.
+attribute ``checkpoint`` names the last complete one, so a kill or a failed write while one is
+written leaves the other intact.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
+import socket
+import uuid
 import warnings
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import zarr
+from zarr.core.buffer import default_buffer_prototype
+from zarr.storage import LocalStore, MemoryStore
 
 from . import __version__
 from .config import Config
@@ -53,9 +64,141 @@ from .config import Config
 STORE_NAME = "run.zarr"
 #: Bytes aimed at per chunk.
 CHUNK_BYTES = 1 << 20
-#: Store format; a store of another format is not resumed.
-FORMAT_VERSION = 1
+#: Store format: 2 grows its arrays frame by frame (1 made them at full length).
+FORMAT_VERSION = 2
+#: Formats a run may resume (a format-1 store is cut to its checkpoint and goes on as format 2).
+RESUMABLE_FORMATS = (1, 2)
+#: Suffix of the files a write fills before renaming them into place.
+PARTIAL_SUFFIX = ".partial"
+#: Arrays with a time dimension, in the order a write of frames fills them.
+FRAME_ARRAYS = ("time", "step", "z_star", "C_h", "n_active", "p_up_mean", "tracks/position",
+                "tracks/orientation", "tracks/w")
 
+
+class StoreError(RuntimeError):
+    """A store that cannot be written, resumed or read as asked."""
+
+
+class StoreWriteError(StoreError):
+    """An ``OSError`` (a full disk, an I/O error, a vanished mount) while writing ``what``."""
+
+    def __init__(self, what: str, doing: str, err: OSError):
+        self.what, self.doing, self.os_error = what, doing, err
+        reason = err.strerror or str(err) or type(err).__name__
+        code = f"[Errno {err.errno}] " if err.errno else ""
+        super().__init__(f"{what}: cannot write {doing}: {code}{reason}")
+
+
+# ---------------------------------------------------------------------- the write layer
+def _write_all(f, data) -> None:
+    f.write(data)
+
+
+def write_file(path: str | Path, data, exclusive: bool = False) -> None:
+    """Write ``data`` (bytes-like) to ``path`` atomically: into a file beside it, renamed into
+    place once whole, so that a failed write (ENOSPC, EIO) or a kill leaves the old file (or
+    none), never part of one. ``exclusive``: fail with FileExistsError if ``path`` exists."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}{PARTIAL_SUFFIX}")
+    try:
+        with open(tmp, "wb") as f:
+            _write_all(f, data)
+        if exclusive:
+            os.link(tmp, path)  # fails if path exists, unlike a rename
+            os.unlink(tmp)
+        else:
+            os.replace(tmp, path)
+    except BaseException as err:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(err, OSError) and not isinstance(err, FileExistsError):
+            err.filename = str(path)  # the file meant, not the one beside it
+        raise
+
+
+class _AtomicLocalStore(LocalStore):
+    """zarr's local store with every key written by :func:`write_file`."""
+
+    async def set(self, key: str, value) -> None:
+        await self._write(key, value, exclusive=False)
+
+    async def set_if_not_exists(self, key: str, value) -> None:
+        try:
+            await self._write(key, value, exclusive=True)
+        except FileExistsError:
+            pass
+
+    async def _write(self, key: str, value, exclusive: bool) -> None:
+        import asyncio
+
+        if not self._is_open:
+            await self._open()
+        self._check_writable()
+        await asyncio.to_thread(write_file, self.root / key, value.as_buffer_like(), exclusive)
+
+
+def _open_group(path: Path, mode: str) -> zarr.Group:
+    store = _AtomicLocalStore(path, read_only=mode == "r")
+    return zarr.open_group(store=store, mode=mode, use_consolidated=False)
+
+
+def _time_chunk(n_frames: int, bytes_per_frame: int) -> int:
+    return int(max(1, min(n_frames, CHUNK_BYTES // max(bytes_per_frame, 1))))
+
+
+def _metadata_documents(root: Path) -> dict[str, bytes]:
+    """The ``zarr.json`` of every node of the store under ``root``, by key (no chunk is read:
+    an array's folder is not walked)."""
+    docs = {}
+
+    def walk(folder: Path, prefix: str):
+        doc = folder / "zarr.json"
+        if not doc.is_file():
+            return
+        data = doc.read_bytes()
+        docs[prefix + "zarr.json"] = data
+        if json.loads(data).get("node_type") != "group":
+            return
+        for child in sorted(folder.iterdir()):
+            if child.is_dir():
+                walk(child, f"{prefix}{child.name}/")
+
+    walk(root, "")
+    return docs
+
+
+def consolidated_root(docs: dict[str, bytes], attrs: dict | None = None,
+                      groups: tuple[str, ...] = ("",)) -> dict[str, bytes]:
+    """The ``zarr.json`` of each group in ``groups`` ("" = the root) with its consolidated
+    metadata, made by zarr itself from the node documents ``docs``, with ``attrs`` merged into the
+    root's attributes first. Nothing is written: the caller writes each document in one go.
+
+    The arrays' time extent in the consolidated metadata is ``frames_written`` of those
+    attributes: an array may have grown for frames whose writing then failed or was cut short,
+    and a reader is not to see them."""
+    prototype = default_buffer_prototype()
+    documents = {key: json.loads(data) for key, data in docs.items()}
+    root = documents["zarr.json"]
+    root["attributes"] = {**root.get("attributes", {}), **(attrs or {})}
+    frames = root["attributes"].get("frames_written")
+    plain = {}
+    for key, doc in documents.items():
+        doc.pop("consolidated_metadata", None)
+        dims = doc.get("dimension_names") or []
+        if frames is not None and doc.get("node_type") == "array" and "time" in dims:
+            t = dims.index("time")
+            doc["shape"][t] = min(doc["shape"][t], int(frames))
+        plain[key] = prototype.buffer.from_bytes(json.dumps(doc).encode())
+    memory = MemoryStore(plain)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+        for group in groups:
+            zarr.consolidate_metadata(memory, path=group or None)
+    return {f"{g}/zarr.json" if g else "zarr.json": plain[f"{g}/zarr.json" if g else "zarr.json"].to_bytes()
+            for g in groups}
 
 
 def consolidate(path) -> None:
@@ -65,20 +208,23 @@ def consolidate(path) -> None:
         zarr.consolidate_metadata(str(path))
 
 
-def _time_chunk(n_frames: int, bytes_per_frame: int) -> int:
-    return int(max(1, min(n_frames, CHUNK_BYTES // max(bytes_per_frame, 1))))
+def writer_record(device: str, device_kind: str, step: int, job: str | None) -> dict:
+    """What a store keeps of each process that writes it."""
+    import warp
 
-
-class StoreError(RuntimeError):
-    """A store that cannot be written, resumed or read as asked."""
+    return {"host": socket.gethostname(), "pid": os.getpid(),
+            "started": datetime.now(timezone.utc).isoformat(timespec="seconds"), "from_step": int(step),
+            "device": device, "device_kind": device_kind, "warp_version": warp.__version__,
+            "warp_dvm_version": __version__, "job": job}
 
 
 class RunStore:
     """A run's Zarr store. Make with :meth:`create`, open with :meth:`open`."""
 
-    def __init__(self, path: Path, group: zarr.Group):
+    def __init__(self, path: Path, group: zarr.Group, mode: str = "r"):
         self.path = Path(path)
         self.group = group
+        self.mode = mode
 
     # ------------------------------------------------------------------ creation
     @classmethod
@@ -88,58 +234,68 @@ class RunStore:
         The store is made beside ``path`` and moved there once whole, so a kill while it is
         made leaves no half-made store (only a ``.making`` folder, cleared by the next create).
         """
+        import warp
+
         path = Path(path)
         making = path.with_name(path.name + ".making")
         if making.exists():
             shutil.rmtree(making)
-        g = zarr.open_group(str(making), mode="w")
-        n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
-        lead = (len(replicas),) if replicas else ()
-        lead_dims = ["replica"] if replicas else []
+        try:
+            g = _open_group(making, mode="w")
+            n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
+            lead = (len(replicas),) if replicas else ()
+            lead_dims = ["replica"] if replicas else []
 
-        def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
-            chunks = list(shape)
-            t = dims.index("time") if "time" in dims else None
-            if t is not None:
-                chunks[t] = _time_chunk(n_frames, per_frame_bytes)
-                for k in range(t):  # one replica per chunk
-                    chunks[k] = 1
-            return group.create_array(name, shape=shape, chunks=tuple(chunks), dtype=dtype, fill_value=fill,
-                                      dimension_names=dims)
+            def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
+                chunks = list(shape)
+                t = dims.index("time") if "time" in dims else None
+                if t is not None:
+                    chunks[t] = _time_chunk(n_frames, per_frame_bytes)
+                    shape = list(shape)
+                    shape[t] = 0  # grown as frames are written
+                    for k in range(t):  # one replica per chunk
+                        chunks[k] = 1
+                chunks = [max(c, 1) for c in chunks]
+                return group.create_array(name, shape=tuple(shape), chunks=tuple(chunks), dtype=dtype,
+                                          fill_value=fill, dimension_names=dims)
 
-        make("time", (n_frames,), ["time"], "float64", np.nan, 8)
-        make("step", (n_frames,), ["time"], "int64", -1, 8)
-        make("z_star", (n_frames,), ["time"], "float32", np.nan, 4)
-        edges = np.linspace(0.0, config.domain.lz, bins + 1)
-        make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
-        z = make("z", (bins,), ["z"], "float64", np.nan, 0)
-        z[:] = 0.5 * (edges[1:] + edges[:-1])
-        z.attrs.update({"units": "sigma", "positive": "down", "long_name": "depth"})
-        make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins).attrs.update(
-            {"units": "sigma^-3", "long_name": "horizontally averaged concentration"})
-        make("n_active", lead + (n_frames,), lead_dims + ["time"], "int32", -1, 4)
-        make("p_up_mean", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
-        tg = g.require_group("tracks")
-        for name in ("position", "orientation"):
-            make(name, lead + (n_frames, tracks, 3), lead_dims + ["time", "track", "xyz"], "float32", np.nan,
-                 12 * max(tracks, 1), group=tg)
-        make("w", lead + (n_frames, tracks), lead_dims + ["time", "track"], "float32", np.nan,
-             4 * max(tracks, 1), group=tg).attrs["long_name"] = "strategy velocity w, positive up"
-        tg.attrs["featureType"] = "trajectory"
-        if replicas:
-            for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
-                make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
-        g.attrs.update({
-            "config": config.to_dict(),
-            "status": "running",
-            "warp_dvm_version": __version__,
-            "format_version": FORMAT_VERSION,
-            "frames_written": 0,
-            "n_frames": n_frames,
-            "batched": bool(replicas),
-            **(attrs or {}),
-        })
-        consolidate(making)
+            make("time", (n_frames,), ["time"], "float64", np.nan, 8)
+            make("step", (n_frames,), ["time"], "int64", -1, 8)
+            make("z_star", (n_frames,), ["time"], "float32", np.nan, 4)
+            edges = np.linspace(0.0, config.domain.lz, bins + 1)
+            make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
+            z = make("z", (bins,), ["z"], "float64", np.nan, 0)
+            z[:] = 0.5 * (edges[1:] + edges[:-1])
+            z.attrs.update({"units": "sigma", "positive": "down", "long_name": "depth"})
+            make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins).attrs.update(
+                {"units": "sigma^-3", "long_name": "horizontally averaged concentration"})
+            make("n_active", lead + (n_frames,), lead_dims + ["time"], "int32", -1, 4)
+            make("p_up_mean", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
+            tg = g.require_group("tracks")
+            for name in ("position", "orientation"):
+                make(name, lead + (n_frames, tracks, 3), lead_dims + ["time", "track", "xyz"], "float32", np.nan,
+                     12 * max(tracks, 1), group=tg)
+            make("w", lead + (n_frames, tracks), lead_dims + ["time", "track"], "float32", np.nan,
+                 4 * max(tracks, 1), group=tg).attrs["long_name"] = "strategy velocity w, positive up"
+            tg.attrs["featureType"] = "trajectory"
+            if replicas:
+                for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
+                    make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
+            made = cls(making, g, mode="w")
+            made._commit(**{
+                "config": config.to_dict(),
+                "status": "running",
+                "warp_dvm_version": __version__,
+                "warp_version": warp.__version__,
+                "format_version": FORMAT_VERSION,
+                "frames_written": 0,
+                "n_frames": n_frames,
+                "batched": bool(replicas),
+                "writers": [],
+                **(attrs or {}),
+            })
+        except OSError as err:
+            raise StoreWriteError(making.name, "the new store", err) from err
         if path.exists():
             shutil.rmtree(path)
         making.rename(path)
@@ -153,13 +309,30 @@ class RunStore:
         if not (path / "zarr.json").exists():
             raise StoreError(f"{path}: not a warp_dvm store (no zarr.json)")
         try:
-            g = zarr.open_group(str(path), mode=mode, use_consolidated=False)
+            g = _open_group(path, mode=mode)
         except Exception as err:  # corrupted metadata
             raise StoreError(f"{path}: cannot open the store: {err}") from None
-        return cls(path, g)
+        return cls(path, g, mode=mode)
 
     def consolidate(self) -> None:
-        consolidate(self.path)
+        self._commit()
+
+    def _commit(self, **attrs) -> None:
+        """Write ``attrs`` into the root ``zarr.json`` together with the consolidated metadata of
+        the arrays as they are now, in one atomic write (and the same for the ``tracks`` group,
+        which xarray opens on its own): a reader of the consolidated metadata never sees the
+        attributes of one moment with the arrays of another, nor an array grown before its
+        frames were written."""
+        try:
+            docs = _metadata_documents(self.path)
+            groups = ("",) + (("tracks",) if "tracks/zarr.json" in docs else ())
+            documents = consolidated_root(docs, _json_attrs(attrs), groups)
+            for key in sorted(documents, key=lambda k: k == "zarr.json"):  # the root last
+                write_file(self.path / key, documents[key])
+        except OSError as err:
+            raise StoreWriteError("zarr.json", "the attributes " + ", ".join(sorted(attrs)) if attrs
+                                  else "the consolidated metadata", err) from err
+        self.group = _open_group(self.path, mode="r+" if self.mode == "w" else self.mode)
 
     # ------------------------------------------------------------------ attributes
     @property
@@ -175,8 +348,7 @@ class RunStore:
         return self.group.attrs.get("status", "unknown")
 
     def set_attrs(self, **attrs) -> None:
-        self.group.attrs.update(_json_attrs(attrs))
-        self.consolidate()
+        self._commit(**attrs)
 
     @property
     def frames_written(self) -> int:
@@ -186,9 +358,48 @@ class RunStore:
     def batched(self) -> bool:
         return bool(self.group.attrs.get("batched", False))
 
+    @property
+    def writers(self) -> list[dict]:
+        """A record per process that ran the store (empty for stores from before the records)."""
+        return list(self.group.attrs.get("writers", []))
+
+    def add_writer(self, record: dict) -> None:
+        self._commit(writers=self.writers + [record])
+
+    def device_kinds(self) -> list[str]:
+        """The kinds of device the store's processes ran on, in the order they first came."""
+        kinds = []
+        for w in self.writers:
+            if w.get("device_kind") and w["device_kind"] not in kinds:
+                kinds.append(w["device_kind"])
+        return kinds
+
     # ------------------------------------------------------------------ frames
+    def _frame_arrays(self):
+        g = self.group
+        for name in FRAME_ARRAYS:
+            arr = g[name]
+            yield name, arr, list(arr.metadata.dimension_names).index("time")
+
+    def truncate(self, frames: int) -> None:
+        """Cut every frame array to ``frames`` frames (a resume from a checkpoint with that many)
+        and commit it: frames past a checkpoint, written by a process that was then killed, may be
+        incomplete, and readers are not to see them."""
+        for name, arr, t in self._frame_arrays():
+            if arr.shape[t] > frames:
+                shape = list(arr.shape)
+                shape[t] = frames
+                try:
+                    arr.resize(tuple(shape))
+                except OSError as err:
+                    raise StoreWriteError(name, f"its metadata (cut to {frames} frames)", err) from err
+        self._commit(frames_written=frames, format_version=FORMAT_VERSION)
+
     def write_frames(self, frames, config: Config) -> None:
-        """Write consecutive ``frames`` (:class:`~warp_dvm.simulation.Frames`); frame k is step k * every."""
+        """Write consecutive ``frames`` (:class:`~warp_dvm.simulation.Frames`); frame k is step k * every.
+
+        The arrays grow to hold them before their chunks are written, and ``frames_written``
+        moves on (with the consolidated metadata) once every array holds them."""
         n = len(frames)
         if n == 0:
             return
@@ -196,26 +407,32 @@ class RunStore:
         if not np.array_equal(frames.step, (first + np.arange(n)) * config.output.every):
             raise StoreError("frames are not consecutive output frames")
         sl = slice(first, first + n)
-        g = self.group
         domain = config.domain
         batched = self.batched
-
-        def put(name, values):  # values lead with the replica axis; a solo store has none
-            if batched:
-                g[name][:, sl] = values
-            else:
-                g[name][sl] = values[0]
-
-        g["time"][sl] = frames.step * config.run.dt
-        g["step"][sl] = frames.step
-        g["z_star"][sl] = frames.z_star
-        put("C_h", frames.c_h(domain.lx, domain.ly, domain.lz).astype(np.float32))
-        put("n_active", frames.n_active.astype(np.int32))
-        put("p_up_mean", frames.p_up_mean.astype(np.float32))
-        put("tracks/position", frames.track_position)
-        put("tracks/orientation", frames.track_orientation)
-        put("tracks/w", frames.track_w)
-        g.attrs["frames_written"] = first + n
+        values = {
+            "time": frames.step * config.run.dt, "step": frames.step, "z_star": frames.z_star,
+            "C_h": frames.c_h(domain.lx, domain.ly, domain.lz).astype(np.float32),
+            "n_active": frames.n_active.astype(np.int32), "p_up_mean": frames.p_up_mean.astype(np.float32),
+            "tracks/position": frames.track_position, "tracks/orientation": frames.track_orientation,
+            "tracks/w": frames.track_w,
+        }
+        doing = f"frames {first}-{first + n - 1} (steps {int(frames.step[0])}-{int(frames.step[-1])})"
+        for name, arr, t in self._frame_arrays():
+            try:
+                if arr.shape[t] < sl.stop:
+                    shape = list(arr.shape)
+                    shape[t] = sl.stop
+                    arr.resize(tuple(shape))
+                value = values[name]
+                if name in ("time", "step", "z_star"):  # one value per frame, for every replica
+                    arr[sl] = value
+                elif batched:
+                    arr[:, sl] = value
+                else:  # per-replica values lead with the replica axis; a solo store has none
+                    arr[sl] = value[0]
+            except OSError as err:
+                raise StoreWriteError(name, doing, err) from err
+        self._commit(frames_written=first + n)
 
     # ------------------------------------------------------------------ reading
     def read(self, name: str) -> np.ndarray:
@@ -258,6 +475,9 @@ class RunStore:
             t_axis = dims.index("time") if "time" in dims else None
             extent = list(arr.shape)
             if t_axis is not None:
+                if extent[t_axis] < written:
+                    problems.append(f"{name}: {extent[t_axis]} frames, fewer than the {written} written")
+                    continue
                 extent[t_axis] = written
             if 0 in extent:  # nothing written yet, or no tracks
                 continue
@@ -282,29 +502,45 @@ class RunStore:
                     problems.append(f"{name}: {issue}{where}")
         return problems
 
+    def remove_partial_files(self) -> int:
+        """Remove the files of writes that a kill cut short (never renamed into place)."""
+        count = 0
+        for p in self.path.rglob(f"*{PARTIAL_SUFFIX}"):
+            p.unlink(missing_ok=True)
+            count += 1
+        return count
+
     # ------------------------------------------------------------------ checkpoints
     def write_checkpoint(self, state: dict, frames_written: int, **attrs) -> None:
         """Write the full state into the slot not holding the last checkpoint, then point at it;
         ``attrs`` (the run's bookkeeping at that step) go into the same write as the pointer."""
         last = self.group.attrs.get("checkpoint")
         slot = "b" if last == "a" else "a"
-        cg = self.group.require_group("checkpoint")
-        if slot in cg:
-            del cg[slot]
-        sg = cg.create_group(slot)
-        n = len(state["position"])
-        for key, dims in (("position", ["swimmer", "xyz"]), ("image", ["swimmer", "xy"]),
-                          ("orientation", ["swimmer", "xyz"]), ("w_down", ["swimmer"])):
-            value = np.asarray(state[key])
-            chunk = (max(1, min(n, CHUNK_BYTES // max(value[0].nbytes, 1))),) + value.shape[1:]
-            sg.create_array(key, shape=value.shape, chunks=chunk, dtype=value.dtype,
-                            dimension_names=dims)[...] = value
-        unwrapped = state["position"][:, :2] + state["image"] * np.array(
-            [self.config.domain.lx, self.config.domain.ly], np.float64)
-        sg.create_array("unwrapped_xy", shape=unwrapped.shape, chunks=(max(1, min(n, CHUNK_BYTES // 16)), 2),
-                        dtype="float64", dimension_names=["swimmer", "xy"])[...] = unwrapped
-        sg.attrs.update({"step": int(state["step"]), "frames_written": int(frames_written), "complete": True})
-        self.group.attrs.update(_json_attrs({"checkpoint": slot, **attrs}))
+        name = f"checkpoint/{slot}"
+        doing = f"the checkpoint of step {int(state['step'])}"
+        try:
+            cg = self.group.require_group("checkpoint")
+            if slot in cg:
+                del cg[slot]
+            sg = cg.create_group(slot)
+            n = len(state["position"])
+            unwrapped = state["position"][:, :2] + state["image"] * np.array(
+                [self.config.domain.lx, self.config.domain.ly], np.float64)
+            for key, dims, value in (("position", ["swimmer", "xyz"], state["position"]),
+                                     ("image", ["swimmer", "xy"], state["image"]),
+                                     ("orientation", ["swimmer", "xyz"], state["orientation"]),
+                                     ("w_down", ["swimmer"], state["w_down"]),
+                                     ("unwrapped_xy", ["swimmer", "xy"], unwrapped)):
+                name = f"checkpoint/{slot}/{key}"
+                value = np.asarray(value)
+                chunk = (max(1, min(n, CHUNK_BYTES // max(value[0].nbytes, 1))),) + value.shape[1:]
+                sg.create_array(key, shape=value.shape, chunks=chunk, dtype=value.dtype,
+                                dimension_names=dims)[...] = value
+            name = f"checkpoint/{slot}"
+            sg.attrs.update({"step": int(state["step"]), "frames_written": int(frames_written), "complete": True})
+        except OSError as err:
+            raise StoreWriteError(name, doing, err) from err
+        self._commit(checkpoint=slot, **attrs)
 
     def read_checkpoint(self) -> tuple[dict, int] | None:
         """The last complete checkpoint as (state, frames_written), or None."""
@@ -317,6 +553,16 @@ class RunStore:
         state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down")}
         state["step"] = int(sg.attrs["step"])
         return state, int(sg.attrs["frames_written"])
+
+    def checkpoint_step(self) -> int | None:
+        """The step of the last complete checkpoint, or None."""
+        slot = self.group.attrs.get("checkpoint")
+        if slot is None:
+            return None
+        try:
+            return int(self.group[f"checkpoint/{slot}"].attrs["step"])
+        except (KeyError, OSError):
+            return None
 
 
 def _json_attrs(attrs: dict) -> dict:

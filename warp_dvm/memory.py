@@ -1,0 +1,244 @@
+"""What a run will need before it allocates anything: memory on its device and on the host,
+room on disk for its store, and Warp's limits on array sizes.
+
+:func:`device_parts` is the bytes of every Warp array that ``Simulation`` allocates, derived
+from the config the way ``Simulation._allocate`` sizes them (a test holds it equal to the
+arrays a Simulation really holds, and to ``Simulation.memory_bytes()``); :func:`check_resources`
+refuses, with one line naming the keys that drive it, a run that cannot fit. The host side
+(frames on their way to the store, checkpoints) is an upper bound, not an exact count.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from .config import WCA_CUTOFF, Config, ConfigError
+
+#: Warp indexes arrays with 32-bit byte strides and dimensions.
+WARP_LIMIT = 2**31 - 1
+#: The host bytes per swimmer of a checkpoint on its way to the store (the state copied in
+#: swimmer order, its unwrapped positions, the slot index).
+HOST_BYTES_PER_SWIMMER = 100
+
+
+@dataclass(frozen=True)
+class Part:
+    """Bytes of one part of a run, and the config keys that size it."""
+
+    name: str
+    keys: tuple[str, ...]
+    device: int
+    host: int = 0
+
+
+def _grid_dims(config: Config, n_slots: int, n_replicas: int) -> tuple[int, int, int]:
+    """The hash grid's cells, as ``Simulation._allocate`` chooses them."""
+    from .interaction import grid_cells
+
+    pf = config.performance
+    budget = 0.5 * pf.skin
+    split = min(pf.budget_split, pf.budget_cap) * budget
+    cell = WCA_CUTOFF + budget + split
+    nx, ny = grid_cells(config.domain.lx, cell), grid_cells(config.domain.ly, cell)
+    nz_full = int(math.ceil((config.domain.lz + 3.0 * cell) / cell)) + 3
+    nz = max(3, min(nz_full * n_replicas, max(4 * n_slots, 1 << 16) // (nx * ny)))
+    return nx, ny, nz
+
+
+def _day_state_bytes() -> int:
+    import ctypes
+
+    from . import kernels as K
+
+    return ctypes.sizeof(K.DayState.ctype)
+
+
+def interacting(config: Config) -> bool:
+    return config.interaction.enabled and config.interaction.epsilon > 0
+
+
+def some_fast_possible(config: Config) -> bool:
+    """Whether a swimmer may be fast (its list pass then needs a slot list of n)."""
+    pf = config.performance
+    return interacting(config) and min(pf.budget_split, pf.budget_cap) < pf.budget_cap
+
+
+def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = True,
+                 some_fast: bool | None = None) -> list[Part]:
+    """The Warp arrays of a Simulation of ``config`` with ``n_replicas`` replicas, by part.
+
+    ``some_fast``: whether some swimmer is fast, which the phenotypes decide once drawn; None
+    counts the slot list of the fast swimmers wherever one may be needed.
+    """
+    from . import kernels as K
+
+    r = n_replicas
+    n = config.swarm.n * r
+    pf, o = config.performance, config.output
+    inter = interacting(config)
+    fast = some_fast_possible(config) if some_fast is None else some_fast
+    swarm = 2 * 16 * n + (12 + 8 + 4 + 12 + 4) * n  # positions, orientation, image, slot, list anchors
+    swarm += 4 * (pf.neighbours * n if inter else 1)  # the neighbour lists
+    swarm += 4 * n if fast else 4
+    parts = [Part("swimmers and neighbour lists", ("swarm.n", "performance.neighbours"), swarm)]
+    if inter and pf.sort_every > 0:
+        parts.append(Part("cell sort", ("swarm.n", "performance.sort_every"), (12 + 8 + 4) * n + 2 * n * (8 + 4)))
+    if inter:
+        nx, ny, nz = _grid_dims(config, n, r)
+        parts.append(Part("hash grid", ("swarm.n", "domain.lx", "domain.ly"), 8 * nx * ny * nz + 16 * n))
+    if keep_last_good:
+        parts.append(Part("last good state", ("swarm.n",), (16 + 8 + 12 + 4) * n))
+    f, t = pf.frames_on_device, max(o.tracks, 1)
+    group_max = pf.graph_steps if pf.graph_steps > 0 else 50
+    frames = f * r * (4 * o.bins + 4 + 8 + t * (12 + 12 + 4)) + 4 * f
+    parts.append(Part("output frames", ("output.bins", "performance.frames_on_device", "output.tracks"), frames,
+                      host=f * r * (20 * o.bins + 56 * t)))
+    # the replicas' seeds and noise, the control (and its copy on the host, on the CPU device
+    # itself), the flags, the fault and the day table of a group of steps
+    small = 3 * 4 * r + 2 * 4 * K.N_CONTROL + 4 * K.N_FLAGS + 8 + group_max * _day_state_bytes()
+    parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))
+    return parts
+
+
+def simulation_memory_bytes(config: Config, n_replicas: int = 1, some_fast: bool | None = None) -> int:
+    """What ``Simulation.memory_bytes()`` reports: the swimmers' arrays, the sort and the grid."""
+    keep = ("swimmers and neighbour lists", "cell sort", "hash grid")
+    return sum(p.device for p in device_parts(config, n_replicas, some_fast=some_fast) if p.name in keep)
+
+
+def store_bytes(config: Config, n_replicas: int = 1) -> int:
+    """The store's size at most (chunks uncompressed): every frame, two checkpoint slots, z."""
+    r, o = n_replicas, config.output
+    per_frame = 8 + 8 + 4 + r * (4 * o.bins + 4 + 4 + o.tracks * (12 + 12 + 4))
+    checkpoints = 2 * config.swarm.n * r * (12 + 8 + 12 + 4 + 16)
+    return config.n_frames * per_frame + checkpoints + 16 * (o.bins + 1)
+
+
+# ---------------------------------------------------------------------- what there is
+def available_host_bytes() -> int | None:
+    """Memory this process may still take: MemAvailable, or less under a cgroup limit (a Slurm
+    job's ``mem_gb``); None where neither can be read."""
+    available = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                available = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    if available is None:
+        try:
+            available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        except (ValueError, OSError, AttributeError):
+            pass
+    try:  # cgroup v2: the limit of this process's group, less what it uses
+        group = Path("/proc/self/cgroup").read_text().strip().split("\n")[0].split("::", 1)[1]
+        base = Path("/sys/fs/cgroup") / group.lstrip("/")
+        limit = (base / "memory.max").read_text().strip()
+        if limit != "max":
+            room = int(limit) - int((base / "memory.current").read_text())
+            available = room if available is None else min(available, room)
+    except (OSError, IndexError, ValueError):
+        pass
+    return available
+
+
+def available_device_bytes(device: str) -> int | None:
+    if not device.startswith("cuda"):
+        return available_host_bytes()
+    import warp as wp
+
+    try:
+        return int(wp.get_device(device).free_memory)
+    except Exception:  # noqa: BLE001 - a driver that cannot tell
+        return None
+
+
+def _existing(path: Path) -> Path:
+    path = Path(path).absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _folder_bytes(path: Path) -> int:
+    total = 0
+    for root, _, files in os.walk(path):
+        for name in files:
+            try:
+                total += os.stat(os.path.join(root, name)).st_size
+            except OSError:
+                pass
+    return total
+
+
+def gigabytes(n: int) -> str:
+    return f"{n / 1e9:.3g} GB" if n >= 1e8 else f"{n / 1e6:.3g} MB"
+
+
+# ---------------------------------------------------------------------- checks
+def check_limits(config: Config, n_replicas: int = 1) -> None:
+    """Sizes that Warp's 32-bit byte strides cannot index (a kernel would write out of bounds)."""
+    r, o = n_replicas, config.output
+    n = config.swarm.n * r
+    if 4 * r * o.bins > WARP_LIMIT:
+        raise ConfigError("output.bins", f"{o.bins} bins x {r} replica(s) exceed Warp's 32-bit array strides "
+                                         f"(at most {WARP_LIMIT // (4 * r)} bins)")
+    if 12 * r * max(o.tracks, 1) > WARP_LIMIT:
+        raise ConfigError("output.tracks", f"{o.tracks} tracks x {r} replica(s) exceed Warp's 32-bit array "
+                                           f"strides (at most {WARP_LIMIT // (12 * r)} tracks)")
+    if (4 * n if interacting(config) else 2 * n) > WARP_LIMIT:
+        raise ConfigError("swarm.n", f"{config.swarm.n} swimmers x {r} replica(s) exceed Warp's 32-bit "
+                                     f"array sizes (at most {WARP_LIMIT // (4 if interacting(config) else 2)} "
+                                     f"swimmers in all)")
+
+
+def check_memory(config: Config, device: str, n_replicas: int = 1) -> None:
+    """Refuse a run whose arrays cannot fit on ``device`` (and the host), before any is made."""
+    parts = device_parts(config, n_replicas)
+    on_host = device == "cpu"
+    needs = [(sum(p.device + (p.host if on_host else 0) for p in parts), available_device_bytes(device),
+              device, lambda p: p.device + (p.host if on_host else 0))]
+    if not on_host:
+        needs.append((sum(p.host for p in parts), available_host_bytes(), "the host", lambda p: p.host))
+    for need, have, where, size in needs:
+        if have is None or need <= have:
+            continue
+        big = max(parts, key=size)
+        raise ConfigError(big.keys[0], f"the run needs about {gigabytes(need)} of memory on {where}, more than "
+                                       f"the {gigabytes(have)} available; the largest part, the {big.name} "
+                                       f"({gigabytes(size(big))}), grows with {', '.join(big.keys)}"
+                                       + (f" x {n_replicas} replicas" if n_replicas > 1 else ""))
+
+
+def check_disk(config: Config, run_dir: str | Path, n_replicas: int = 1) -> None:
+    """Refuse a run whose store may not fit in the free space of its folder's filesystem (a
+    store already there, resumed or replaced, counts as free)."""
+    run_dir = Path(run_dir)
+    need = store_bytes(config, n_replicas)
+    try:
+        free = shutil.disk_usage(_existing(run_dir)).free
+    except OSError:
+        return
+    from .store import STORE_NAME
+
+    if (run_dir / STORE_NAME).is_dir() and need > free:
+        free += _folder_bytes(run_dir / STORE_NAME)
+    if need > free:
+        frame = need // max(config.n_frames, 1)
+        raise ConfigError("output.every", f"the store may need up to {gigabytes(need)} ({config.n_frames} frames "
+                                          f"of {gigabytes(frame)}, uncompressed), more than the "
+                                          f"{gigabytes(free)} free in {_existing(run_dir)}; fewer frames "
+                                          f"(output.every, run.steps, run.days) or smaller ones (output.bins, "
+                                          f"output.tracks)")
+
+
+def check_resources(config: Config, device: str, run_dir: str | Path | None = None, n_replicas: int = 1) -> None:
+    """Every check of this module, cheapest first."""
+    check_limits(config, n_replicas)
+    if run_dir is not None:
+        check_disk(config, run_dir, n_replicas)
+    check_memory(config, device, n_replicas)
