@@ -5,7 +5,12 @@ before it allocates anything (docs/reliability.md)."""
 import errno
 import json
 import os
+import signal
+import socket
+import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,10 +18,10 @@ import warp as wp
 
 from warp_dvm import Config, Replica, Simulation
 from warp_dvm import store as store_module
-from warp_dvm.lock import LOCK_NAME
+from warp_dvm.lock import LOCK_NAME, LockHeld, RunLock, read_holder
 from warp_dvm.memory import device_parts, simulation_memory_bytes, store_bytes
 from warp_dvm.runner import RunWriteError, run_experiment
-from warp_dvm.store import FRAME_ARRAYS, RunStore
+from warp_dvm.store import FRAME_ARRAYS, RunStore, StoreError
 
 ENV = {**os.environ, "PYTHONWARNINGS": "ignore"}
 
@@ -198,3 +203,268 @@ def test_a_failed_write_through_the_cli_is_one_line_with_exit_code_4(tmp_path, m
     lines = [line for line in stderr.getvalue().splitlines() if line.startswith("warp_dvm")]
     assert exit_.value.code == 4 and len(lines) == 1, stderr.getvalue()
     assert lines[0].startswith("warp_dvm: error: C_h: cannot write frames 0-0") and "Input/output error" in lines[0]
+
+
+# ---------------------------------------------------------------------- requeue under submitit
+#: Each job: 30000 steps of 60 swimmers (a few seconds of stepping), 61 frames, checkpoints
+#: every 10 frames. Pe = 20 and W = 1.2: the plain job and the batched part's one replica are
+#: the same run.
+REQUEUE_RUN = ["+experiment=deep_dvm", "swarm.n=60", "domain.lx=8", "domain.ly=8", "run.steps=30000",
+               "output.every=500", "output.checkpoint_every=5000", "run.device=cpu", "output.figures=false",
+               "light.tau_day=50", "motility.pe=20", "motility.w=1.2"]
+
+
+def test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bit_for_bit(tmp_path):
+    """Two jobs through Hydra's submitit_local launcher, a plain run and part 1 of 2 of a batched
+    sweep (Pe = 10, 20 at W = 1.2: the part holds Pe = 20), each sent the scheduler's time-limit
+    signal twice while it steps, at a third and two thirds of its frames. Each time the job
+    checkpoints, submitit requeues it (the launcher's timeout of 2 minutes makes every signal a
+    time-out, counted against max_num_timeout), and the requeued job resumes from its own store.
+    Both equal an uninterrupted run bit for bit.
+
+    submitit's local timer counts from each start of a job, in whole minutes through Hydra: one
+    that fires twice in one run while every start still steps would tie the test to the speed of
+    the machine, so the test sends the signal itself, at set points of progress, and the timer
+    is a safety net."""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep_dir = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "warp_dvm", "-m", *REQUEUE_RUN, "hydra/launcher=submitit_local",
+                             "hydra.launcher.timeout_min=2", "+sweep.mode=jobs,batched", "+sweep.pe=[10,20]",
+                             "+sweep.w=[1.2]", "+sweep.parts=2", "+sweep.part=1", f"hydra.sweep.dir={sweep_dir}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    frames = 61
+    signalled: dict[str, list[int]] = {"0": [], "1": []}
+    t0 = time.time()
+    while proc.poll() is None:
+        assert time.time() - t0 < 900, "the sweep did not end"
+        for job, pids in signalled.items():
+            if len(pids) == 2:
+                continue
+            holder = read_holder(sweep_dir / job / LOCK_NAME)
+            try:
+                store = RunStore.open(sweep_dir / job / "run.zarr")
+            except StoreError:
+                continue
+            if holder and holder.get("pid") not in pids and store.status == "running" \
+                    and store.frames_written >= (len(pids) + 1) * frames // 3:
+                os.kill(holder["pid"], signal.SIGUSR2)
+                pids.append(holder["pid"])
+        time.sleep(0.05)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err[-3000:]
+    reference_dir = tmp_path / "reference"
+    stores = {job: RunStore.open(sweep_dir / job / "run.zarr") for job in signalled}
+    plain = next(s for s in stores.values() if not s.batched)
+    batched = next(s for s in stores.values() if s.batched)
+    assert list(batched.read("pe")) == [20.0] and batched.attrs["sweep"]["part"] == 1
+    run_experiment(Config.from_stored(plain.attrs["config"]), reference_dir, progress=False)
+    reference = RunStore.open(reference_dir)
+    for job, store in stores.items():
+        assert store.status == "complete" and len(signalled[job]) == 2
+        log = (sweep_dir / job / "app.log").read_text()
+        assert log.count("interrupted by SIGUSR2: checkpoint written, the job is requeued") == 2, log
+        assert log.count("before it was requeued: resuming it") == 2
+        assert len({w["pid"] for w in store.writers}) == 3  # three processes wrote the store
+        for name in FRAME_ARRAYS:
+            got = store.read(name)
+            np.testing.assert_array_equal(got[0] if store.batched and name not in ("time", "step", "z_star")
+                                          else got, reference.read(name), err_msg=f"job {job}: {name}")
+    submitit_log = [line for p in (sweep_dir / ".submitit").rglob("*_log.out") for line in p.read_text().splitlines()
+                    if line.startswith("submitit ")]  # its own lines (Hydra's handlers log them again)
+    assert sum("Caught signal SIGUSR2" in line and "this job is timed-out" in line for line in submitit_log) == 4
+    assert sum("Requeued job" in line for line in submitit_log) == 4
+
+
+# ---------------------------------------------------------------------- one writer per store
+def fake_holder(run_dir, **fields):
+    record = {"host": "node-elsewhere", "pid": 4242, "started": "2026-01-01T00:00:00+00:00",
+              "heartbeat": time.time(), "token": "theirs", "job": None, **fields}
+    Path(run_dir).mkdir(parents=True, exist_ok=True)
+    (Path(run_dir) / LOCK_NAME).write_text(json.dumps(record))
+    return record
+
+
+def test_a_lock_of_another_host_is_held_until_its_heartbeat_is_old(tmp_path, caplog):
+    run_dir = tmp_path / "run"
+    fake_holder(run_dir)
+    with pytest.raises(LockHeld) as held:
+        RunLock.acquire(run_dir, stale_minutes=5)
+    message = str(held.value)
+    assert "\n" not in message and str(run_dir) in message
+    assert "pid 4242 on node-elsewhere, started 2026-01-01T00:00:00+00:00" in message
+    fake_holder(run_dir, heartbeat=time.time() - 6 * 60)
+    with caplog.at_level("WARNING", logger="warp_dvm"):
+        lock = RunLock.acquire(run_dir, stale_minutes=5)
+    assert "taking over the lock of pid 4242 on node-elsewhere" in caplog.text and "its heartbeat is 3" in caplog.text
+    assert read_holder(run_dir / LOCK_NAME)["pid"] == os.getpid()
+    lock.release()
+    assert not (run_dir / LOCK_NAME).exists()
+
+
+def test_a_lock_of_this_host_is_held_while_its_process_lives(tmp_path):
+    run_dir = tmp_path / "run"
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        # an old heartbeat does not matter where the process can be asked
+        fake_holder(run_dir, host=socket.gethostname(), pid=sleeper.pid, heartbeat=0.0)
+        with pytest.raises(LockHeld):
+            RunLock.acquire(run_dir)
+        fake_holder(run_dir, host=socket.gethostname(), pid=sleeper.pid, process_start="1")  # the pid reused
+        RunLock.acquire(run_dir).release()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    fake_holder(run_dir, host=socket.gethostname(), pid=sleeper.pid)  # the process gone
+    RunLock.acquire(run_dir).release()
+    # a lock of this very cluster job is an earlier run of it, requeued since
+    fake_holder(run_dir, job="slurm:77_1/0")
+    RunLock.acquire(run_dir, job="slurm:77_1/0").release()
+
+
+def test_a_run_whose_lock_is_taken_over_stops_without_writing(tmp_path):
+    lock = RunLock.acquire(tmp_path / "run")
+    fake_holder(tmp_path / "run")  # as a run that found this one stalled would
+    lock.heartbeat()
+    with pytest.raises(LockHeld, match="taken over by pid 4242 on node-elsewhere"):
+        lock.check()
+    lock.release()
+    assert read_holder(tmp_path / "run" / LOCK_NAME)["token"] == "theirs"  # the other run's lock stays
+
+
+# ---------------------------------------------------------------------- devices and versions
+def stopped_small_run(run_dir, monkeypatch):
+    """SMALL stopped at step 1000 by a failed write, its last checkpoint at step 500."""
+    fault = DiskFull(monkeypatch, "tracks/w/c/", after=2)
+    with pytest.raises(RunWriteError):
+        run_experiment(small_config(), run_dir, progress=False)
+    fault.undo()
+    return RunStore.open(run_dir, mode="r+")
+
+
+def test_a_store_records_each_process_and_says_when_devices_differ(tmp_path, monkeypatch, capsys):
+    """A checkpoint written on a GPU resumes on the CPU: faked here by the device that the
+    store records for its first process. The summary, the log and the analysis say so."""
+    from warp_dvm.analyze import main as analyze
+
+    run_dir = tmp_path / "run"
+    store = stopped_small_run(run_dir, monkeypatch)
+    writers = store.writers
+    assert [(w["pid"], w["from_step"]) for w in writers] == [(os.getpid(), 0)]
+    assert writers[0]["device_kind"].startswith("cpu (") and writers[0]["device"].startswith("cpu")
+    writers[0].update(device="cuda:0 (NVIDIA H100 80GB HBM3)", device_kind="NVIDIA H100 80GB HBM3")
+    store.set_attrs(writers=writers)
+    result = run_experiment(small_config(**{"run.resume": True}), run_dir, progress=False)
+    writers = RunStore.open(run_dir).writers
+    assert [w["from_step"] for w in writers] == [0, 500] and writers[1]["device_kind"].startswith("cpu")
+    assert result.summary["devices"] == ["NVIDIA H100 80GB HBM3", writers[1]["device_kind"]]
+    note = result.summary["notes"][0]
+    assert note.startswith("written on more than one kind of device (NVIDIA H100 80GB HBM3, cpu")
+    assert analyze([str(run_dir), "--no-figures"]) == 0
+    assert f"warp_dvm: note: {note}" in capsys.readouterr().err
+
+
+def test_resuming_with_another_version_refuses_unless_allowed(tmp_path, monkeypatch):
+    import warp
+
+    from warp_dvm import __version__
+
+    run_dir = tmp_path / "run"
+    store = stopped_small_run(run_dir, monkeypatch)
+    writers = store.writers
+    writers[-1]["warp_version"] = "0.9.0"
+    store.set_attrs(writers=writers)
+    with pytest.raises(StoreError) as refused:
+        run_experiment(small_config(**{"run.resume": True}), run_dir, progress=False)
+    message = str(refused.value)
+    assert message.startswith("run.allow_version_change:") and "\n" not in message
+    assert f"warp_dvm {__version__} with warp-lang 0.9.0" in message and f"warp-lang {warp.__version__}" in message
+    assert RunStore.open(run_dir).status == "failed"  # nothing touched
+    result = run_experiment(small_config(**{"run.resume": True, "run.allow_version_change": True}), run_dir,
+                            progress=False)
+    assert result.summary["notes"] == [f"written by more than one version (warp_dvm {__version__} with warp-lang "
+                                       f"0.9.0; warp_dvm {__version__} with warp-lang {warp.__version__})"]
+
+
+# ---------------------------------------------------------------------- readers while a run writes
+READER = r"""
+import contextlib, io, json, sys, warnings
+from pathlib import Path
+import numpy as np
+import xarray as xr
+from warp_dvm.analyze import main
+
+warnings.simplefilter("ignore")
+run_dir, every = Path(sys.argv[1]), int(sys.argv[2])
+sizes, analyses, errors, status = set(), 0, [], "running"
+while status != "complete":
+    try:
+        ds = xr.open_zarr(run_dir / "run.zarr")
+        tracks = xr.open_zarr(run_dir / "run.zarr", group="tracks")
+        n, status = ds.sizes["time"], ds.attrs["status"]
+        if ds.attrs["frames_written"] != n:
+            errors.append(f"{n} frames shown, {ds.attrs['frames_written']} written")
+        if not np.array_equal(ds["step"].values, np.arange(n) * every):
+            errors.append(f"steps {ds['step'].values[-3:]} at {n} frames")
+        if np.isnan(ds["C_h"].values).any() or (ds["n_active"].values < 0).any() or np.isnan(ds["z_star"].values).any():
+            errors.append(f"an incomplete frame among {n}")
+        if {tracks[k].sizes["time"] for k in ("position", "orientation", "w")} != {tracks.sizes["time"]}:
+            errors.append("tracks of different lengths")
+        if len(sizes) % 4 == 0 or status == "complete":
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = main([str(run_dir), "--no-figures"])
+            if code != 0 or json.loads(out.getvalue())["frames"] < n:
+                errors.append(f"analyze: {code} {err.getvalue()[-500:]}")
+            analyses += 1
+        sizes.add(n)
+    except Exception as exc:  # noqa: BLE001 - every failure of a reader is what the test looks for
+        errors.append(f"{type(exc).__name__}: {exc}")
+print(json.dumps({"sizes": sorted(sizes), "analyses": analyses, "errors": errors[:20]}))
+"""
+
+
+def test_readers_of_a_store_being_written_see_whole_frames_and_write_nothing(tmp_path):
+    """A reader process polls a running job's store with xarray and with warp_dvm.analyze's
+    main, as fast as it can, until the run is complete: every read succeeds, and every frame
+    it shows is complete. ``python -m warp_dvm.analyze`` during the run writes nothing."""
+    run_dir = tmp_path / "run"
+    writer = subprocess.Popen([sys.executable, "-m", "warp_dvm", *REQUEUE_RUN, "run.steps=80000",
+                               "output.every=400", "output.checkpoint_every=4000", f"hydra.run.dir={run_dir}"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    t0 = time.time()
+    while not (run_dir / "run.zarr").exists():
+        assert writer.poll() is None, writer.communicate()[1]
+        assert time.time() - t0 < 300
+        time.sleep(0.05)
+    reader = subprocess.run([sys.executable, "-c", READER, str(run_dir), "400"], capture_output=True, text=True,
+                            env=ENV, timeout=600)
+    _, err = writer.communicate(timeout=600)
+    assert writer.returncode == 0, err[-3000:]
+    assert reader.returncode == 0, reader.stderr[-3000:]
+    seen = json.loads(reader.stdout.strip().splitlines()[-1])
+    assert seen["errors"] == [] and seen["analyses"] >= 2
+    assert len(seen["sizes"]) >= 3 and seen["sizes"][-1] == 201  # it saw the store grow, up to its end
+
+
+def test_analyze_of_a_running_store_writes_nothing(tmp_path):
+    run_dir = tmp_path / "run"
+    run_experiment(small_config(), run_dir, progress=False)
+    (run_dir / "summary.json").unlink()
+    store = RunStore.open(run_dir, mode="r+")
+    store.set_attrs(status="running")
+    before = (run_dir / "run.zarr" / "zarr.json").read_bytes()
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from warp_dvm.lock import RunLock; "
+                               f"RunLock.acquire({str(run_dir)!r}); print('held', flush=True); time.sleep(120)"],
+                              stdout=subprocess.PIPE, text=True, env=ENV)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir)], capture_output=True,
+                             text=True, env=ENV, timeout=300)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert res.returncode == 0, res.stderr
+    assert f"a run is writing {run_dir / 'run.zarr'} (pid {holder.pid}" in res.stderr
+    assert json.loads(res.stdout)["frames"] == 31
+    assert not (run_dir / "summary.json").exists() and not list(run_dir.glob("*.png"))
+    assert (run_dir / "run.zarr" / "zarr.json").read_bytes() == before

@@ -5,6 +5,7 @@ import os
 import random
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -17,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from warp_dvm import Config, ConfigError, NumericalFault, Simulation
+from warp_dvm.lock import LOCK_NAME, read_holder
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore, StoreError
 
@@ -96,19 +98,25 @@ def test_signal_stops_checkpoints_and_resume_is_bit_identical(tmp_path, referenc
 
 
 def test_sigkill_at_random_moments_then_resume(tmp_path, reference):
+    """A SIGKILL leaves the run folder's lock behind, naming the killed process: the resume
+    finds that process gone and takes the lock over, with a line in the log."""
     xr = pytest.importorskip("xarray")
     run_dir = tmp_path / "run"
     rng = random.Random(11)
     first = True
     # the first kill lands after frames beyond the initial one but before the first checkpoint
     # (frame 10, some 0.5 s later)
+    killed, holders = [], set()
     for frames, pause in ((2, 0.0), (1, rng.uniform(0.2, 2.0)), (1, rng.uniform(0.2, 2.0))):
         proc = cli(run_dir, *([] if first else ["run.resume=true"]), wait=False)
         wait_for_frames(run_dir, proc, frames=frames)
         time.sleep(pause)
         proc.kill()
         proc.communicate()
+        killed.append(proc.pid)
         first = False
+        holders.add(read_holder(run_dir / LOCK_NAME)["pid"])  # this process, or one killed before it took the lock
+        assert holders <= set(killed)
         store = RunStore.open(run_dir / "run.zarr")
         if store.status == "complete":
             break
@@ -117,6 +125,35 @@ def test_sigkill_at_random_moments_then_resume(tmp_path, reference):
     rc, err = cli(run_dir, "run.resume=true")
     assert rc == 0, err
     assert_same_as_reference(run_dir, reference)
+    log = (run_dir / "app.log").read_text()
+    for pid in holders:
+        assert f"taking over the lock of pid {pid} on {socket.gethostname()}" in log
+        assert f"process {pid} is gone" in log
+    assert not (run_dir / LOCK_NAME).exists()
+
+
+def test_two_runs_started_together_into_one_folder(tmp_path):
+    """One takes the folder; the other, a mistaken override away, refuses at once in one line
+    naming the folder and the holder, and touches nothing: the first run's store, its Hydra
+    record and its log are its own."""
+    run_dir = tmp_path / "run"
+    procs = [cli(run_dir, "run.steps=60000", *extra, wait=False) for extra in ([], ["run.seed=5"])]
+    results = [(p, *p.communicate(timeout=600)) for p in procs]
+    winner = [r for r in results if r[0].returncode == 0]
+    loser = [r for r in results if r[0].returncode != 0]
+    assert len(winner) == 1 and len(loser) == 1, [(p.returncode, err[-500:]) for p, _, err in results]
+    (proc, _, _), (lost, _, err) = winner[0], loser[0]
+    assert lost.returncode == 2
+    lines = [line for line in err.strip().splitlines() if not line.startswith("Warp CUDA warning")]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"warp_dvm: error: {run_dir}: another run is writing here (pid {proc.pid} on "
+                               f"{socket.gethostname()}, started 20")
+    seed = 5 if proc is procs[1] else 0
+    store = RunStore.open(run_dir / "run.zarr")
+    assert store.status == "complete" and store.config.run.seed == seed and store.verify() == []
+    assert [w["pid"] for w in store.writers] == [proc.pid]
+    assert ("run.seed=5" in (run_dir / ".hydra" / "overrides.yaml").read_text()) == (seed == 5)
+    assert str(lost.pid) not in (run_dir / "app.log").read_text()
 
 
 def test_complete_store_is_not_overwritten_and_changed_config_does_not_resume(tmp_path):

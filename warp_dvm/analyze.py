@@ -1,4 +1,9 @@
-"""``python -m warp_dvm.analyze RUN_DIR``: check a run's store and redo its analysis and figures."""
+"""``python -m warp_dvm.analyze RUN_DIR``: check a run's store and redo its analysis and figures.
+
+A store that a run is writing (its folder's lock is held) is analysed as far as it is written,
+and nothing is written: ``summary.json``, the ``analysis`` attribute and the figures are the
+writer's.
+"""
 
 from __future__ import annotations
 
@@ -7,14 +12,17 @@ import json
 import sys
 from pathlib import Path
 
-from .store import RunStore, StoreError
+from .lock import LOCK_NAME, LockHeld, RunLock, describe, read_holder
+from .store import RunStore, StoreError, StoreWriteError
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m warp_dvm.analyze", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m warp_dvm.analyze", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("run_dir", type=Path, help="a run folder (holding run.zarr) or the store itself")
     parser.add_argument("--no-figures", action="store_true", help="only the analysis")
     args = parser.parse_args(argv)
+    lock = None
     try:
         store = RunStore.open(args.run_dir)
         problems = store.verify()
@@ -23,20 +31,38 @@ def main(argv: list[str] | None = None) -> int:
             for p in problems:
                 print(f"  {p}", file=sys.stderr)
             return 1
-        if store.status != "complete":
+        folder = store.path.parent
+        try:
+            lock = RunLock.acquire(folder)
+        except LockHeld:
+            holder = read_holder(folder / LOCK_NAME) or {}
+            print(f"warp_dvm: note: a run is writing {store.path} ({describe(holder)}): analysing the "
+                  f"{store.frames_written} frames written so far, writing nothing", file=sys.stderr)
+        except StoreWriteError as err:
+            print(f"warp_dvm: note: {folder} cannot be written ({err.os_error.strerror or err.os_error}): "
+                  f"analysing without writing", file=sys.stderr)
+        if lock is not None and store.status != "complete":
             print(f"warp_dvm: note: status {store.status!r}: analysing the {store.frames_written} frames written",
                   file=sys.stderr)
         from .runner import analyze_run
 
-        summary = analyze_run(store.path)
-        if not args.no_figures:
+        summary = analyze_run(store.path, write=lock is not None)
+        for note in summary.get("notes", []):
+            print(f"warp_dvm: note: {note}", file=sys.stderr)
+        if lock is not None and not args.no_figures:
             from .figures import make_run_figures
 
-            for path in make_run_figures(RunStore.open(store.path), store.path.parent):
+            for path in make_run_figures(RunStore.open(store.path), folder):
                 print(f"figure {path}")
     except StoreError as err:
         print(f"warp_dvm: error: {err}", file=sys.stderr)
         return 1
+    except OSError as err:  # summary.json or a figure (a full disk): the store itself is as it was
+        print(f"warp_dvm: error: {err.filename or 'a file'}: cannot write ({err.strerror or err})", file=sys.stderr)
+        return 1
+    finally:
+        if lock is not None:
+            lock.release()
     print(json.dumps(summary, indent=2))
     return 0
 

@@ -251,6 +251,8 @@ def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: 
             raise _stopped_by_write(err, store, sim.step) from err
     try:
         summary = analyze_run(run_dir)
+        for note in summary.get("notes", []):
+            log.warning("%s: %s", store.path, note)
         figures = []
         if config.output.figures:
             from .figures import make_run_figures
@@ -437,8 +439,6 @@ def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
     notes = store_notes(store)
     if notes:
         result["notes"] = notes
-        for note in notes:
-            log.warning("%s: %s", store.path, note)
     if not write:
         return result
     if not running:
