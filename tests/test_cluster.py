@@ -468,3 +468,25 @@ def test_analyze_of_a_running_store_writes_nothing(tmp_path):
     assert json.loads(res.stdout)["frames"] == 31
     assert not (run_dir / "summary.json").exists() and not list(run_dir.glob("*.png"))
     assert (run_dir / "run.zarr" / "zarr.json").read_bytes() == before
+
+
+def test_the_slurm_launcher_asks_for_the_signal_and_requeues(tmp_path):
+    """conf/hydra/launcher/slurm_gpu.yaml: the time-limit signal early enough to checkpoint,
+    requeues after a time limit (submitit_slurm's default allows none) and after a preemption;
+    the sbatch script that submitit makes of them (docs/reliability.md)."""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    from hydra import compose, initialize_config_dir
+    from submitit.slurm.slurm import _make_sbatch_string
+
+    import warp_dvm.app as app
+
+    with initialize_config_dir(config_dir=app.CONFIG_DIR, version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["hydra/launcher=slurm_gpu", "hydra.launcher.partition=gpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher.max_num_timeout >= 10 and launcher.signal_delay_s >= 120
+    script = _make_sbatch_string(command="python -m submitit.core._submit x", folder=tmp_path,
+                                 partition=launcher.partition, signal_delay_s=launcher.signal_delay_s,
+                                 additional_parameters=dict(launcher.additional_parameters))
+    assert f"#SBATCH --signal=USR2@{launcher.signal_delay_s}" in script
+    assert "#SBATCH --requeue" in script and "#SBATCH --partition=gpu" in script

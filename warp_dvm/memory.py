@@ -175,8 +175,12 @@ def _folder_bytes(path: Path) -> int:
     return total
 
 
-def gigabytes(n: int) -> str:
-    return f"{n / 1e9:.3g} GB" if n >= 1e8 else f"{n / 1e6:.3g} MB"
+def size_text(n: float) -> str:
+    """``n`` bytes in the unit that reads best: 512 B, 3.2 kB, 25.6 GB, 2.08 TB."""
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} B"
 
 
 # ---------------------------------------------------------------------- checks
@@ -208,9 +212,9 @@ def check_memory(config: Config, device: str, n_replicas: int = 1) -> None:
         if have is None or need <= have:
             continue
         big = max(parts, key=size)
-        raise ConfigError(big.keys[0], f"the run needs about {gigabytes(need)} of memory on {where}, more than "
-                                       f"the {gigabytes(have)} available; the largest part, the {big.name} "
-                                       f"({gigabytes(size(big))}), grows with {', '.join(big.keys)}"
+        raise ConfigError(big.keys[0], f"the run needs about {size_text(need)} of memory on {where}, more than "
+                                       f"the {size_text(have)} available; the largest part, the {big.name} "
+                                       f"({size_text(size(big))}), grows with {', '.join(big.keys)}"
                                        + (f" x {n_replicas} replicas" if n_replicas > 1 else ""))
 
 
@@ -223,22 +227,25 @@ def check_disk(config: Config, run_dir: str | Path, n_replicas: int = 1) -> None
         free = shutil.disk_usage(_existing(run_dir)).free
     except OSError:
         return
-    from .store import STORE_NAME
+    from .store import CHUNK_BYTES, STORE_NAME
 
     if (run_dir / STORE_NAME).is_dir() and need > free:
         free += _folder_bytes(run_dir / STORE_NAME)
     if need > free:
         frame = need // max(config.n_frames, 1)
-        raise ConfigError("output.every", f"the store may need up to {gigabytes(need)} ({config.n_frames} frames "
-                                          f"of {gigabytes(frame)}, uncompressed), more than the "
-                                          f"{gigabytes(free)} free in {_existing(run_dir)}; fewer frames "
-                                          f"(output.every, run.steps, run.days) or smaller ones (output.bins, "
-                                          f"output.tracks)")
+        # the key of the larger factor: many frames, or large ones (their bins or their tracks)
+        per_replica = {"output.bins": 4 * config.output.bins, "output.tracks": 28 * config.output.tracks}
+        big = max(per_replica, key=per_replica.get)
+        key = big if n_replicas * per_replica[big] >= CHUNK_BYTES else "output.every"
+        raise ConfigError(key, f"the store may need up to {size_text(need)} ({config.n_frames} frames of "
+                               f"{size_text(frame)}, uncompressed), more than the {size_text(free)} free in "
+                               f"{_existing(run_dir)}; fewer frames (output.every, run.steps, run.days) or smaller "
+                               f"ones (output.bins, output.tracks)")
 
 
 def check_resources(config: Config, device: str, run_dir: str | Path | None = None, n_replicas: int = 1) -> None:
-    """Every check of this module, cheapest first."""
+    """Every check of this module: Warp's limits, the memory, the disk."""
     check_limits(config, n_replicas)
+    check_memory(config, device, n_replicas)
     if run_dir is not None:
         check_disk(config, run_dir, n_replicas)
-    check_memory(config, device, n_replicas)
