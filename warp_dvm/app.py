@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from .config import Config, ConfigError
 from .lock import LockHeld, RunLock
 from .simulation import NumericalFault, resolve_device
-from .store import StoreError, StoreWriteError
+from .store import StoreError, StoreWriteError, write_file
 
 log = logging.getLogger("warp_dvm")
 
@@ -128,9 +128,9 @@ def _empty_files(run_dir: Path) -> list[Path]:
 
 
 def _remove_hydra_leftovers(run_dir: Path, made: list[Path]) -> None:
-    """After a failed validation, remove what this job put in the run folder: the log files it
-    made (``made``, where they are still empty or hold only this job's lines) and the folder if
-    nothing else is in it. A run folder that holds another run is left as it is."""
+    """After a failed validation, remove what this job put in the run folder (whose lock it
+    holds): the log files that were empty when it started (``made``: they hold its lines only)
+    and the folder if nothing else is in it. Another run's files are left as they are."""
     for path in made:
         path.unlink(missing_ok=True)
     try:
@@ -145,10 +145,13 @@ def _save_hydra_files(cfg: DictConfig, hc, run_dir: Path) -> None:
     folder's lock (``hydra.output_subdir`` is null in conf/config.yaml): a run refused because
     another writes into the folder leaves that run's record as it is."""
     out = run_dir / ".hydra"
-    out.mkdir(exist_ok=True)
-    for name, node in (("config.yaml", cfg), ("hydra.yaml", HydraConfig.instance().cfg),
-                       ("overrides.yaml", hc.overrides.task)):
-        (out / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
+    try:
+        out.mkdir(exist_ok=True)
+        for name, node in (("config.yaml", cfg), ("hydra.yaml", HydraConfig.instance().cfg),
+                           ("overrides.yaml", hc.overrides.task)):
+            write_file(out / name, OmegaConf.to_yaml(node).encode())
+    except OSError as err:  # the store records the config too; a full disk stops the run at its first write
+        log.warning("%s: cannot write Hydra's record (%s)", out, err.strerror or err)
 
 
 def _take_lock(cfg: DictConfig, run_dir: Path) -> RunLock:

@@ -122,6 +122,10 @@ def write_file(path: str | Path, data, exclusive: bool = False) -> None:
 class _AtomicLocalStore(LocalStore):
     """zarr's local store with every key written by :func:`write_file`."""
 
+    def set_sync(self, key: str, value) -> None:  # zarr's synchronous path, where it takes it
+        self._check_writable()
+        write_file(self.root / key, value.as_buffer_like())
+
     async def set(self, key: str, value) -> None:
         await self._write(key, value, exclusive=False)
 
