@@ -308,7 +308,6 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
         nonlocal last_checkpoint
         flush()
         store.write_checkpoint(state, store.frames_written, **clock.attrs())
-        store.consolidate()
         last_checkpoint = time.monotonic()
 
     def checkpoint_due() -> bool:
