@@ -114,12 +114,10 @@ BAD = [
     ("swarm.phenotype=gamma", "swarm.phenotype"),
     ("swarm.nn=3", "swarm.nn"),
     ("+experiment=no_such_experiment", "experiment"),
-    # sizes that passed the checks of the config alone: the run's memory, Warp's array limits,
-    # the disk (the store's frames, uncompressed, against the free space of the run folder)
-    ("output.bins=100000000", "output.bins"),  # about 150 GB: 64 frames of 10^8 bins, and their copies
-    ("output.bins=2000000000", "output.bins"),  # beyond Warp's 32-bit strides
-    ("swarm.n=200000000 output.tracks=200000000 interaction.enabled=false", "output.tracks"),
-    ("output.every=1 run.steps=1000000000", "output.every"),  # 10^9 frames: some 2 TB
+    # a run that cannot fit, which passed the checks of the config alone: about 150 GB (64
+    # frames of 10^8 bins on the device, and their copies on the host); more of the kind in
+    # tests/test_cluster.py::test_runs_that_cannot_fit_are_refused_naming_their_key
+    ("output.bins=100000000", "output.bins"),
 ]
 
 
@@ -127,7 +125,7 @@ BAD = [
 def test_bad_input_fails_in_one_line_naming_the_key(tmp_path, override, key):
     run_dir = tmp_path / "run"
     base = ["+experiment=shallow_dvm"] if not override.startswith("+experiment") else []
-    res = run_cli(run_dir, *base, *override.split())
+    res = run_cli(run_dir, *base, override)
     assert res.returncode != 0
     lines = [line for line in res.stderr.strip().splitlines() if line.strip()
              and not line.startswith("Warp CUDA warning")]

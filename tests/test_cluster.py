@@ -79,6 +79,25 @@ def test_memory_estimate_equals_what_a_simulation_allocates(overrides, replicas)
     assert sum(p.device for p in parts if p.name != "hash grid") == warp_bytes(sim)
 
 
+@pytest.mark.parametrize("overrides,key", [
+    ({"output.bins": 2_000_000_000}, "output.bins"),  # beyond Warp's 32-bit byte strides
+    ({"swarm.n": 200_000_000, "output.tracks": 200_000_000, "interaction.enabled": False}, "output.tracks"),
+    ({"output.every": 1, "run.steps": 1_000_000_000}, "output.every"),  # 10^9 frames: some 2 TB on disk
+    ({"output.every": 10, "run.steps": 1_000_000, "output.bins": 4_000_000}, "output.bins"),  # 1.6 TB of 16 MB frames
+    ({"output.bins": 100_000_000}, "output.bins"),  # the memory: about 150 GB
+])
+def test_runs_that_cannot_fit_are_refused_naming_their_key(tmp_path, overrides, key):
+    """What the Hydra app checks before it makes a store (the CLI's line is the ConfigError's)."""
+    from warp_dvm.config import ConfigError
+    from warp_dvm.memory import check_resources
+
+    cfg = Config.from_dict({"run": {"device": "cpu"}}).replace(**overrides)
+    with pytest.raises(ConfigError) as refused:
+        check_resources(cfg, "cpu", tmp_path / "run")
+    assert refused.value.key == key and "\n" not in str(refused.value)
+    assert not (tmp_path / "run").exists()
+
+
 def test_memory_estimate_of_the_issue_case():
     """output.bins = 10^8 held 64 frames of 10^8 int32 bins on the device (the allocation of
     25 600 000 000 bytes that failed) before the frames reached the host."""
@@ -206,18 +225,18 @@ def test_a_failed_write_through_the_cli_is_one_line_with_exit_code_4(tmp_path, m
 
 
 # ---------------------------------------------------------------------- requeue under submitit
-#: Each job: 30000 steps of 60 swimmers (a few seconds of stepping), 61 frames, checkpoints
-#: every 10 frames. Pe = 20 and W = 1.2: the plain job and the batched part's one replica are
-#: the same run.
-REQUEUE_RUN = ["+experiment=deep_dvm", "swarm.n=60", "domain.lx=8", "domain.ly=8", "run.steps=30000",
-               "output.every=500", "output.checkpoint_every=5000", "run.device=cpu", "output.figures=false",
+#: Each job: 20000 steps of 60 swimmers (a few seconds of stepping), 41 frames, checkpoints
+#: every 5 frames (a block of steps ends at each: a signal is seen within one). Pe = 20 and
+#: W = 1.2: the plain job and the batched part's one replica are the same run.
+REQUEUE_RUN = ["+experiment=deep_dvm", "swarm.n=60", "domain.lx=8", "domain.ly=8", "run.steps=20000",
+               "output.every=500", "output.checkpoint_every=2500", "run.device=cpu", "output.figures=false",
                "light.tau_day=50", "motility.pe=20", "motility.w=1.2"]
 
 
 def test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bit_for_bit(tmp_path):
     """Two jobs through Hydra's submitit_local launcher, a plain run and part 1 of 2 of a batched
     sweep (Pe = 10, 20 at W = 1.2: the part holds Pe = 20), each sent the scheduler's time-limit
-    signal twice while it steps, at a third and two thirds of its frames. Each time the job
+    signal twice while it steps, at a quarter and at half of its frames. Each time the job
     checkpoints, submitit requeues it (the launcher's timeout of 2 minutes makes every signal a
     time-out, counted against max_num_timeout), and the requeued job resumes from its own store.
     Both equal an uninterrupted run bit for bit.
@@ -232,7 +251,7 @@ def test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bi
                              "hydra.launcher.timeout_min=2", "+sweep.mode=jobs,batched", "+sweep.pe=[10,20]",
                              "+sweep.w=[1.2]", "+sweep.parts=2", "+sweep.part=1", f"hydra.sweep.dir={sweep_dir}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    frames = 61
+    frames = 41
     signalled: dict[str, list[int]] = {"0": [], "1": []}
     t0 = time.time()
     while proc.poll() is None:
@@ -246,7 +265,7 @@ def test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bi
             except StoreError:
                 continue
             if holder and holder.get("pid") not in pids and store.status == "running" \
-                    and store.frames_written >= (len(pids) + 1) * frames // 3:
+                    and store.frames_written >= (len(pids) + 1) * frames // 4:
                 os.kill(holder["pid"], signal.SIGUSR2)
                 pids.append(holder["pid"])
         time.sleep(0.05)
@@ -396,6 +415,9 @@ from warp_dvm.analyze import main
 warnings.simplefilter("ignore")
 run_dir, every = Path(sys.argv[1]), int(sys.argv[2])
 sizes, analyses, errors, status = set(), 0, [], "running"
+print("ready", flush=True)
+while not (run_dir / "run.zarr" / "zarr.json").exists():
+    pass
 while status != "complete":
     try:
         ds = xr.open_zarr(run_dir / "run.zarr")
@@ -423,48 +445,40 @@ print(json.dumps({"sizes": sorted(sizes), "analyses": analyses, "errors": errors
 """
 
 
-def test_readers_of_a_store_being_written_see_whole_frames_and_write_nothing(tmp_path):
+def test_readers_of_a_store_being_written_see_whole_frames(tmp_path):
     """A reader process polls a running job's store with xarray and with warp_dvm.analyze's
     main, as fast as it can, until the run is complete: every read succeeds, and every frame
-    it shows is complete. ``python -m warp_dvm.analyze`` during the run writes nothing."""
+    it shows is complete."""
     run_dir = tmp_path / "run"
-    writer = subprocess.Popen([sys.executable, "-m", "warp_dvm", *REQUEUE_RUN, "run.steps=80000",
-                               "output.every=400", "output.checkpoint_every=4000", f"hydra.run.dir={run_dir}"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    t0 = time.time()
-    while not (run_dir / "run.zarr").exists():
-        assert writer.poll() is None, writer.communicate()[1]
-        assert time.time() - t0 < 300
-        time.sleep(0.05)
-    reader = subprocess.run([sys.executable, "-c", READER, str(run_dir), "400"], capture_output=True, text=True,
-                            env=ENV, timeout=600)
-    _, err = writer.communicate(timeout=600)
-    assert writer.returncode == 0, err[-3000:]
-    assert reader.returncode == 0, reader.stderr[-3000:]
-    seen = json.loads(reader.stdout.strip().splitlines()[-1])
+    reader = subprocess.Popen([sys.executable, "-c", READER, str(run_dir), "400"], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True, env=ENV)
+    assert reader.stdout.readline().strip() == "ready", reader.communicate()[1]
+    writer = subprocess.run([sys.executable, "-m", "warp_dvm", *REQUEUE_RUN, "run.steps=40000", "output.every=400",
+                             "output.checkpoint_every=4000", f"hydra.run.dir={run_dir}"], capture_output=True,
+                            text=True, env=ENV, timeout=600)
+    assert writer.returncode == 0, writer.stderr[-3000:]
+    out, err = reader.communicate(timeout=600)
+    assert reader.returncode == 0, err[-3000:]
+    seen = json.loads(out.strip().splitlines()[-1])
     assert seen["errors"] == [] and seen["analyses"] >= 2
-    assert len(seen["sizes"]) >= 3 and seen["sizes"][-1] == 201  # it saw the store grow, up to its end
+    assert len(seen["sizes"]) >= 3 and seen["sizes"][-1] == 101  # it saw the store grow, up to its end
 
 
-def test_analyze_of_a_running_store_writes_nothing(tmp_path):
+def test_analyze_of_a_store_being_written_writes_nothing(tmp_path):
+    """``python -m warp_dvm.analyze`` of a store whose folder's lock is held (here by this
+    process, as by the run that writes it) analyses it and leaves summary.json, the figures and
+    the store's attributes to their writer."""
     run_dir = tmp_path / "run"
     run_experiment(small_config(), run_dir, progress=False)
     (run_dir / "summary.json").unlink()
     store = RunStore.open(run_dir, mode="r+")
     store.set_attrs(status="running")
     before = (run_dir / "run.zarr" / "zarr.json").read_bytes()
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from warp_dvm.lock import RunLock; "
-                               f"RunLock.acquire({str(run_dir)!r}); print('held', flush=True); time.sleep(120)"],
-                              stdout=subprocess.PIPE, text=True, env=ENV)
-    try:
-        assert holder.stdout.readline().strip() == "held"
+    with RunLock.acquire(run_dir):
         res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir)], capture_output=True,
                              text=True, env=ENV, timeout=300)
-    finally:
-        holder.kill()
-        holder.wait()
     assert res.returncode == 0, res.stderr
-    assert f"a run is writing {run_dir / 'run.zarr'} (pid {holder.pid}" in res.stderr
+    assert f"a run is writing {run_dir / 'run.zarr'} (pid {os.getpid()}" in res.stderr
     assert json.loads(res.stdout)["frames"] == 31
     assert not (run_dir / "summary.json").exists() and not list(run_dir.glob("*.png"))
     assert (run_dir / "run.zarr" / "zarr.json").read_bytes() == before

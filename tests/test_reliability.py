@@ -137,7 +137,7 @@ def test_two_runs_started_together_into_one_folder(tmp_path):
     naming the folder and the holder, and touches nothing: the first run's store, its Hydra
     record and its log are its own."""
     run_dir = tmp_path / "run"
-    procs = [cli(run_dir, "run.steps=60000", *extra, wait=False) for extra in ([], ["run.seed=5"])]
+    procs = [cli(run_dir, "run.steps=40000", *extra, wait=False) for extra in ([], ["run.seed=5"])]
     results = [(p, *p.communicate(timeout=600)) for p in procs]
     winner = [r for r in results if r[0].returncode == 0]
     loser = [r for r in results if r[0].returncode != 0]

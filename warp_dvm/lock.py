@@ -12,8 +12,9 @@ a lock outlives no writer for long:
 
 The file is made whole beside its place and linked into it (``link`` fails where the name
 exists, also on NFS), so two runs started together cannot both hold it, and a reader never
-sees half a holder. A takeover goes through a second file made the same way, so that of two
-runs that find one stale lock, one takes it.
+sees half a holder (on a filesystem without hard links it is created exclusively and filled
+in place; a lock that cannot be read yet is then held for a minute). A takeover goes through
+a second file made the same way, so that of two runs that find one stale lock, one takes it.
 """
 
 from __future__ import annotations
@@ -61,6 +62,13 @@ def _alive(pid: int) -> bool:
     except PermissionError:  # someone else's process
         return True
     return True
+
+
+def _age(path: Path) -> float:
+    try:
+        return time.time() - path.stat().st_mtime
+    except OSError:
+        return 0.0
 
 
 def _now() -> str:
@@ -140,6 +148,8 @@ class RunLock:
             holder = read_holder(lock.path)
             if holder is None:
                 continue
+            if holder == {} and _age(lock.path) < TAKEOVER_SECONDS:  # being filled in (no hard links)
+                raise LockHeld(f"{run_dir}: another run is taking the lock {LOCK_NAME} now; try again")
             reason = stale_reason(holder, stale_seconds, job=job)
             if reason is None:
                 raise LockHeld(f"{run_dir}: another run is writing here ({describe(holder)}); "

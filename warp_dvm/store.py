@@ -105,7 +105,13 @@ def write_file(path: str | Path, data, exclusive: bool = False) -> None:
         with open(tmp, "wb") as f:
             _write_all(f, data)
         if exclusive:
-            os.link(tmp, path)  # fails if path exists, unlike a rename
+            try:
+                os.link(tmp, path)  # fails if path exists, unlike a rename
+            except FileExistsError:
+                raise
+            except OSError:  # a filesystem without hard links: an exclusive create, filled in place
+                with open(path, "xb") as f:
+                    _write_all(f, data)
             os.unlink(tmp)
         else:
             os.replace(tmp, path)
