@@ -177,7 +177,8 @@ OVERLAY_MARKERS = "*PXDv<>"
 
 def load_results(spec: str) -> tuple[dict, list[dict]]:
     """The meta and the results of a ``scaling.json``, or of results held inside another file:
-    ``PATH#key#key`` (e.g. ``docs/variants_h100_4c54c86.json#runs#seconds_0.5/morton_u2``)."""
+    ``PATH#key#key`` (e.g.
+    ``benchmarks/results/2026-12-14_h100_4c54c86_variants.json#runs#seconds_0.5/morton_u2``)."""
     path, *keys = str(spec).split("#")
     data = json.loads(Path(path).read_text())
     meta = data.get("meta", {})
@@ -243,7 +244,7 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, help="time exactly this many steps per case instead (the same window "
                                                "of the layer's spreading at every N)")
     ap.add_argument("--repeats", type=int, default=1, help="best of this many fresh runs per case")
-    ap.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    ap.add_argument("--out", type=Path, default=Path("outputs/benchmarks"))
     ap.add_argument("--plot", help="only draw the plot of an existing scaling.json (PATH or PATH#key#key)")
     ap.add_argument("--overlay", action="append", default=[],
                     help="with --plot: results drawn over it, each with a marker of its own: SPEC@LABEL (repeatable)")

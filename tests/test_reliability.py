@@ -5,6 +5,7 @@ import os
 import random
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -17,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from warp_dvm import Config, ConfigError, NumericalFault, Simulation
+from warp_dvm.lock import LOCK_NAME, read_holder
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore, StoreError
 
@@ -116,6 +118,9 @@ def kill_when(run_dir, proc, ready, timeout=120):
         time.sleep(0.01)
     proc.kill()
     proc.communicate()
+    # the lock left behind names the killed process (it held it while stepping): a resume must
+    # find that process gone and take the lock over
+    assert read_holder(Path(run_dir) / LOCK_NAME)["pid"] == proc.pid
     store = RunStore.open(Path(run_dir) / "run.zarr")
     assert store.status == "running"
     pytest.importorskip("xarray").open_zarr(run_dir / "run.zarr")  # still a valid store
@@ -131,7 +136,8 @@ def test_sigkill_before_and_after_checkpoints_then_resume(tmp_path, reference):
        with no checkpoint schedule (``output.checkpoint_every`` changes no result, so the
        resumes may have another), so the kill lands before any checkpoint however fast the
        machine;
-    2. that resumed run, at its first checkpoint (step 20000): resumed from it;
+    2. that resumed run (which takes over the lock the killed run left), at its first checkpoint
+       (step 20000): resumed from it;
     3. that run, once it has stepped from there to a checkpoint of its own, with more frames
        than it resumed with: resumed from that one.
 
@@ -143,22 +149,55 @@ def test_sigkill_before_and_after_checkpoints_then_resume(tmp_path, reference):
     run_dir = tmp_path / "run"
     every, checkpoint_every, total = 2000, 20000, 240000
 
+    holders = []  # the killed processes, each of which left its lock behind
     proc = cli(run_dir, "output.checkpoint_every=0", wait=False)
     frames, step = kill_when(run_dir, proc, lambda frames, step: frames >= 1)
+    holders.append(proc.pid)
     assert step is None and frames >= 1  # stepping, and nothing to resume from
 
     proc = cli(run_dir, "run.resume=true", wait=False)
     frames, first = kill_when(run_dir, proc, lambda frames, step: step is not None)
+    holders.append(proc.pid)
     assert first == checkpoint_every and frames >= first // every + 1
 
     proc = cli(run_dir, "run.resume=true", wait=False)
     frames, second = kill_when(run_dir, proc, lambda frames, step: step is not None and step > first)
+    holders.append(proc.pid)
     assert first < second < total and second % checkpoint_every == 0
     assert frames >= second // every + 1 > first // every + 1  # frames beyond those it resumed with
 
     rc, err = cli(run_dir, "run.resume=true")
     assert rc == 0, err
     assert_same_as_reference(run_dir, reference)
+    log = (run_dir / "app.log").read_text()
+    for pid in holders:
+        assert f"taking over the lock of pid {pid} on {socket.gethostname()}" in log
+        assert f"process {pid} is gone" in log
+    assert not (run_dir / LOCK_NAME).exists()
+
+
+def test_two_runs_started_together_into_one_folder(tmp_path):
+    """One takes the folder; the other, a mistaken override away, refuses at once in one line
+    naming the folder and the holder, and touches nothing: the first run's store, its Hydra
+    record and its log are its own."""
+    run_dir = tmp_path / "run"
+    procs = [cli(run_dir, "run.steps=40000", *extra, wait=False) for extra in ([], ["run.seed=5"])]
+    results = [(p, *p.communicate(timeout=600)) for p in procs]
+    winner = [r for r in results if r[0].returncode == 0]
+    loser = [r for r in results if r[0].returncode != 0]
+    assert len(winner) == 1 and len(loser) == 1, [(p.returncode, err[-500:]) for p, _, err in results]
+    (proc, _, _), (lost, _, err) = winner[0], loser[0]
+    assert lost.returncode == 2
+    lines = [line for line in err.strip().splitlines() if not line.startswith("Warp CUDA warning")]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"warp_dvm: error: {run_dir}: another run is writing here (pid {proc.pid} on "
+                               f"{socket.gethostname()}, started 20")
+    seed = 5 if proc is procs[1] else 0
+    store = RunStore.open(run_dir / "run.zarr")
+    assert store.status == "complete" and store.config.run.seed == seed and store.verify() == []
+    assert [w["pid"] for w in store.writers] == [proc.pid]
+    assert ("run.seed=5" in (run_dir / ".hydra" / "overrides.yaml").read_text()) == (seed == 5)
+    assert str(lost.pid) not in (run_dir / "app.log").read_text()
 
 
 def test_complete_store_is_not_overwritten_and_changed_config_does_not_resume(tmp_path):

@@ -36,7 +36,7 @@ def test_stored_depths_are_the_centres_of_the_histogram_bins(tmp_path, ideal):
 
     store = RunStore.open(tmp_path / "run.zarr")
     assert store.frames_written == 2
-    np.testing.assert_array_equal(store.read("step"), [0, 100, -1])
+    np.testing.assert_array_equal(store.read("step"), [0, 100])  # the arrays hold the frames written
     dz = lz / bins
     z, edges = store.read("z"), store.read("z_edges")
     np.testing.assert_allclose(edges, np.arange(bins + 1) * dz, rtol=0, atol=1e-12)
@@ -52,7 +52,7 @@ def test_stored_depths_are_the_centres_of_the_histogram_bins(tmp_path, ideal):
         np.testing.assert_allclose(c_h[frame] * volume, counts, rtol=1e-6)  # float32 C_h
         mean = (c_h[frame] * z).sum() / c_h[frame].sum()
         assert mean == pytest.approx(depth.mean(), abs=0.05)
-    assert np.isnan(c_h[2:]).all()
+    assert c_h.shape[0] == 2  # no frame beyond those written
 
 
 class Killed(BaseException):
@@ -107,15 +107,15 @@ def test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last(tmp_pa
 
         monkeypatch.setattr(zarr.Group, "create_array", dying_create_array)
     else:
-        update = type(store.group.attrs).update
+        commit = RunStore._commit
 
-        def dying_update(self, values):
-            if "checkpoint" in values:  # the pointer to the new slot
+        def dying_commit(self, **attrs):
+            if "checkpoint" in attrs:  # the one write that points at the new slot
                 calls.append("pointer")
                 raise Killed
-            return update(self, values)
+            return commit(self, **attrs)
 
-        monkeypatch.setattr(type(store.group.attrs), "update", dying_update)
+        monkeypatch.setattr(RunStore, "_commit", dying_commit)
     with pytest.raises(Killed):
         store.write_checkpoint(third, 4)
     assert len(calls) == k or where == "pointer"

@@ -78,6 +78,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    from .warp_settings import configure_warp
+
+    configure_warp()
     from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
     from .scorecard.report import make_figures, table_text, write_json, write_markdown
 

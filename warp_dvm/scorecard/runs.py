@@ -48,6 +48,7 @@ class Scale:
     singles: int  # independent single swimmers, in the dark and in the light each
     frame_tau: float  # tau_G between output frames of the swarms
     single_frame_tau: float  # of the single swimmers
+    gyrotaxis_w: tuple = GYROTAXIS_W  # the W column at GYROTAXIS_TAU
 
 
 SCALES = {
@@ -58,6 +59,10 @@ SCALES = {
     # the calibration search: hundreds of candidate sets in one batch each (docs/calibration.md)
     "search": Scale("search", preset_n=200, grid_n=100, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
                     w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=2.0),
+    # the same on two CPU cores: a coarse grid, for a first look at a few dozen candidates
+    "cpu_search": Scale("cpu_search", preset_n=100, grid_n=40, seeds=1, pe=(0.1, 10.0, 1000.0),
+                        w=(0.1, 0.35, 0.8, 1.1, 1.35), singles=4, frame_tau=20.0, single_frame_tau=2.0,
+                        gyrotaxis_w=(0.8, 1.1, 1.35)),
 }
 
 
@@ -124,7 +129,7 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
                 for s in range(scale.seeds):
                     grid.replicas.append(Replica(pe, w, base.run.seed + s, dict(cand)))
                     grid.roles.append(Role("grid", "grid", f"pe={pe:g},w={w:g},seed={s}", k))
-        for w in GYROTAXIS_W:
+        for w in scale.gyrotaxis_w:
             grid.replicas.append(Replica(GYROTAXIS_PE, w, base.run.seed, {**cand, "motility.tau_g": GYROTAXIS_TAU}))
             grid.roles.append(Role("grid", "gyrotaxis", f"tau_g={GYROTAXIS_TAU:g},w={w:g}", k))
         for light in (False, True):

@@ -68,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk", type=int, default=100, help="candidates per batch")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    from ..warp_settings import configure_warp
+
+    configure_warp()
     space = json.loads(args.space.read_text())
     base = Config().replace(**{"run.device": args.device, **space.get("fixed", {})}).validate()
     todo = candidates(space)
