@@ -35,7 +35,7 @@ check)
   ;;
 search)
   timeout "$limit" python3 -m warp_dvm.scorecard.search benchmarks/calibration/space_stage1.json --out "$WORK/search" \
-      --device cuda --chunk 80 --no-progress 2>&1 | tail -20
+      --device cuda --chunk 48 --no-progress 2>&1 | tail -20
   cp "$WORK/search"/*.json* "$OUT/" 2>/dev/null
   ;;
 paper)
@@ -53,7 +53,7 @@ PY
   fi
   cat "$WORK/winner.txt"
   timeout -s TERM "$limit" python3 -m warp_dvm.reproduce --scale paper --device cuda --out "$WORK/paper" \
-      --no-progress $(cat "$WORK/winner.txt") 2>&1 | tail -50
+      --seeds "${SEEDS:-3}" --no-progress $(cat "$WORK/winner.txt") 2>&1 | tail -50
   mkdir -p "$OUT/paper"
   cp -r "$WORK/paper/reproduction.json" "$WORK/paper/figures" "$OUT/paper/" 2>/dev/null
   cp "$WORK/winner.txt" "$OUT/"

@@ -14,6 +14,7 @@ shared set (e.g. ``--set strategy.l=0.002``), which is how a reading is tried.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import json
 import math
@@ -76,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the shared set")
     parser.add_argument("--single-w", type=float, default=None,
                         help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per phase-diagram point (default: the scale's)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     from .warp_settings import configure_warp
@@ -92,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("outputs") / "reproduction" / args.scale
     out.mkdir(parents=True, exist_ok=True)
     scale = SCALES[args.scale]
+    if args.seeds is not None:
+        scale = dataclasses.replace(scale, seeds=args.seeds)
     batches = plan(config, scale, [{"single_w": args.single_w}] if args.single_w is not None else None)
     began = time.monotonic()
     results = run_batches(batches, out / "runs", progress=not args.no_progress)

@@ -3,9 +3,10 @@ whole scorecard, hundreds at a time in one batch per kind of run.
 
     python -m warp_dvm.scorecard.search SPACE.json --out DIR [--device cuda] [--chunk 100]
 
-SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``. The fixed keys set
-the shared config (the time step, the box, N: what a batch shares); the axes (keys a replica may
-set, ``parameters.REPLICA_KEYS``) span the candidates, every combination. Each candidate's score
+SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``, or a list of
+``"candidates"`` in place of the axes. The fixed keys set the shared config (the time step, the
+box, N: what a batch shares); the axes (keys a replica may set, ``parameters.REPLICA_KEYS``) span
+the candidates, every combination. Each candidate's score
 and verdicts go to ``DIR/candidates.jsonl`` as it is done, so that an interrupted search resumes
 where it stopped; ``DIR/ranking.json`` lists them best first.
 """
@@ -32,20 +33,23 @@ DERIVED_AXES = {"night_bias", "single_w"}
 
 
 def candidates(space: dict) -> list[dict]:
-    """Every combination of the space's axes, as replica overrides (derived axes resolved)."""
+    """Every combination of the space's axes, and its listed candidates, as replica overrides
+    (derived axes resolved)."""
+    fixed_k_d = space.get("fixed", {}).get("light.k_d")
     axes = space.get("axes", {})
-    bad = sorted(set(axes) - REPLICA_KEYS - DERIVED_AXES)
+    listed = space.get("candidates", [])
+    bad = sorted(set(axes).union(*map(set, listed)) - REPLICA_KEYS - DERIVED_AXES)
     if bad:
         raise ConfigError(bad[0], "a search axis must be a key a replica may set (parameters.REPLICA_KEYS)")
     names = list(axes)
+    combos = [dict(zip(names, values)) for values in itertools.product(*(axes[n] for n in names))] if axes else []
     out = []
-    for values in itertools.product(*(axes[n] for n in names)):
-        cand = dict(zip(names, values))
+    for cand in combos + [dict(c) for c in listed]:
         if "night_bias" in cand:
             c = float(cand.pop("night_bias"))
-            k_d = cand.get("light.k_d")
+            k_d = cand.get("light.k_d", fixed_k_d)
             if k_d is None:
-                raise ConfigError("night_bias", "needs light.k_d on an axis")
+                raise ConfigError("night_bias", "needs light.k_d, on an axis or fixed")
             cand["strategy.l"] = float(k_d) / c
             t = math.tanh(-c)
             cand.setdefault("single_w", (1.0 + t) / (1.0 - 2.0 * t))
