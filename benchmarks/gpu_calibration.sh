@@ -35,7 +35,7 @@ check)
   ;;
 search)
   timeout "$limit" python3 -m warp_dvm.scorecard.search benchmarks/calibration/space_stage1.json --out "$WORK/search" \
-      --device cuda --chunk 48 --no-progress 2>&1 | tail -20
+      --device cuda --chunk 24 --no-progress 2>&1 | tail -20
   cp "$WORK/search"/*.json* "$OUT/" 2>/dev/null
   ;;
 paper)
@@ -44,7 +44,7 @@ paper)
 import json, sys
 best = json.load(open(sys.argv[1]))["ranking"][0]
 fixed = json.load(open("benchmarks/calibration/space_stage1.json"))["fixed"]
-sets = {**fixed, **{k: v for k, v in best["candidate"].items() if k != "single_w"}}
+sets = {**{k: v for k, v in fixed.items() if k != "run.days"}, **{k: v for k, v in best["candidate"].items() if k != "single_w"}}
 args = [f"--set {k}={json.dumps(v)}" for k, v in sets.items()]
 if "single_w" in best["candidate"]:
     args.append(f"--single-w {best['candidate']['single_w']}")

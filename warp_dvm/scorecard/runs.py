@@ -199,24 +199,31 @@ class ReplicaResult:
         return np.nanmean(c, axis=0)
 
 
+def replica_results(roles, replicas, configs, base: Config, time, z, arrays: dict) -> list[ReplicaResult]:
+    """ReplicaResults from a batch's frame arrays (``arrays``: C_h, z_star, n_active, p_up_mean and
+    the tracks, each leading with the replica axis), with each replica's analysis."""
+    summaries = summarize(base, time, z, arrays["C_h"], arrays["p_up_mean"], arrays["n_active"], configs)
+    return [ReplicaResult(role=role, replica=rep, config=own, time=time, z=z,
+                          c_h=np.asarray(arrays["C_h"][r], np.float64),
+                          z_star=np.asarray(arrays["z_star"][r], np.float64),
+                          n_active=np.asarray(arrays["n_active"][r]),
+                          p_up_mean=np.asarray(arrays["p_up_mean"][r], np.float64),
+                          track_position=np.asarray(arrays["track_position"][r]),
+                          track_orientation=np.asarray(arrays["track_orientation"][r]),
+                          track_w=np.asarray(arrays["track_w"][r]), mu_over_lz=s.mu_over_lz, alpha=s.alpha,
+                          regime=s.regime)
+            for r, (role, rep, own, s) in enumerate(zip(roles, replicas, configs, summaries))]
+
+
 def read_batch(store: RunStore, roles: list) -> list[ReplicaResult]:
     """Every replica of a batched store, with its analysis."""
     written = store.frames_written
-    configs = store.replica_configs()
     g = store.group
-    time, z = store.read("time")[:written], store.read("z")
-    summaries = summarize(store.config, time, z, g["C_h"][:, :written], g["p_up_mean"][:, :written],
-                          g["n_active"][:, :written], configs)
-    out = []
-    for r, (role, rep, cfg, s) in enumerate(zip(roles, store.replicas, configs, summaries)):
-        out.append(ReplicaResult(
-            role=role, replica=rep, config=cfg, time=time, z=z, c_h=np.asarray(g["C_h"][r, :written], np.float64),
-            z_star=np.asarray(g["z_star"][r, :written], np.float64), n_active=np.asarray(g["n_active"][r, :written]),
-            p_up_mean=np.asarray(g["p_up_mean"][r, :written], np.float64),
-            track_position=np.asarray(g["tracks/position"][r, :written]),
-            track_orientation=np.asarray(g["tracks/orientation"][r, :written]),
-            track_w=np.asarray(g["tracks/w"][r, :written]), mu_over_lz=s.mu_over_lz, alpha=s.alpha, regime=s.regime))
-    return out
+    arrays = {name: np.asarray(g[key][:, :written]) for name, key in (
+        ("C_h", "C_h"), ("z_star", "z_star"), ("n_active", "n_active"), ("p_up_mean", "p_up_mean"),
+        ("track_position", "tracks/position"), ("track_orientation", "tracks/orientation"), ("track_w", "tracks/w"))}
+    return replica_results(roles, store.replicas, store.replica_configs(), store.config, store.read("time")[:written],
+                           store.read("z"), arrays)
 
 
 def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True) -> dict:
@@ -270,14 +277,9 @@ def run_in_memory(batches: list[Batch], progress: bool = True) -> dict:
 def results_from_frames(batch: Batch, configs: list, frames) -> list[ReplicaResult]:
     """ReplicaResults of a batch from its frames (as a store would hold them)."""
     cfg = batch.config
-    lz, bins = cfg.domain.lz, cfg.output.bins
-    edges = np.linspace(0.0, lz, bins + 1)
-    z = 0.5 * (edges[1:] + edges[:-1])
-    time = frames.step * cfg.run.dt
-    c_h = frames.c_h(cfg.domain.lx, cfg.domain.ly, lz)
-    summaries = summarize(cfg, time, z, c_h, frames.p_up_mean, frames.n_active, configs)
-    return [ReplicaResult(role=role, replica=rep, config=own, time=time, z=z, c_h=c_h[r].astype(np.float64),
-                          z_star=frames.z_star[r], n_active=frames.n_active[r], p_up_mean=frames.p_up_mean[r],
-                          track_position=frames.track_position[r], track_orientation=frames.track_orientation[r],
-                          track_w=frames.track_w[r], mu_over_lz=s.mu_over_lz, alpha=s.alpha, regime=s.regime)
-            for r, (role, rep, own, s) in enumerate(zip(batch.roles, batch.replicas, configs, summaries))]
+    edges = np.linspace(0.0, cfg.domain.lz, cfg.output.bins + 1)
+    arrays = {"C_h": frames.c_h(cfg.domain.lx, cfg.domain.ly, cfg.domain.lz), "z_star": frames.z_star,
+              "n_active": frames.n_active, "p_up_mean": frames.p_up_mean, "track_position": frames.track_position,
+              "track_orientation": frames.track_orientation, "track_w": frames.track_w}
+    return replica_results(batch.roles, batch.replicas, configs, cfg, frames.step * cfg.run.dt,
+                           0.5 * (edges[1:] + edges[:-1]), arrays)

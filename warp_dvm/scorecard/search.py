@@ -25,6 +25,7 @@ from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
 from . import contexts, evaluate, score
 from .runs import SCALES, plan, run_in_memory
+from ..simulation import NumericalFault
 
 #: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
 #: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
@@ -93,7 +94,17 @@ def main(argv: list[str] | None = None) -> int:
         chunks += [group[k:k + args.chunk] for k in range(0, len(group), args.chunk)]
     for chunk in chunks:
         began = time.monotonic()
-        results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+        try:
+            results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+        except NumericalFault as fault:
+            # one candidate's fault ends the batch: the chunk is recorded as faulted, not retried,
+            # so that a resumed search goes on to the next chunk (rerun it with a smaller dt)
+            with log.open("a") as f:
+                for cand in chunk:
+                    done[key_of(cand)] = {"candidate": cand, "fault": str(fault)}
+                    f.write(json.dumps(done[key_of(cand)]) + "\n")
+            print(f"{len(chunk)} candidates faulted: {fault}", file=sys.stderr)
+            continue
         configs = [base.replace(**{k: v for k, v in c.items() if k != "single_w"}) for c in chunk]
         with log.open("a") as f:
             for cand, ctx in zip(chunk, contexts(results, configs)):
@@ -103,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
                 done[key_of(cand)] = row
                 f.write(json.dumps(row) + "\n")
         print(f"{len(chunk)} candidates in {time.monotonic() - began:.0f} s", file=sys.stderr)
-    ranking = sorted(done.values(), key=lambda r: -r["score"]["score"])
+    ranking = sorted((r for r in done.values() if "score" in r), key=lambda r: -r["score"]["score"])
     (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "ranking": ranking},
                                                       indent=1) + "\n")
     for r in ranking[:10]:
