@@ -23,9 +23,9 @@ from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
+from ..simulation import NumericalFault
 from . import contexts, evaluate, score
 from .runs import SCALES, plan, run_in_memory
-from ..simulation import NumericalFault
 
 #: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
 #: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
