@@ -17,4 +17,13 @@ from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
 
 __all__ = ["Config", "ConfigError", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
-           "SwarmState", "__version__"]
+           "SwarmState", "__version__", "open_run", "trajectories"]
+
+
+def __getattr__(name):
+    # xarray (and pandas under it) load only for the readers of stores, not for every run
+    if name in ("open_run", "trajectories"):
+        from . import dataset
+
+        return getattr(dataset, name)
+    raise AttributeError(f"module 'warp_dvm' has no attribute {name!r}")

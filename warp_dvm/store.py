@@ -27,6 +27,14 @@ Arrays are made at their full length when the run starts, filled with NaN (-1 fo
 and written a chunk of about 1 MB at a time; the attribute ``frames_written`` says how many
 frames hold data, so the store is valid to read while the run goes on.
 
+Every array carries CF-style ``units`` and ``long_name`` (and ``standard_name`` where the CF
+table has one that fits: ``time`` and ``depth``), and the root ``Conventions``, so that xarray
+and the ocean-modelling tools read the store as they read theirs; :data:`CF_ATTRIBUTES` holds
+them. Lengths are in swimmer diameters (``sigma``) and times in gyrotactic times (``tau_G``):
+the model's own units, not UDUNITS ones, so a reader that wants metres and seconds scales by
+the sigma and tau_G of the organism at hand. :mod:`warp_dvm.dataset` reads the store as an
+xarray Dataset and presents the tracks in the CF trajectory layout.
+
 Attributes: ``config`` (the resolved config), ``status`` (``running``, ``complete``,
 ``interrupted``, ``failed``), ``warp_dvm_version``, ``frames_written`` and, after the
 analysis, ``analysis``.
@@ -55,6 +63,28 @@ STORE_NAME = "run.zarr"
 CHUNK_BYTES = 1 << 20
 #: Store format; a store of another format is not resumed.
 FORMAT_VERSION = 1
+#: The CF version whose attributes the store follows.
+CF_CONVENTIONS = "CF-1.10"
+#: CF attributes of each array, by path: units in the model's own (sigma, tau_G; "1" for
+#: counts and ratios), a standard_name only where the CF table has one of that meaning.
+CF_ATTRIBUTES = {
+    "time": {"standard_name": "time", "long_name": "time", "units": "tau_G", "axis": "T"},
+    "step": {"long_name": "time step of the frame", "units": "1"},
+    "z": {"standard_name": "depth", "long_name": "depth of the bin centre", "units": "sigma", "positive": "down",
+          "axis": "Z"},
+    "z_edges": {"long_name": "depth of the bin edges", "units": "sigma", "positive": "down"},
+    "C_h": {"long_name": "horizontally averaged concentration of swimmers", "units": "sigma-3"},
+    "z_star": {"long_name": "target depth z_*(t)", "units": "sigma", "positive": "down"},
+    "n_active": {"long_name": "swimmers still in the column", "units": "1"},
+    "p_up_mean": {"long_name": "mean of up . p over the swimmers in the column", "units": "1"},
+    "tracks/position": {"long_name": "position of the tracked swimmers (x, y unwrapped; z depth, positive down)",
+                        "units": "sigma"},
+    "tracks/orientation": {"long_name": "swimming direction p of the tracked swimmers (unit vector)", "units": "1"},
+    "tracks/w": {"long_name": "strategy velocity w of the tracked swimmers, positive up", "units": "sigma tau_G-1"},
+    "pe": {"long_name": "Peclet number Pe = u0 / (D_R sigma)", "units": "1"},
+    "w": {"long_name": "asymmetry W = w_down / w_up", "units": "1"},
+    "seed": {"long_name": "seed of the random streams", "units": "1"},
+}
 
 
 
@@ -112,11 +142,8 @@ class RunStore:
         make("z_star", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
         edges = np.linspace(0.0, config.domain.lz, bins + 1)
         make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
-        z = make("z", (bins,), ["z"], "float64", np.nan, 0)
-        z[:] = 0.5 * (edges[1:] + edges[:-1])
-        z.attrs.update({"units": "sigma", "positive": "down", "long_name": "depth"})
-        make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins).attrs.update(
-            {"units": "sigma^-3", "long_name": "horizontally averaged concentration"})
+        make("z", (bins,), ["z"], "float64", np.nan, 0)[:] = 0.5 * (edges[1:] + edges[:-1])
+        make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins)
         make("n_active", lead + (n_frames,), lead_dims + ["time"], "int32", -1, 4)
         make("p_up_mean", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
         tg = g.require_group("tracks")
@@ -124,12 +151,20 @@ class RunStore:
             make(name, lead + (n_frames, tracks, 3), lead_dims + ["time", "track", "xyz"], "float32", np.nan,
                  12 * max(tracks, 1), group=tg)
         make("w", lead + (n_frames, tracks), lead_dims + ["time", "track"], "float32", np.nan,
-             4 * max(tracks, 1), group=tg).attrs["long_name"] = "strategy velocity w, positive up"
+             4 * max(tracks, 1), group=tg)
         tg.attrs["featureType"] = "trajectory"
         if replicas:
             for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
                 make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
+        for name, cf in CF_ATTRIBUTES.items():
+            if name in g:
+                g[name].attrs.update(cf)
         g.attrs.update({
+            "Conventions": CF_CONVENTIONS,
+            "title": f"warp_dvm run: Pe = {config.motility.pe:g}, W = {config.motility.w:g}, N = {config.swarm.n}"
+                     + (f", {len(replicas)} replicas" if replicas else ""),
+            "source": f"warp_dvm {__version__}",
+            "references": "Morales et al., Emergent collective dynamics from motile photokinetic organisms",
             "config": config.to_dict(),
             "status": "running",
             "warp_dvm_version": __version__,
