@@ -170,7 +170,10 @@ def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool):
         return run_batched_sweep(config, sweep, run_dir, progress=progress)
     from .runner import run_experiment
 
-    result = run_experiment(config, run_dir, progress=progress)
+    # the experiment's name goes into the store, so that its figures can say what run they show
+    experiment = hc.runtime.choices.get("experiment")
+    attrs = {"experiment": experiment} if experiment else None
+    result = run_experiment(config, run_dir, progress=progress, attrs=attrs)
     s = result.summary
     log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"], result.store_path)
     return s

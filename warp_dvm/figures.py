@@ -25,12 +25,29 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
-def _title(config, summary=None) -> str:
+def run_label(config, store: RunStore | None = None, replica: int | None = None) -> str:
+    """What run a figure shows, in one line: the experiment (where the store names it), the
+    scale, the replica of a batch, N, the box, the seed and the days simulated, so that a figure
+    read apart from its folder still says where it came from."""
+    attrs = store.attrs if store is not None else {}
+    head = [attrs["experiment"]] if attrs.get("experiment") else []
+    scale = attrs.get("scale") or config.run.scale
+    if scale in ("paper", "small"):
+        head.append(f"{scale} scale")
+    if replica is not None:
+        head.append(f"replica {replica}")
+    days = config.n_steps * config.run.dt / config.light.tau_day
+    body = (f"N = {config.swarm.n} in {config.domain.lx:g} x {config.domain.ly:g} x {config.domain.lz:g} "
+            f"$\\sigma^3$, seed {config.run.seed}, {days:.3g} days")
+    return (", ".join(head) + ": " if head else "") + body
+
+
+def _title(config, summary=None, store: RunStore | None = None, replica: int | None = None) -> str:
     pe = summary["pe"] if summary and "pe" in summary else config.motility.pe  # a replica's own
     w = summary["w"] if summary and "w" in summary else config.motility.w
-    head = f"Pe = {pe:g}, W = {w:g}, N = {config.swarm.n}"
+    head = f"{run_label(config, store, replica)}\nPe = {pe:g}, W = {w:g}"
     if summary:
-        head += (f"\nmu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
+        head += (f"; mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
                  f"{REGIME_TITLES.get(summary['regime'], summary['regime'])}")
     return head
 
@@ -58,11 +75,11 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
     z_star = store.group["z_star"][replica, :written] if replica is not None else store.read("z_star")[:written]
     ax.plot(t_days, z_star / h, "w--", lw=1.2, label="z$_*$(t)/H")
     ax.set_ylim(cfg.domain.lz / h, 0)
-    ax.set_xlabel("t / $\\tau_{day}$")
-    ax.set_ylabel("z / H (depth)")
+    ax.set_xlabel("time t / $\\tau_{day}$ [days]")
+    ax.set_ylabel(f"depth z / H [H = {h:g} $\\sigma$]")
     fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]")
     ax.legend(loc="lower right", fontsize=8)
-    ax.set_title(_title(cfg, _summary(store, replica)), fontsize=9)
+    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=9)
     path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
     return save_figure(fig, path)
 
@@ -93,9 +110,9 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None)
     ax.set_xlim(floor, max(pdf.max(), floor) * 3)
     ax.set_ylim(cfg.domain.lz / h, 0)
     ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
-    ax.set_ylabel("z / H (depth)")
+    ax.set_ylabel(f"depth z / H [H = {h:g} $\\sigma$]")
     ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(_title(cfg, _summary(store, replica)), fontsize=8)
+    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=7)
     path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
     return save_figure(fig, path)
 
@@ -110,7 +127,10 @@ def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
     keep = ~np.isnan(pos).any(1)
     pos, ori, w = pos[keep], ori[keep], w[keep]
     vertical = np.abs(cfg.motility.u0 * -ori[:, 2] + w) / cfg.motility.u0  # |(u0 p + w up) . up| / u0
-    fig = plt.figure(figsize=(9, 4.2), constrained_layout=True)
+    fig = plt.figure(figsize=(10, 4.6))
+    # no layout engine: constrained layout does not see a 3-D axes' z label, and put it over the
+    # histogram's y label; the gap between the panels is set by hand instead
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.13, top=0.82, wspace=0.38)
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], lw=0.6, color="#444444")
     ax.scatter(*pos[0], color="#2ca02c", s=40, label="start")
@@ -118,16 +138,18 @@ def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
     ax.invert_zaxis()
     ax.set_xlabel("x [$\\sigma$]")
     ax.set_ylabel("y [$\\sigma$]")
-    ax.set_zlabel("z [$\\sigma$] (depth)")
+    ax.set_zlabel("depth z [$\\sigma$]")
     extent = np.ptp(pos, axis=0)
-    ax.set_title(f"vertical excursion {extent[2]:.3g} $\\sigma$", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(f"(a) trajectory, vertical excursion {extent[2]:.3g} $\\sigma$", fontsize=9)
+    ax.legend(fontsize=8, loc="upper left")
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.hist(vertical, bins=40, density=True, color="#1f77b4", alpha=0.8)
-    ax2.set_xlabel("|vertical swimming speed| / u$_0$")
-    ax2.set_ylabel("PDF")
+    ax2.set_xlabel("|vertical swimming speed| / u$_0$ [dimensionless]")
+    ax2.set_ylabel("probability density [dimensionless]")
+    ax2.set_title("(b) distribution of the vertical speed", fontsize=9)
     light = "day-night light" if cfg.light.enabled else "constant darkness"
-    ax2.set_title(f"Pe = {cfg.motility.pe:g}, {light}", fontsize=9)
+    fig.suptitle(f"One swimmer, Pe = {cfg.motility.pe:g}, W = {cfg.motility.w:g}, {light}\n"
+                 f"{run_label(cfg, store)}", fontsize=9)
     path = out / "trajectory.png"
     return save_figure(fig, path)
 
@@ -152,11 +174,13 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
     ax.set_xlim(0, cfg.domain.lx)
     ax.set_ylim(cfg.domain.lz, 0)
     ax.set_xlabel("x [$\\sigma$]")
-    ax.set_ylabel("z [$\\sigma$] (depth)")
+    ax.set_ylabel("depth z [$\\sigma$]")
     ax.legend(loc="lower right", fontsize=8)
     (profile,) = ax_c.plot(c[0], z, color="#8e6bbf")
     ax_c.set_xlim(0, max(np.nanmax(c), 1e-12))
-    ax_c.set_xlabel("C$_h$")
+    ax_c.set_xlabel("C$_h$ [$\\sigma^{-3}$]")
+    label = run_label(cfg, store)
+    fig.suptitle(f"Pe = {cfg.motility.pe:g}, W = {cfg.motility.w:g}; {label}", fontsize=8)
     title = ax.set_title("")
 
     def draw(k):
@@ -165,7 +189,7 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
         dots.set_offsets(np.c_[p[ok, 0] % cfg.domain.lx, p[ok, 2]])
         line.set_ydata([z_star[k], z_star[k]])
         profile.set_xdata(c[k])
-        title.set_text(f"t = {t_days[k]:.2f} days")
+        title.set_text(f"tracked swimmers at t = {t_days[k]:.2f} days")
         return dots, line, profile, title
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)

@@ -363,6 +363,20 @@ def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ---------------------------------------------------------------------------- figures
+def phase_label(phase: PhaseData) -> str:
+    """What sweep a figure shows: its runs, their N, box, days and scale, and what is missing."""
+    cfg = phase.config
+    days = cfg.n_steps * cfg.run.dt / cfg.light.tau_day
+    scale = f", {cfg.run.scale} scale" if cfg.run.scale in ("paper", "small") else ""
+    pes, ws = phase.grid()
+    head = (f"Phase diagram, {len(phase.pe)} runs on {len(pes)} Pe x {len(ws)} W{scale}: "
+            f"N = {cfg.swarm.n} in {cfg.domain.lx:g} x {cfg.domain.ly:g} x {cfg.domain.lz:g} $\\sigma^3$, "
+            f"{days:.3g} days, dt = {cfg.run.dt:g}")
+    if phase.missing:
+        head += f" ({len(phase.missing)} of the sweep's {phase.grid_points} points missing)"
+    return head
+
+
 def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     from .figures import plt, save_figure  # pyplot on the Agg backend
 
@@ -386,7 +400,9 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
         return np.array([np.interp(fine_x, log_pe, rows[:, j]) for j in range(len(fine_y))]).T
 
     paths = []
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.3), constrained_layout=True)
+    title = phase_label(phase)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
+    fig.suptitle(title, fontsize=9)
     colors = ["#1f77b4", "#e0b000", "#2ca02c", "#d62728", "#aaaaaa"]
     for ax, values, label, cmap in ((axes[0], mu_g, "$\\mu / L_z$", "coolwarm"),
                                     (axes[1], alpha_g, "excess kurtosis $\\alpha$", "viridis")):
@@ -403,16 +419,20 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
             sel = regime_g == code
             if sel.any():
                 ii, jj = np.nonzero(sel)
+                # not clipped: the grid's corner points sit on the panel's edges
                 ax.scatter(log_pe[ii], ws[jj], s=14, color=colors[code], edgecolor="k", linewidth=0.3,
-                           label=name.replace("_", " "))
-        ax.set_xlabel("log$_{10}$ Pe")
-        ax.set_ylabel("W = w$_{down}$ / w$_{up}$")
-    axes[0].legend(fontsize=7, loc="upper left")
+                           label=name.replace("_", " "), clip_on=False, zorder=3)
+        ax.set_xlabel("log$_{10}$ Pe [Pe = u$_0$ / (D$_R$ $\\sigma$), dimensionless]")
+        ax.set_ylabel("W = w$_{down}$ / w$_{up}$ [dimensionless]")
+    # the regimes' legend below the panels, where it hides no grid point
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8, frameon=False)
     axes[0].set_title("(a) swarm centre of mass", fontsize=9)
     axes[1].set_title("(b) shape of n(z)", fontsize=9)
     paths.append(save_figure(fig, out_dir / "phase_diagram.png"))
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    fig.suptitle(title, fontsize=9)
     pe_line = np.logspace(-2, 3, 300)
     taus = {0.01: "#1f77b4", 0.1: "#888888", 1.0: "#e377c2", 10.0: "#2ca02c"}
     for tau_g, color in taus.items():
@@ -423,8 +443,8 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     per_pe = [np.nanmean(phase.p_up[phase.pe == pe]) for pe in pes]
     tau_run = cfg.motility.tau_g if cfg.motility.tau_g is not None else float("inf")
     axes[0].semilogx(pes, per_pe, "o", color="k", label=f"simulation ($\\tau_G$ = {tau_run:g})")
-    axes[0].set_xlabel("Pe")
-    axes[0].set_ylabel("$\\langle$ up $\\cdot$ p $\\rangle$")
+    axes[0].set_xlabel("Pe [dimensionless]")
+    axes[0].set_ylabel("$\\langle$ up $\\cdot$ p $\\rangle$ [dimensionless]")
     axes[0].set_title("(c) gyrotactic alignment", fontsize=9)
     axes[0].legend(fontsize=7)
     bx, by = sinking_boundary(phase)
@@ -432,11 +452,11 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
         axes[1].semilogx(bx, by, "o:", color="#e377c2", label="measured Sinking boundary")
     axes[1].plot([], [], "--", color="k", label=f"Eq. 3 at night, L = {cfg.strategy.l:g}")
     axes[1].plot([], [], ":", color="k", lw=1, label="L $\\gg$ k$_d$: W = 1 + $\\langle$up$\\cdot$p$\\rangle$ (paper)")
-    axes[1].set_xlabel("Pe")
-    axes[1].set_ylabel("W at net w + u$_0$ $\\langle$up$\\cdot$p$\\rangle$ = 0")
+    axes[1].set_xlabel("Pe [dimensionless]")
+    axes[1].set_ylabel("W at net w + u$_0$ $\\langle$up$\\cdot$p$\\rangle$ = 0 [dimensionless]")
     axes[1].set_ylim(0, 3)
     axes[1].set_title("(e) floating line", fontsize=9)
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     paths.append(save_figure(fig, out_dir / "phase_theory.png"))
     return paths
 
