@@ -5,6 +5,10 @@ site_description: GPU agent-based simulator of diel vertical migration of plankt
 docs_dir: docs
 site_dir: site
 strict: true
+hooks:
+  - docs/hooks.py
+exclude_docs: |
+  hooks.py
 
 theme:
   name: material
@@ -39,7 +43,7 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.snippets:
       # the examples are included from examples/ at the repository's root; a missing one fails
-      base_path: ["."]
+      base_path: [!relative $config_dir]
       check_paths: true
 
 extra_javascript:

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import xarray as xr  # noqa: E402
 
 import warp_dvm  # noqa: E402
+from warp_dvm.figures import days_text  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/custom_sweep"))
@@ -70,7 +71,7 @@ ax_mu.legend(fontsize=8)
 cfg = runs[0].attrs["config"]
 days = float(runs[0].time[-1]) / cfg["light"]["tau_day"]
 fig.suptitle(f"Sweep of strategy.h: deep_dvm, {runs[0].attrs['scale']} scale, N = {cfg['swarm']['n']}, "
-             f"Pe = {cfg['motility']['pe']:g}, W = {cfg['motility']['w']:g}, {days:.3g} days per run", fontsize=9)
+             f"Pe = {cfg['motility']['pe']:g}, W = {cfg['motility']['w']:g}, {days_text(days)} per run", fontsize=9)
 path = args.out / "custom_sweep.png"
 fig.savefig(path, dpi=110)
 print(f"figure: {path}")

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 
 import warp_dvm  # noqa: E402
+from warp_dvm.figures import days_text  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/first_run"))
@@ -74,7 +75,7 @@ axes[2].set_ylabel("depth z [$\\sigma$]")
 axes[2].set_title(f"(c) the {ds.sizes['track']} tracked swimmers", fontsize=9)
 
 fig.suptitle(f"First run: deep_dvm, {ds.attrs['scale']} scale, N = {config['swarm']['n']}, "
-             f"Pe = {config['motility']['pe']:g}, W = {config['motility']['w']:g}, {float(days[-1]):.3g} days; "
+             f"Pe = {config['motility']['pe']:g}, W = {config['motility']['w']:g}, {days_text(float(days[-1]))}; "
              f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f} ({summary['regime']})", fontsize=9)
 path = args.out / "first_run.png"
 fig.savefig(path, dpi=110)

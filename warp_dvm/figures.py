@@ -25,6 +25,11 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
+def days_text(days: float) -> str:
+    """``1 day``, ``0.5 days``, ``4 days``."""
+    return f"{days:.3g} day" + ("" if f"{days:.3g}" == "1" else "s")
+
+
 def run_label(config, store: RunStore | None = None, replica: int | None = None) -> str:
     """What run a figure shows, in one line: the experiment (where the store names it), the
     scale, the replica of a batch, N, the box, the seed and the days simulated, so that a figure
@@ -36,9 +41,8 @@ def run_label(config, store: RunStore | None = None, replica: int | None = None)
         head.append(f"{scale} scale")
     if replica is not None:
         head.append(f"replica {replica}")
-    days = config.n_steps * config.run.dt / config.light.tau_day
     body = (f"N = {config.swarm.n} in {config.domain.lx:g} x {config.domain.ly:g} x {config.domain.lz:g} "
-            f"$\\sigma^3$, seed {config.run.seed}, {days:.3g} days")
+            f"$\\sigma^3$, seed {config.run.seed}, {days_text(config.n_steps * config.run.dt / config.light.tau_day)}")
     return (", ".join(head) + ": " if head else "") + body
 
 

@@ -365,13 +365,14 @@ def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------- figures
 def phase_label(phase: PhaseData) -> str:
     """What sweep a figure shows: its runs, their N, box, days and scale, and what is missing."""
+    from .figures import days_text
     cfg = phase.config
     days = cfg.n_steps * cfg.run.dt / cfg.light.tau_day
     scale = f", {cfg.run.scale} scale" if cfg.run.scale in ("paper", "small") else ""
     pes, ws = phase.grid()
     head = (f"Phase diagram, {len(phase.pe)} runs on {len(pes)} Pe x {len(ws)} W{scale}: "
             f"N = {cfg.swarm.n} in {cfg.domain.lx:g} x {cfg.domain.ly:g} x {cfg.domain.lz:g} $\\sigma^3$, "
-            f"{days:.3g} days, dt = {cfg.run.dt:g}")
+            f"{days_text(days)}, dt = {cfg.run.dt:g}")
     if phase.missing:
         head += f" ({len(phase.missing)} of the sweep's {phase.grid_points} points missing)"
     return head
