@@ -69,7 +69,6 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
     """
     store = RunStore.open(path)
     ds = _open_group(store.path)
-    ds = ds.drop_vars([v for v in ("checkpoint",) if v in ds.variables])
     edges = ds["z_edges"].values
     ds = ds.assign_coords(z_bounds=(("z", "nv"), np.stack([edges[:-1], edges[1:]], axis=1)))
     ds["z_bounds"].attrs.update({"long_name": "depth of the bin's top and bottom edges", "units": "sigma"})
