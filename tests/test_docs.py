@@ -20,11 +20,13 @@ def test_site_builds_in_strict_mode(tmp_path):
     api = (site / "api" / "index.html").read_text()
     for name in ("warp_dvm.dataset.open_run", "warp_dvm.simulation.Simulation", "warp_dvm.strategies.base.Strategy"):
         assert f'id="{name}"' in api, name
+    assert ":class:<code>" not in api and "<code>~warp_dvm" not in api  # Sphinx roles shown as Sphinx shows them
     model = (site / "model" / "index.html").read_text()
     assert model.count('class="arithmatex"') >= 7  # the equations, left for MathJax
     assert "$$" not in model  # none left as text (a block Markdown did not see as math)
     # averages written <up . p> reach the page as text, not as an unknown HTML tag (docs/hooks.py)
     assert "<up " not in (site / "phase_diagram" / "index.html").read_text() and "&lt;up . p&gt;" in model
+    assert "<ol>" in model  # the regimes' nested, numbered list (two-space nesting)
     # each example's page holds its script (names from it, split into tokens by the highlighter)
     for page, names in {"first_run": ["open_run", "track_position"], "custom_sweep": ["concat", "strategy"],
                         "phase_diagram": ["aggregate", "write_phase"],
