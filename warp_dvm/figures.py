@@ -72,8 +72,8 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None) ->
     c = np.asarray(c, np.float64)
     positive = c[c > 0]
     vmin = positive.min() if positive.size else 1e-9
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad(cmap(0.0))  # empty bins (zero on the log scale) in the darkest colour
+    viridis = matplotlib.colormaps["viridis"]
+    cmap = viridis.with_extremes(bad=viridis(0.0))  # empty bins (zero on the log scale) in the darkest colour
     mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
     z_star = store.group["z_star"][replica, :written] if replica is not None else store.read("z_star")[:written]
