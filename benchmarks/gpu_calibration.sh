@@ -35,7 +35,7 @@ check)
   ;;
 search)
   timeout "$limit" python3 -m warp_dvm.scorecard.search benchmarks/calibration/space_stage1.json --out "$WORK/search" \
-      --device cuda --chunk 24 --no-progress 2>&1 | tail -20
+      --device cuda --chunk 24 --mix-days --no-progress 2>&1 | tail -20
   cp "$WORK/search"/*.json* "$OUT/" 2>/dev/null
   ;;
 paper)

@@ -55,7 +55,7 @@ def test_the_store_as_written_carries_cf_attributes(tmp_path, small):
     np.testing.assert_array_equal(decoded["time"].values[:2], [0.0, small.output.every * small.run.dt])
 
 
-def test_open_run_cuts_to_the_frames_written_and_adds_the_tracks(tmp_path, small):
+def test_open_run_holds_the_frames_written_and_adds_the_tracks(tmp_path, small):
     store = write_run(tmp_path / "run.zarr", small, frames=3)
     assert store.attrs["n_frames"] == 5
     ds = open_run(tmp_path)  # the run folder, as a user has it
@@ -70,7 +70,7 @@ def test_open_run_cuts_to_the_frames_written_and_adds_the_tracks(tmp_path, small
     assert ds["track_position"].attrs["units"] == "sigma"
     assert ds.attrs["config"]["output"]["tracks"] == 3
     whole = open_run(tmp_path / "run.zarr", written_only=False, tracks=False)
-    assert whole.sizes["time"] == 5 and np.isnan(whole["C_h"].values[3:]).all()
+    assert whole.sizes["time"] == 3  # the arrays grow with the frames written, none beyond them
     assert "track_position" not in whole
 
 

@@ -59,8 +59,9 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
         path: the run folder or the store.
         tracks: include the tracked swimmers as ``track_position`` ([replica,] time, track, xyz),
             ``track_orientation`` (the same) and ``track_w`` ([replica,] time, track).
-        written_only: keep the frames written so far (``frames_written``); False gives the whole
-            preallocated length, NaN-filled beyond them.
+        written_only: keep the frames written so far (``frames_written``); False gives the arrays
+            as they are (the same in a store of growing arrays; a format-1 store was made at its
+            full length, NaN-filled beyond them).
 
     Coordinates: ``time`` [tau_G], ``z`` [sigma, positive down] with CF bounds ``z_bounds``,
     ``xyz`` (the labels x, y, z), ``track`` and, for a batch, ``replica`` with each replica's

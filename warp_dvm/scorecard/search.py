@@ -71,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="auto")
     parser.add_argument("--scale", default="search", choices=sorted(SCALES))
     parser.add_argument("--chunk", type=int, default=100, help="candidates per batch")
+    parser.add_argument("--mix-days", action="store_true",
+                        help="candidates of several day lengths in one batch (each analysed over its own days; "
+                             "the batch runs as long as the longest needs)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     from ..warp_settings import configure_warp
@@ -89,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     todo = [c for c in todo if key_of(c) not in done]
     print(f"{len(done)} candidates done, {len(todo)} to go", file=sys.stderr)
     chunks = []
-    for _, group in itertools.groupby(todo, key=lambda c: c.get("light.tau_day")):
+    for _, group in itertools.groupby(todo, key=lambda c: None if args.mix_days else c.get("light.tau_day")):
         group = list(group)
         chunks += [group[k:k + args.chunk] for k in range(0, len(group), args.chunk)]
     for chunk in chunks:
