@@ -77,10 +77,15 @@ nav:
       - Experiments and scales: experiments.md
       - The four regimes: presets.md
       - The phase diagram: phase_diagram.md
-  - Calibration and reproduction: calibration.md
+  - Calibration and reproduction:
+      - The search: calibration.md
+      - The scorecard: reproduction.md
   - Output format: output.md
   - As a library: library.md
-  - Running on a cluster: cluster.md
+  - Running on a cluster:
+      - Slurm and resume: cluster.md
+      - Reliability: reliability.md
+  - Architecture: architecture.md
   - Performance: performance.md
   - Worked examples:
       - examples/index.md
