@@ -9,6 +9,7 @@ Every number of the model is a field here. The sections follow the paper:
 - ``light``: the day-night light field ``I(z, t) = I0 exp(-k_d z) tau(t)`` (paper Eq. 1);
 - ``strategy``: the photokinetic swimming strategy (paper Eqs. 2-3);
 - ``interaction``: WCA excluded volume;
+- ``flow``: the background flow that carries and turns the swimmers (none by default);
 - ``run``: time step, duration, seed, device;
 - ``output``: what is recorded and how often;
 - ``analysis``: the averaging window of n(z) and the paper's regime thresholds;
@@ -98,6 +99,9 @@ class MotilityConfig:
     tau_g: Optional[float] = 1.0
     #: Translational diffusion D_T [sigma^2 / tau_G]; the paper has none.
     d_t: float = 0.0
+    #: Shape factor G of Jeffery's equation, (a^2 - 1) / (a^2 + 1) for a spheroid of aspect
+    #: ratio a: how the strain rate of a background flow turns a swimmer (0 = spheres, the paper's).
+    shape_factor: float = 0.0
 
 
 @dataclass
@@ -168,6 +172,20 @@ class InteractionConfig:
     epsilon: float = 1.0
     #: Translational friction gamma_T.
     gamma_t: float = 1.0
+
+
+@dataclass
+class FlowConfig:
+    """The background flow u(r, t) (docs/species_and_flow.md): it carries the swimmers, and its
+    vorticity and strain rate turn them (the Pedley-Kessler form of Jeffery's equation)."""
+
+    #: ``none`` (still water, the paper's), ``uniform``, ``linear_shear``, ``shear_layer``,
+    #: ``taylor_green``, ``gridded`` (a field read from a Zarr or NetCDF file), or
+    #: ``package.module:Name``, a :class:`warp_dvm.flows.Flow` of the user's own. The Hydra group
+    #: ``flow=KIND`` sets this key and the defaults of the flow's parameters.
+    kind: str = "none"
+    #: The flow's own typed parameters (conf/flow/KIND.yaml lists them with their defaults).
+    params: Dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -265,6 +283,7 @@ class Config:
     light: LightConfig = field(default_factory=LightConfig)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     interaction: InteractionConfig = field(default_factory=InteractionConfig)
+    flow: FlowConfig = field(default_factory=FlowConfig)
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
@@ -388,6 +407,10 @@ class Config:
         if m.tau_g is not None:
             _positive("motility.tau_g", m.tau_g)
         _non_negative("motility.d_t", m.d_t)
+        _finite("motility.shape_factor", m.shape_factor)
+        if not -1.0 <= m.shape_factor <= 1.0:
+            raise ConfigError("motility.shape_factor", f"must lie in [-1, 1] (a spheroid's (a^2 - 1) / (a^2 + 1)), "
+                                                       f"got {m.shape_factor}")
         _positive("light.tau_day", li.tau_day)
         _positive("light.i_star", li.i_star)
         _choice("light.i_star_relative_to", li.i_star_relative_to, I_STAR_REFERENCES)
@@ -417,6 +440,7 @@ class Config:
         if speed * r.dt > MAX_DISPLACEMENT_STEP:
             raise ConfigError("run.dt", f"too large for stability: a swimmer moves up to "
                                         f"{speed * r.dt:.3g} sigma per step (> {MAX_DISPLACEMENT_STEP})")
+        self._validate_flow(speed, plugins.cutoff)
         if r.steps is not None:
             _non_negative("run.steps", r.steps)
         _positive("run.days", r.days)
@@ -466,6 +490,30 @@ class Config:
         return self
 
 
+    def _validate_flow(self, speed: float, cutoff: float) -> None:
+        """The flow named and its parameters (one-line errors under ``flow.``), and the time step
+        in it: neighbours drift apart by up to |grad u| cutoff dt a step, which adds to the swimming
+        displacement that the stiff pair force must resolve; the whole drift u dt must stay well
+        within the fault distance (sigma); and the flow turns a swimmer by up to |grad u| dt a step,
+        which must stay a small rotation like the noise's."""
+        from .flows import resolved_flow
+
+        flow = resolved_flow(self)
+        if flow is None:
+            return
+        b, dt = flow.bounds, self.run.dt
+        relative = (speed + b.max_gradient * cutoff) * dt
+        if relative > MAX_DISPLACEMENT_STEP:
+            raise ConfigError("run.dt", f"too large for stability in flow.kind={self.flow.kind}: neighbours move up to "
+                                        f"{relative:.3g} sigma apart per step (> {MAX_DISPLACEMENT_STEP})")
+        if (speed + b.max_speed) * dt > 0.5 * SIGMA:
+            raise ConfigError("run.dt", f"too large for flow.kind={self.flow.kind}: a swimmer is carried up to "
+                                        f"{(speed + b.max_speed) * dt:.3g} sigma per step (> {0.5 * SIGMA})")
+        if b.max_gradient * dt > MAX_ROTATIONAL_STEP:
+            raise ConfigError("run.dt", f"too large for flow.kind={self.flow.kind}: the flow turns a swimmer by up to "
+                                        f"{b.max_gradient * dt:.3g} rad per step (> {MAX_ROTATIONAL_STEP})")
+
+
 # ---------------------------------------------------------------------- helpers
 #: Keys that change no result: a run may resume, or be aggregated with others, across them
 #: (a resume on another device continues the run, but not bit for bit).
@@ -484,10 +532,15 @@ def first_difference(stored: dict, current: dict, ignore: frozenset = frozenset(
             name = f"{section}.{key}"
             if name in RESULT_FREE_KEYS or name in ignore:
                 continue
+            if key not in stored.get(section, {}) and value == _DEFAULTS.get(section, {}).get(key, _MISSING):
+                continue  # a key added since the store was made, at the default that means what it meant
             old = stored.get(section, {}).get(key)
             if old != value:
                 return name, old, value
     return None
+
+
+_MISSING = object()
 
 
 def _is_cuda_ordinal(device: str) -> bool:
@@ -572,3 +625,7 @@ def _from_mapping(cls: type, data: Any, prefix: str) -> Any:
         else:
             kwargs[f.name] = _coerce(key, hint, data[f.name])
     return cls(**kwargs)
+
+
+#: Every key's default, by section (what a key that an older store lacks meant there).
+_DEFAULTS = Config().to_dict()

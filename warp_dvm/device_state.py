@@ -8,6 +8,7 @@ import numpy as np
 import warp as wp
 
 from .control import N_CONTROL, N_FLAGS, NO_STOP, Control
+from .flows.base import NoFlowParams
 from .light import Environment
 from .parameters import EngineParameters, Replicas
 from .slots import Swarm
@@ -23,9 +24,11 @@ class DeviceSwarm:
         plugins = parameters.plugins
         self.strategy, self.force = plugins.strategy, plugins.force
         one_set = parameters.n_sets == 1
-        self.kernels = engine_kernels(self.strategy, self.force, one_set)
+        flow = parameters.flow
+        self.kernels = engine_kernels(self.strategy, self.force, one_set, None if flow is None else flow.flow)
         self.model = parameters.model
         self.force_params = plugins.force_params
+        self.flow_params = NoFlowParams() if flow is None else flow.device_params(config)
         # the parameter sets: an array always (the static kernels), by value where there is one
         self.environments = wp.array(parameters.environments, dtype=Environment)
         self.strategies = wp.array(parameters.strategy_params, dtype=self.strategy.Params)
@@ -36,6 +39,7 @@ class DeviceSwarm:
         reps.rotational_amplitude = wp.array(parameters.rotational_amplitude, dtype=float)
         reps.gyrotactic_rate = wp.array(parameters.gyrotactic_rate, dtype=float)
         reps.parameter_set = wp.array(parameters.set_of_replica, dtype=int)
+        reps.shape_factor = wp.array(parameters.shape_factor, dtype=float)
         self.replicas = reps
         n_slots = self.n_slots
         # (x, y, z, w_down,i) of each slot (slots.load_position), double-buffered; a list build files

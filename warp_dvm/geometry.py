@@ -28,6 +28,22 @@ def minimum_image(d: wp.vec3, lx: float, ly: float) -> wp.vec3:
 
 
 @wp.func
+def nearest_image(d: wp.vec3, lx: float, ly: float) -> wp.vec3:
+    """Separation d with the nearest image in x and y however many periods it spans (a displacement
+    less a drift of the lists' frame that may have crossed the box many times); none in z."""
+    return wp.vec3(d[0] - lx * wp.round(d[0] / lx), d[1] - ly * wp.round(d[1] / ly), d[2])
+
+
+@wp.func
+def wrap_into_box(p: wp.vec3, lx: float, ly: float) -> wp.vec3:
+    """Point p with x and y folded into [0, lx) x [0, ly) (z as it is)."""
+    x = p[0] - lx * wp.floor(p[0] / lx)
+    y = p[1] - ly * wp.floor(p[1] / ly)
+    # rounding may leave a point just below 0 at the side's end
+    return wp.vec3(wp.where(x >= lx, 0.0, x), wp.where(y >= ly, 0.0, y), p[2])
+
+
+@wp.func
 def grid_point(p: wp.vec3, scale_x: float, scale_y: float, z_offset: float) -> wp.vec3:
     """Where swimmer position p goes in the hash grid.
 

@@ -18,6 +18,7 @@ import warp as wp
 
 from .config import I_STAR_REFERENCES, SIGMA, TARGET_RULES, Config, ConfigError
 from .geometry import grid_cells
+from .flows import resolved_flow as resolved_flows
 from .light import Environment
 from .plugins import ResolvedPlugins, resolved_plugins
 
@@ -27,7 +28,7 @@ REPLICA_KEYS = frozenset({
     "light.enabled", "light.tau_day", "light.i_star", "light.i_star_relative_to", "light.k_d", "light.phase",
     "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.l", "strategy.r",
     "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
-    "motility.w_up", "swarm.phenotype", "swarm.phenotype_quantum",
+    "motility.w_up", "motility.shape_factor", "swarm.phenotype", "swarm.phenotype_quantum",
 })
 
 
@@ -81,6 +82,10 @@ class ModelParams:
     neighbour_capacity: int
     n_per_replica: int
     fault_distance: float  # a step longer than this is a numerical fault [sigma]
+    # a background flow (flows.Flow): the velocity of the frame the neighbour lists move in, and
+    # the flow's largest speed in it, which each displacement budget counts (0 without a flow)
+    frame_velocity: wp.vec3
+    flow_speed: float
 
 
 @wp.struct
@@ -91,6 +96,7 @@ class Replicas:
     rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
     gyrotactic_rate: wp.array(dtype=float)  # 1 / tau_G, 0 without gyrotaxis
     parameter_set: wp.array(dtype=int)  # the replica's light, niche and strategy parameters
+    shape_factor: wp.array(dtype=float)  # G of Jeffery's equation (the flow's strain turns swimmers)
 
 
 @dataclass
@@ -106,6 +112,7 @@ class EngineParameters:
     seed: np.ndarray  # (replica,) uint32
     rotational_amplitude: np.ndarray  # (replica,) float32
     gyrotactic_rate: np.ndarray  # (replica,) float32
+    shape_factor: np.ndarray  # (replica,) float32, G
     mean_w_down: np.ndarray  # (replica,) float32, W w_up
     phenotype_quantum: np.ndarray  # (replica,) float32 [sigma / tau_G]
     poisson: np.ndarray  # (replica,) int32, 1 for Poisson phenotypes
@@ -113,6 +120,7 @@ class EngineParameters:
     nz_full: int  # cells of one replica's whole column
     budget_split: float  # as set [sigma]; model.budget_split is the one in use once phenotypes are drawn
     interacting: bool
+    flow: object = None  # flows.ResolvedFlow, None in still water
 
     @property
     def n_sets(self) -> int:
@@ -147,6 +155,7 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     """The kernel parameters of ``config`` with ``replicas`` (validated first)."""
     config.validate()
     plugins = resolved_plugins(config)
+    flow = resolved_flows(config)
     n, n_replicas = config.swarm.n, len(replicas)
     configs = []
     for r, rep in enumerate(replicas):
@@ -205,7 +214,9 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     # the reference swimmer: w_down = 0, the fastest parameter set's strategy
     strategy_speed = max((plugins.strategy.host_top_speed(0.0, sp) if own.strategy.enabled else 0.0)
                          for own, sp in zip(configs, (resolved_plugins(c).strategy_params for c in configs)))
-    p.budget_per_speed = budget / (config.motility.u0 + strategy_speed)
+    # a flow carries every swimmer up to its largest speed in the lists' frame, on top of swimming
+    flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
+    p.budget_per_speed = budget / (config.motility.u0 + strategy_speed + flow_speed)
     p.budget_cap = budget_cap
     p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
     p.grid_width = cell
@@ -218,6 +229,8 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.neighbour_capacity = pf.neighbours
     p.n_per_replica = n
     p.fault_distance = SIGMA
+    p.frame_velocity = wp.vec3(*(flow.bounds.frame_velocity if flow is not None else (0.0, 0.0, 0.0)))
+    p.flow_speed = flow_speed
 
     dt = config.run.dt
     return EngineParameters(
@@ -227,7 +240,8 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
         rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in configs], np.float32),
         gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in configs],
                                  np.float32),
+        shape_factor=np.array([c.motility.shape_factor for c in configs], np.float32),
         mean_w_down=np.array([c.w_down for c in configs], np.float32),
         phenotype_quantum=np.array([c.swarm.phenotype_quantum * c.motility.u0 for c in configs], np.float32),
         poisson=np.array([int(c.swarm.phenotype == "poisson") for c in configs], np.int32),
-        grid_dims=(nx, ny, nz), nz_full=nz_full, budget_split=budget_split, interacting=interacting)
+        grid_dims=(nx, ny, nz), nz_full=nz_full, budget_split=budget_split, interacting=interacting, flow=flow)

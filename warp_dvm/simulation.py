@@ -170,7 +170,7 @@ class Simulation:
             if self.neighbours is not None:
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(d.kernels.forces_by_swimmer, self.n_slots, inputs=[
-                    d.model, d.force_params, d.swarm, self.neighbours.grid.id, d.positions, out])
+                    d.model, d.force_params, d.swarm, self.neighbours.grid.id, d.control, d.positions, out])
                 return self._by_replica(out.numpy())
         return self._by_replica(np.zeros((self.n_slots, 3), np.float32))
 
@@ -234,6 +234,21 @@ class Simulation:
                 self.config.run.dt, self.parameters.environments[s], self.parameters.strategy_params[s],
                 wp.array(np.asarray(steps, np.int32), dtype=int), wp.array(np.asarray(z, np.float32), dtype=float),
                 wp.array(np.asarray(w_down, np.float32), dtype=float), *out.values()])
+            return {name: a.numpy().astype(np.float64) for name, a in out.items()}
+
+    def sample_flow(self, points, t: float = 0.0) -> dict:
+        """The background flow at ``points`` (k, 3) [sigma] and time ``t`` [tau_G], computed by the
+        same device function as the step's: ``velocity`` (k, 3), ``vorticity`` (k, 3) and
+        ``strain_rate`` (k, 3, 3). Raises ValueError in still water (``flow.kind=none``)."""
+        d = self.device_state
+        if not d.kernels.flowing:
+            raise ValueError("flow.kind=none: there is no flow to sample")
+        k = len(points)
+        with wp.ScopedDevice(self.device):
+            out = {"velocity": wp.zeros(k, dtype=wp.vec3), "vorticity": wp.zeros(k, dtype=wp.vec3),
+                   "strain_rate": wp.zeros(k, dtype=wp.mat33)}
+            wp.launch(d.kernels.sample_flow, k, inputs=[
+                d.flow_params, float(t), wp.array(np.asarray(points, np.float32), dtype=wp.vec3), *out.values()])
             return {name: a.numpy().astype(np.float64) for name, a in out.items()}
 
     # ------------------------------------------------------------------ helpers

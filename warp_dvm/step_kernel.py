@@ -1,10 +1,14 @@
-"""The one step kernel, compiled from the configured swimming strategy and pair force.
+"""The one step kernel, compiled from the configured swimming strategy, pair force and flow.
 
-:func:`engine_kernels` builds, once per (strategy, force, one parameter set or several), the
-kernels that call the plug-ins: the step, the force check, the displacement budgets, the
+:func:`engine_kernels` builds, once per (strategy, force, one parameter set or several, flow),
+the kernels that call the plug-ins: the step, the force check, the displacement budgets, the
 strategy's samples and the observers. They share one Warp module, so that a variant compiles
-once. The physics lives in the small functions of ``light``, ``motion``, ``random`` and the
-plug-ins; the kernels only wire them together.
+once. The physics lives in the small functions of ``light``, ``motion``, ``random``, ``flows``
+and the plug-ins; the kernels only wire them together.
+
+The flow is a compile-time choice: without one (``flow.kind=none``) every ``wp.static(flowing)``
+branch is left out of the generated code, so the step is the one of still water, statement for
+statement, in the module of the same name.
 """
 
 
@@ -14,7 +18,8 @@ import warp as wp
 
 from .control import BUILT_AT, END, FAULT, INTERVAL, NO_STOP, REBUILD, STEP, STOP
 from .forces import dequantize_force, quantize_force, vec3l
-from .geometry import minimum_image
+from .flows.base import NoFlowParams, flow_reorientation, flow_time, frame_offset
+from .geometry import minimum_image, nearest_image, wrap_into_box
 from .light import DayState, Environment, day_state_at, light_at
 from .motion import gyrotactic_torque, rotational_diffusion_step, swimming_velocity
 from .neighbour_kernels import filed_at
@@ -60,20 +65,26 @@ def _qualified(plugin) -> str:
     return f"{cls.__module__}.{cls.__qualname__}".replace(".", "_")
 
 
-def engine_kernels(strategy, force, one_set: bool) -> SimpleNamespace:
-    """The kernels that call ``strategy`` and ``force``; ``one_set``: every replica shares one
-    parameter set, which the kernels then take by value (no per-swimmer load of it)."""
-    key = (type(strategy), type(force), one_set)
+def engine_kernels(strategy, force, one_set: bool, flow=None) -> SimpleNamespace:
+    """The kernels that call ``strategy``, ``force`` and ``flow`` (a :class:`~warp_dvm.flows.Flow`,
+    None in still water); ``one_set``: every replica shares one parameter set, which the kernels
+    then take by value (no per-swimmer load of it)."""
+    key = (type(strategy), type(force), one_set, None if flow is None else type(flow))
     if key not in _variants:
-        _variants[key] = _build(strategy, force, one_set)
+        _variants[key] = _build(strategy, force, one_set, flow)
     return _variants[key]
 
 
-def _build(strategy, force, one_set: bool) -> SimpleNamespace:
+def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
     module = f"warp_dvm_engine.{_qualified(strategy)}.{_qualified(force)}.{'one_set' if one_set else 'sets'}"
+    flowing = flow is not None
+    if flowing:
+        module += f".{_qualified(flow)}"
     wp.set_module_options(KERNEL_OPTIONS, module=module)
     velocity, top_speed, pair = strategy.velocity, strategy.top_speed, force.force
     StrategyParams, ForceParams = strategy.Params, force.Params
+    FlowParams = flow.Params if flowing else NoFlowParams
+    flow_sample = flow.sample if flowing else None
     env_type = Environment if one_set else wp.array(dtype=Environment)
     sp_type = StrategyParams if one_set else wp.array(dtype=StrategyParams)
 
@@ -121,9 +132,11 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
 
     @wp.func
     def total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec4), swarm: Swarm,
-                    grid: wp.uint64, params: ModelParams, fp: ForceParams) -> wp.vec3:
+                    grid: wp.uint64, params: ModelParams, fp: ForceParams, shift: wp.vec3) -> wp.vec3:
         """F_i = sum_j F(r_ij) over i's neighbour list (``count`` long at its last build), or over
-        the hash grid when the list overflowed. Both visit every pair within the cutoff."""
+        the hash grid when the list overflowed. Both visit every pair within the cutoff. In a flow
+        the grid's points are where the swimmers were at the build, and the lists' frame has
+        drifted by ``shift`` since: the query looks from where p was in that frame."""
         total = vec3l()
         if count <= params.neighbour_capacity:
             # two neighbours at a time: both indices, then both positions, are loaded together, so
@@ -143,8 +156,12 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
             # the grid was built with the lists: a neighbour within the cutoff now was filed within
             # cutoff + its budget of p
             r = replica_of(i, params.n_per_replica)
-            query = wp.hash_grid_query(grid, filed_at(p, r, params),
-                                       params.cutoff + params.budget_max + params.grid_rounding)
+            if wp.static(flowing):
+                query = wp.hash_grid_query(grid, filed_at(wrap_into_box(p - shift, params.lx, params.ly), r, params),
+                                           params.cutoff + params.budget_max + params.grid_rounding)
+            else:
+                query = wp.hash_grid_query(grid, filed_at(p, r, params),
+                                           params.cutoff + params.budget_max + params.grid_rounding)
             j = int(0)
             while wp.hash_grid_query_next(query, j):
                 if j != i and in_replica(j, r, params.n_per_replica):
@@ -157,6 +174,7 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         environments: env_type,
         strategies: sp_type,
         fp: ForceParams,
+        flow: FlowParams,
         swarm: Swarm,
         replicas: Replicas,
         grid: wp.uint64,
@@ -170,7 +188,8 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         fault: wp.array(dtype=wp.int64),
     ):
         """One Euler-Maruyama step of every swimmer (paper Eqs. 4-5): forces, strategy,
-        self-propulsion, rotational noise, gyrotaxis, the surface and the open bottom.
+        self-propulsion, rotational noise, gyrotaxis, the surface and the open bottom; in a flow
+        also the flow's velocity, and its vorticity and strain turning p (``flows.base``).
 
         Steps are launched in groups of ``group_steps`` (a graph each); ``step_offset`` is this
         step's place in its group, and ``days[step_offset]`` its day (``day_states``). A step in
@@ -209,17 +228,28 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         seed = replicas.seed[r]
         rotational_amplitude = replicas.rotational_amplitude[r]
         gyrotactic_rate = replicas.gyrotactic_rate[r]
+        if wp.static(flowing):
+            shape_factor = replicas.shape_factor[r]
+            built_at = control[BUILT_AT]
 
         w = strategy_velocity(p[2], w_down, day, env_of(environments, s), strategy_of(strategies, s))
         # Everything that does not need the force comes before the neighbour loop, so that fewer
         # values stay live across it: the step at F = 0 (Eq. 4), the new orientation (Eq. 5,
         # stored), the translational noise; the force's displacement dt F / gamma_T is added last.
-        q = p + params.dt * swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w)
+        if wp.static(flowing):
+            here = flow_sample(p, flow_time(step, params.dt), flow)
+            q = p + params.dt * (swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w) + here.velocity)
+        else:
+            q = p + params.dt * swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w)
         state = stream_state(seed, STREAM_MOTION, step, swimmer - r * params.n_per_replica)
         u, v, s2, state = unit_disk_point(state)
         inv = 1.0 / wp.sqrt(s2)
         turned = rotational_diffusion_step(e, rotational_amplitude, wp.sqrt(-2.0 * wp.log(s2)), u * inv, v * inv)
-        e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, gyrotactic_rate))
+        if wp.static(flowing):
+            e_new = wp.normalize(turned + params.dt * (gyrotactic_torque(e, gyrotactic_rate)
+                                                       + flow_reorientation(e, here, shape_factor)))
+        else:
+            e_new = wp.normalize(turned + params.dt * gyrotactic_torque(e, gyrotactic_rate))
         if params.translational_amplitude > 0.0:
             u1, v1, t1, state = unit_disk_point(state)
             u2, v2, t2, state = unit_disk_point(state)
@@ -232,7 +262,12 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         swarm.orientation[i] = e_new
         finite = wp.isfinite(e_new)
         if params.interaction_on != 0:
-            q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp)
+            if wp.static(flowing):
+                shift = frame_offset(params.frame_velocity, params.dt, step - built_at)
+                q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp, shift)
+            else:
+                q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp,
+                                                                wp.vec3())
 
         q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: z <- max(z, 0)
         moved = q - p
@@ -269,20 +304,27 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         store_position(new_positions, i, with_w(q, w_down))
 
         if params.interaction_on != 0 and not exited:  # a parked swimmer needs no list
-            since_build = minimum_image(q - xyz(at_build), params.lx, params.ly)
+            if wp.static(flowing):
+                # in the lists' frame, which the flow's uniform part has carried along since the build
+                drift = frame_offset(params.frame_velocity, params.dt, step + 1 - built_at)
+                since_build = nearest_image(q - xyz(at_build) - drift, params.lx, params.ly)
+            else:
+                since_build = minimum_image(q - xyz(at_build), params.lx, params.ly)
             budget = at_build[3]
             if wp.dot(since_build, since_build) > budget * budget:
                 control[STOP] = step_offset
 
     @wp.kernel(module=module)
     def forces_by_swimmer(params: ModelParams, fp: ForceParams, swarm: Swarm, grid: wp.uint64,
-                          positions: wp.array(dtype=wp.vec4), forces: wp.array(dtype=wp.vec3)):
+                          control: wp.array(dtype=int), positions: wp.array(dtype=wp.vec4),
+                          forces: wp.array(dtype=wp.vec3)):
         """The pair force on every swimmer as the step kernel sums it (for checks)."""
         i = wp.tid()
         f = wp.vec3()
         p = xyz(positions[i])
+        shift = frame_offset(params.frame_velocity, params.dt, control[STEP] - control[BUILT_AT])
         if p[2] <= params.lz:
-            f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp)
+            f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp, shift)
         forces[swarm.swimmer[i]] = f
 
     @wp.kernel(module=module)
@@ -298,6 +340,8 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         speed = params.u0
         if env_of(environments, s).strategy_on != 0:
             speed += top_speed(positions[i][3], strategy_of(strategies, s))
+        if wp.static(flowing):
+            speed += params.flow_speed
         budgets[i] = wp.min(params.budget_per_speed * speed, params.budget_cap)
 
     @wp.kernel(module=module)
@@ -314,7 +358,20 @@ def _build(strategy, force, one_set: bool) -> SimpleNamespace:
         z_star[k] = day.z_star
         rate[k] = light_at(z[k], day, environment).rate
 
+    sample_flow = None
+    if flowing:
+        @wp.kernel(module=module)
+        def sample_flow(fl: FlowParams, t: float, points: wp.array(dtype=wp.vec3), velocity: wp.array(dtype=wp.vec3),
+                        vorticity: wp.array(dtype=wp.vec3), strain_rate: wp.array(dtype=wp.mat33)):
+            """The flow at sample points and time t, by the same function as the step's."""
+            k = wp.tid()
+            here = flow_sample(points[k], t, fl)
+            velocity[k] = here.velocity
+            vorticity[k] = here.vorticity
+            strain_rate[k] = here.strain_rate
+
     return SimpleNamespace(module=module, step=step_kernel, forces_by_swimmer=forces_by_swimmer,
-                           slot_budgets=slot_budgets, sample_strategy=sample_strategy,
+                           slot_budgets=slot_budgets, sample_strategy=sample_strategy, sample_flow=sample_flow,
                            strategy_velocity=strategy_velocity, set_of=set_of, env_of=env_of,
-                           strategy_of=strategy_of, env_type=env_type, strategy_params_type=sp_type)
+                           strategy_of=strategy_of, env_type=env_type, strategy_params_type=sp_type,
+                           flow_params_type=FlowParams, flowing=flowing)
