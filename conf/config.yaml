@@ -2,6 +2,7 @@
 # Experiments in conf/experiment/ override a few of these; see README.md for their meaning.
 defaults:
   - warp_dvm_schema
+  - flow: none   # the background flow: none, uniform, linear_shear, shear_layer, taylor_green, gridded
   - _self_
 
 hydra:

@@ -92,3 +92,61 @@ def abp_msd(t, u0, d_r, d_t=0.0):
     MSD = 6 D_T t + 2 u0^2 tau [t - tau (1 - exp(-t / tau))]."""
     tau = 1.0 / (2.0 * d_r)
     return 6 * d_t * t + 2 * u0**2 * tau * (t - tau * (1 - np.exp(-t / tau)))
+
+
+# ---------------------------------------------------------------------- background flows
+# (docs/species_and_flow.md; grad[i, j] = du_i / dx_j, z depth, positive down)
+def shear_layer(z, shear, depth, thickness):
+    """u_x = S delta tanh((z - z0) / delta) and du_x/dz = S sech^2((z - z0) / delta)."""
+    th = np.tanh((np.asarray(z, np.float64) - depth) / thickness)
+    return shear * thickness * th, shear * (1.0 - th**2)
+
+
+def shear_layer_curvature_bound(shear, thickness):
+    """max |d^2 u_x / dz^2| of the shear layer: 2 S / delta max |sech^2 tanh| = 4 S / (3 sqrt(3) delta)."""
+    return 4.0 * abs(shear) / (3.0 * np.sqrt(3.0) * thickness)
+
+
+def taylor_green(points, speed, k_x, k_z):
+    """u = U (sin kx x cos kz z, 0, -(kx/kz) cos kx x sin kz z) and its gradient (k, 3, 3)."""
+    x, z = np.asarray(points, np.float64)[:, 0], np.asarray(points, np.float64)[:, 2]
+    sx, cx, sz, cz = np.sin(k_x * x), np.cos(k_x * x), np.sin(k_z * z), np.cos(k_z * z)
+    u = np.stack([speed * sx * cz, 0 * x, -speed * k_x / k_z * cx * sz], -1)
+    grad = np.zeros((len(x), 3, 3))
+    grad[:, 0, 0] = speed * k_x * cx * cz
+    grad[:, 0, 2] = -speed * k_z * sx * sz
+    grad[:, 2, 0] = speed * k_x**2 / k_z * sx * sz
+    grad[:, 2, 2] = -speed * k_x * cx * cz
+    return u, grad
+
+
+def vorticity(grad):
+    """curl u from the gradient (..., 3, 3)."""
+    g = np.asarray(grad)
+    return np.stack([g[..., 2, 1] - g[..., 1, 2], g[..., 0, 2] - g[..., 2, 0], g[..., 1, 0] - g[..., 0, 1]], -1)
+
+
+def jeffery_in_linear_flow(p0, grad, shape_factor, t):
+    """Jeffery's equation dp/dt = W p + G (E p - (p . E p) p) in a flow of constant gradient A
+    (W = (A - A^T) / 2, E = (A + A^T) / 2) is solved by p(t) = q / |q|, q = exp((W + G E) t) p0:
+    q' = B q gives (q / |q|)' = B p - (p . B p) p, and p . W p = 0."""
+    from scipy.linalg import expm
+
+    a = np.asarray(grad, np.float64)
+    b = 0.5 * (a - a.T) + shape_factor * 0.5 * (a + a.T)
+    q = np.asarray(p0, np.float64) @ expm(b * t).T
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def pedley_kessler_tilt(shear, tau_g):
+    """The stable orientation of a deterministic gyrotactic swimmer in the shear u_x = S z (z
+    down): p = (sin theta, 0, -cos theta) with dtheta/dt = -S / 2 - sin(theta) / tau_G, so
+    sin(theta) = -S tau_G / 2, theta in (-pi/2, pi/2) (it swims up, tilted against the shear)."""
+    s = -shear * tau_g / 2.0
+    return np.array([s, 0.0, -np.sqrt(1.0 - s**2)])
+
+
+def tumbling_period(shear, tau_g):
+    """Beyond S tau_G / 2 = 1 the swimmer tumbles: the period of dtheta/dt = -S/2 - sin(theta)/tau_G
+    is 2 pi / sqrt(S^2 / 4 - 1 / tau_G^2)."""
+    return 2.0 * np.pi / np.sqrt(shear**2 / 4.0 - 1.0 / tau_g**2)

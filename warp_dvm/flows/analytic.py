@@ -82,7 +82,7 @@ class LinearShearSection:
     """``flow.params`` of ``flow.kind=linear_shear``: u_x(z) = S (z - z0)."""
 
     #: S = du_x/dz [1 / tau_G]
-    shear: float = 1.0
+    shear: float = 0.01
     #: z0, the depth at rest [sigma]; null = mid-column
     depth: Optional[float] = None
 

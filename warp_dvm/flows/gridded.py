@@ -26,6 +26,7 @@ the velocity and h/2 |u''| for the gradient (h the spacing), which the tests che
 import hashlib
 import math
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -62,7 +63,7 @@ class GriddedSection:
     tau_g_s: Optional[float] = None
 
     def validate(self, prefix: str) -> None:
-        if not self.path:
+        if not self.path or self.path == "???":  # (Hydra's mark of a value still to give)
             raise ConfigError(f"{prefix}path", "a gridded flow needs the path of a Zarr store or a NetCDF file")
         for name in ("sigma_m", "tau_g_s"):
             value = getattr(self, name)
@@ -153,7 +154,9 @@ def open_dataset(path: Path):
         raise ConfigError("flow.params.path", f"{path} does not exist")
     try:
         if path.is_dir() or path.suffix == ".zarr":
-            return xr.open_zarr(str(path), decode_times=False, consolidated=None)
+            with warnings.catch_warnings():  # a store without consolidated metadata is read as well
+                warnings.filterwarnings("ignore", message="Failed to open Zarr store with consolidated")
+                return xr.open_zarr(str(path), decode_times=False, consolidated=None)
         return xr.open_dataset(str(path), decode_times=False)
     except Exception as err:  # noqa: BLE001 - any reader's failure is the file's
         raise ConfigError("flow.params.path", f"cannot read {path}: {' '.join(str(err).split())}") from None

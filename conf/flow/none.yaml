@@ -1,0 +1,3 @@
+# Still water (the paper's): no flow is compiled into the step.
+kind: none
+params: {}
