@@ -169,11 +169,12 @@ MUTATIONS = [
       [f"{FLOW}::test_forces_stay_exact_between_list_builds_in_a_flow"],
       "an overflowed list's grid query looks from where the swimmer is, not from where it was in the lists' "
       "drifting frame: partners that the current carried away from their filed cells are missed"),
-    M("flow-stop-test-drift-sign", "warp_dvm/step_kernel.py",
-      "since_build = nearest_image(q - xyz(at_build) - drift, params.lx, params.ly)",
-      "since_build = nearest_image(q - xyz(at_build) + drift, params.lx, params.ly)",
+    M("flow-stop-test-local-frame", "warp_dvm/step_kernel.py",
+      "drift = frame_offset(params.frame_velocity, params.dt, step + 1 - built_at)",
+      "drift = frame_offset(here.velocity, params.dt, step + 1 - built_at)",
       [f"{FLOW}::test_forces_stay_exact_between_list_builds_in_a_flow"],
-      "the stop test measures displacements in a frame drifting the wrong way"),
+      "the stop test measures each swimmer's displacement relative to the flow where it is, a frame "
+      "of its own: two swimmers at different depths of a shear drift apart unseen"),
     M("flow-frame-at-rest", "warp_dvm/parameters.py",
       "    p.frame_velocity = wp.vec3(*(flow.bounds.frame_velocity if flow is not None else (0.0, 0.0, 0.0)))",
       "    p.frame_velocity = wp.vec3(0.0, 0.0, 0.0)",

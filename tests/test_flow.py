@@ -493,15 +493,16 @@ CROWDED = {"swarm": {"n": 400, "layer_width": 0.04}, "domain": {"lx": 8.0, "ly":
            "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
            "output": {"every": 1000, "tracks": 0}}
 CROWDED_FLOWS = {"uniform": {"u_x": 20.0, "u_y": -12.0},
-                 "shear_layer": {"shear": 3.0, "depth": 100.0, "thickness": 3.0},
+                 "shear_layer": {"shear": 8.0, "depth": 100.0, "thickness": 2.0},
                  "taylor_green": {"speed": 3.0, "cells_x": 1, "cell_height": 4.0}}
 
 
 @pytest.mark.parametrize("kind", sorted(CROWDED_FLOWS))
 def test_forces_stay_exact_between_list_builds_in_a_flow(device, kind):
     """A crowded layer carried by a flow: a current of 23 sigma / tau_G, 4x the fastest swimmer
-    (its frame drifts by several budgets between builds), a shear layer moving its two sides at
-    -+9, cells turning the layer over. At odd moments between list builds the forces are the
+    (its frame drifts by several budgets between builds), a shear layer of 8 / tau_G across the
+    layer (neighbours a sigma apart in depth drift apart by more than their budgets between
+    builds that did not count the flow), cells turning the layer over. At odd moments between list builds the forces are the
     O(N^2) reference's (as in tests/test_forces.py: float32 terms; a pair missed fails by O(1)),
     and the run is the same bits whatever the engine settings: lists of capacity 1 (every force
     from the hash grid, queried from where each swimmer was in the lists' drifting frame),

@@ -175,6 +175,68 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
     return path
 
 
+def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """In a background flow: C_h(z, t) over the run, the window's n(z), and the flow's shear
+    profile |omega|(z) (horizontal mean) with the critical 2 / tau_G of gyrotactic tumbling, all on
+    one depth axis in sigma (docs/species_and_flow.md)."""
+    from .flows.profile import depth_profile as flow_depth_profile
+
+    cfg = _config(store, replica)
+    written = store.frames_written
+    t = store.read("time")[:written]
+    z = store.read("z")
+    c = np.asarray(store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written],
+                   np.float64)
+    a = cfg.analysis
+    n = depth_profile(torch.as_tensor(c), window_mask(torch.as_tensor(t), cfg.light.tau_day, a.window_start,
+                                                      a.window_end)).numpy()
+    fine = np.linspace(0.0, cfg.domain.lz, 2001)
+    flow = flow_depth_profile(cfg, fine)
+    fig, (ax, ax_n, ax_s) = plt.subplots(1, 3, figsize=(10, 4.4), sharey=True, constrained_layout=True,
+                                         gridspec_kw={"width_ratios": [3.2, 1, 1]})
+    positive = c[c > 0]
+    vmin = positive.min() if positive.size else 1e-9
+    cmap = matplotlib.colormaps["viridis"].copy()
+    cmap.set_bad(cmap(0.0))
+    mesh = ax.pcolormesh(t, z, c.T, shading="nearest", cmap=cmap,
+                         norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
+    fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]", location="left", pad=0.02)
+    ax.set_ylim(cfg.domain.lz, 0)
+    ax.set_xlabel("t [$\\tau_G$]")
+    ax.set_ylabel("z [$\\sigma$] (depth)")
+    summary = _summary(store, replica)
+    head = f"{cfg.flow.kind} flow, Pe = {cfg.motility.pe:g}, N = {cfg.swarm.n}"
+    if summary:
+        head += f": mu = {summary['mu']:.1f} $\\sigma$, alpha = {summary['alpha']:.1f}"
+    ax.set_title(head, fontsize=9)
+    ax_n.plot(n, z, color="#8e6bbf", lw=1.2)
+    ax_n.set_xscale("log")
+    ax_n.xaxis.set_major_locator(matplotlib.ticker.LogLocator(numticks=3))
+    if (n > 0).any():
+        ax_n.set_xlim(n[n > 0].min() / 2, n.max() * 2)
+    ax_n.set_xlabel("n(z) = <C$_h$> [$\\sigma^{-3}$]")
+    window = summary["window_days"] if summary else None
+    ax_n.set_title("window" if window is None else
+                   f"t = {window[0] * cfg.light.tau_day:.0f}-{window[1] * cfg.light.tau_day:.0f} $\\tau_G$", fontsize=9)
+    shear = flow["vorticity"]
+    ax_s.plot(shear, fine, color="#1f77b4", lw=1.4, label="|$\\omega$|, shear")
+    if cfg.motility.tau_g is not None:
+        critical = 2.0 / cfg.motility.tau_g
+        ax_s.axvline(critical, color="#d62728", ls="--", lw=1.1, label="2 / $\\tau_G$")
+        over = shear > critical
+        if over.any():  # where gyrotactic swimmers tumble: the edges on the map, shaded beside it
+            top, bottom = fine[over].min(), fine[over].max()
+            for edge in (top, bottom):
+                ax.axhline(edge, color="#ff7f7f", ls=":", lw=0.9)
+            for axis in (ax_n, ax_s):
+                axis.axhspan(top, bottom, color="#d62728", alpha=0.12, lw=0)
+    ax_s.set_xlabel("|$\\omega$| [$\\tau_G^{-1}$]")
+    ax_s.legend(fontsize=7, loc="lower right")
+    ax_s.set_title("flow", fontsize=9)
+    path = out / (f"flow_r{replica}.png" if replica is not None else "flow.png")
+    return save_figure(fig, path)
+
+
 def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     """Every figure a run makes: Figs. 3 and 4 (per replica in a batch), Fig. 2 for single
     swimmers, the video when ``output.video`` is set."""
@@ -185,6 +247,8 @@ def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     for r in replicas:
         paths.append(concentration_map(store, out, r))
         paths.append(depth_profile_figure(store, out, r))
+        if cfg.flow.kind != "none":
+            paths.append(flow_figure(store, out, r))
     if cfg.swarm.n == 1 and cfg.output.tracks >= 1 and not store.batched:
         paths.append(trajectory_figure(store, out))
     if cfg.output.video and cfg.output.tracks >= 1 and not store.batched:

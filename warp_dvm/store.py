@@ -28,8 +28,9 @@ and written a chunk of about 1 MB at a time; the attribute ``frames_written`` sa
 frames hold data, so the store is valid to read while the run goes on.
 
 Attributes: ``config`` (the resolved config), ``status`` (``running``, ``complete``,
-``interrupted``, ``failed``), ``warp_dvm_version``, ``frames_written`` and, after the
-analysis, ``analysis``.
+``interrupted``, ``failed``), ``warp_dvm_version``, ``frames_written``, in a background flow
+``flow`` (its kind and bounds, and for a gridded field its file, grid and sha256: what the
+config's path alone does not pin down) and, after the analysis, ``analysis``.
 
 Checkpoints live in two slots, ``checkpoint/a`` and ``checkpoint/b``, written in turn; the
 attribute ``checkpoint`` names the last complete one, so a kill while one is written leaves
@@ -139,6 +140,7 @@ class RunStore:
             "batched": bool(replicas),
             **({"replica_overrides": [dict(r.overrides) for r in replicas]}
                if replicas and any(r.overrides for r in replicas) else {}),
+            **_flow_attrs(config),
             **(attrs or {}),
         })
         consolidate(making)
@@ -335,6 +337,14 @@ class RunStore:
         state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down")}
         state["step"] = int(sg.attrs["step"])
         return state, int(sg.attrs["frames_written"])
+
+
+def _flow_attrs(config: Config) -> dict:
+    """``{"flow": ...}``, the record of a background flow (none in still water)."""
+    from .flows import resolved_flow
+
+    flow = resolved_flow(config)
+    return {} if flow is None else {"flow": _json_attrs(flow.describe(config))}
 
 
 def _json_attrs(attrs: dict) -> dict:
