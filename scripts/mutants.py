@@ -159,7 +159,7 @@ MUTATIONS = [
       [f"{FLOW}::test_a_current_that_changes_in_time_carries_swimmers_by_its_integral"],
       "the flow is evaluated at t = step instead of step dt"),
     M("flow-shape-factor-of-replica-0", "warp_dvm/step_kernel.py",
-      "            shape_factor = replicas.shape_factor[r]",
+      "            shape_factor = replicas.shape_factor[c]",
       "            shape_factor = replicas.shape_factor[0]",
       [f"{FLOW}::test_replicas_of_their_own_shape_factor_equal_their_solo_runs"],
       "every replica of a batch takes the first replica's shape factor"),

@@ -27,7 +27,7 @@ import dataclasses
 import math
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 #: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
 #: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
@@ -57,8 +57,33 @@ class ConfigError(ValueError):
 
 
 @dataclass
+class SpeciesConfig:
+    """One species of a mixed swarm (``swarm.species``, docs/species_and_flow.md). A species
+    takes every value of the config except those it sets here: its own motility, strategy,
+    phenotypes, initial layer and diameter. The box, the light, the time step, the pair force
+    and the flow are shared."""
+
+    #: Its name, unique (the store's ``species`` coordinate, the figures' legends).
+    name: str = "swimmers"
+    #: Its swimmers per replica; the species' counts sum to ``swarm.n``.
+    n: int = 1
+    #: Its diameter sigma_s [sigma]: a pair of species i and j interacts at the mixed diameter
+    #: sigma_ij = (sigma_i + sigma_j) / 2, the pair force's length scaled by it.
+    diameter: float = 1.0
+    #: Its own motility keys (u0, pe, w, w_up, tau_g, shape_factor).
+    motility: Dict[str, Any] = field(default_factory=dict)
+    #: Its own strategy keys (enabled, kind, params, h, l, r, target, branch, surface).
+    strategy: Dict[str, Any] = field(default_factory=dict)
+    #: Its phenotype distribution (as ``swarm.phenotype``, ``swarm.phenotype_quantum``) and its
+    #: initial layer's width (as ``swarm.layer_width``); null = the config's.
+    phenotype: Optional[str] = None
+    phenotype_quantum: Optional[float] = None
+    layer_width: Optional[float] = None
+
+
+@dataclass
 class SwarmConfig:
-    #: Number of swimmers N (per replica in a batched run).
+    #: Number of swimmers N (per replica in a batched run); with species, their total.
     n: int = 10_000
     #: ``poisson``: w_down,i = u0 k_i with k_i ~ Poisson(w_down / u0), drawn once per swimmer
     #: (paper, Methods); ``none``: every swimmer swims down at the mean w_down.
@@ -73,6 +98,9 @@ class SwarmConfig:
     initial: str = "layer"
     #: Standard deviation of the initial layer, as a fraction of H.
     layer_width: float = 0.1
+    #: Several species sharing the column (:class:`SpeciesConfig`); empty = one species, the
+    #: config itself.
+    species: List[SpeciesConfig] = field(default_factory=list)
 
 
 @dataclass
@@ -393,11 +421,12 @@ class Config:
         from .plugins import resolved_plugins
 
         plugins = resolved_plugins(self)  # the strategy and force named, their parameter sections checked
+        cutoff = plugins.cutoff * max((sp.diameter for sp in s.species), default=1.0)  # the largest pair's
         for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
             _finite(key, value)
-            if value < 2.0 * (plugins.cutoff + pf.skin):
+            if value < 2.0 * (cutoff + pf.skin):
                 raise ConfigError(key, f"must be at least 2 (cutoff + skin) = "
-                                       f"{2 * (plugins.cutoff + pf.skin):.3g} sigma, got {value}")
+                                       f"{2 * (cutoff + pf.skin):.3g} sigma, got {value}")
         _positive("domain.lz", d.lz)
         _positive("motility.u0", m.u0)
         _positive("motility.pe", m.pe)
@@ -454,6 +483,10 @@ class Config:
         _non_negative("output.tracks", o.tracks)
         if o.tracks > s.n:
             raise ConfigError("output.tracks", f"cannot track {o.tracks} of {s.n} swimmers")
+        if s.species:
+            from .species import validate_species
+
+            validate_species(self)
         _non_negative("output.checkpoint_every", o.checkpoint_every)
         _non_negative("output.checkpoint_minutes", o.checkpoint_minutes)
         if o.checkpoint_every and o.checkpoint_every % o.every:
@@ -466,7 +499,7 @@ class Config:
         run_days = self.n_steps * r.dt / li.tau_day
         if a.window_start is not None and a.window_start > run_days:
             raise ConfigError("analysis.window_start", f"starts after the end of the run ({run_days:.3g} days)")
-        if it.enabled and it.epsilon > 0:
+        if it.enabled and it.epsilon > 0 and not s.species:  # (species: species.validate_species)
             layer = s.initial == "layer"
             spread = math.sqrt(2 * math.pi) * s.layer_width * st.h if layer else d.lz
             density = s.n / (d.lx * d.ly * max(spread, SIGMA))
@@ -601,6 +634,13 @@ def _coerce(key: str, annotation: Any, value: Any) -> Any:
         if not hasattr(value, "keys"):
             raise ConfigError(key, f"must be a mapping, got {value!r}")
         return dict(value)
+    if typing.get_origin(annotation) is list:
+        (item,) = typing.get_args(annotation)
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__") or hasattr(value, "keys"):
+            raise ConfigError(key, f"must be a list, got {value!r}")
+        if dataclasses.is_dataclass(item):
+            return [_from_mapping(item, v, f"{key}[{i}].") for i, v in enumerate(value)]
+        return [_coerce(f"{key}[{i}]", item, v) for i, v in enumerate(value)]
     raise TypeError(f"unsupported annotation {annotation} for {key}")
 
 

@@ -21,11 +21,14 @@ class DeviceSwarm:
     def __init__(self, config, parameters: EngineParameters, n: int, n_replicas: int):
         self.config, self.parameters = config, parameters
         self.n, self.n_replicas, self.n_slots = n, n_replicas, n * n_replicas
+        self.n_species = parameters.n_species
+        self.n_classes = n_replicas * self.n_species
         plugins = parameters.plugins
         self.strategy, self.force = plugins.strategy, plugins.force
         one_set = parameters.n_sets == 1
         flow = parameters.flow
-        self.kernels = engine_kernels(self.strategy, self.force, one_set, None if flow is None else flow.flow)
+        self.kernels = engine_kernels(self.strategy, self.force, one_set, None if flow is None else flow.flow,
+                                      several=parameters.n_species > 1, sized=parameters.sized)
         self.model = parameters.model
         self.force_params = plugins.force_params
         self.flow_params = NoFlowParams() if flow is None else flow.device_params(config)
@@ -38,8 +41,11 @@ class DeviceSwarm:
         reps.seed = wp.array(parameters.seed, dtype=wp.uint32)
         reps.rotational_amplitude = wp.array(parameters.rotational_amplitude, dtype=float)
         reps.gyrotactic_rate = wp.array(parameters.gyrotactic_rate, dtype=float)
-        reps.parameter_set = wp.array(parameters.set_of_replica, dtype=int)
+        reps.parameter_set = wp.array(parameters.set_of_class, dtype=int)
         reps.shape_factor = wp.array(parameters.shape_factor, dtype=float)
+        reps.u0 = wp.array(parameters.u0, dtype=float)
+        reps.diameter = wp.array(parameters.diameter, dtype=float)
+        reps.species_start = wp.array(parameters.species_start, dtype=int)
         self.replicas = reps
         n_slots = self.n_slots
         # (x, y, z, w_down,i) of each slot (slots.load_position), double-buffered; a list build files

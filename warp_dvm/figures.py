@@ -175,6 +175,107 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
     return path
 
 
+#: One colour per species, in order (the figures' legends name them).
+SPECIES_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+
+
+def _species_c_h(store: RunStore, replica: int | None, species: int) -> np.ndarray:
+    written = store.frames_written
+    c = store.group["C_h"][replica, species, :written] if replica is not None else store.group["C_h"][species,
+                                                                                                     :written]
+    return np.asarray(c, np.float64)
+
+
+def species_concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """A mixed swarm's C_h(z, t), one panel per species side by side on one colour scale, each
+    with its own z_*(t) dashed and its niche H dotted (paper Fig. 3, per species)."""
+    names = store.species
+    configs = store.class_configs()
+    base = 0 if replica is None else replica * len(names)
+    written = store.frames_written
+    cfg = configs[base]
+    t_days = store.read("time")[:written] / cfg.light.tau_day
+    maps = [_species_c_h(store, replica, k) for k in range(len(names))]
+    positive = np.concatenate([m[m > 0] for m in maps]) if any((m > 0).any() for m in maps) else np.array([1e-9])
+    norm = matplotlib.colors.LogNorm(vmin=positive.min(), vmax=max(max(m.max() for m in maps), positive.min() * 10))
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names) + 1, 4.2), sharey=True, constrained_layout=True,
+                             squeeze=False)
+    cmap = matplotlib.colormaps["viridis"].copy()
+    cmap.set_bad(cmap(0.0))
+    summary = _summary(store, replica)
+    for k, (ax, name, c) in enumerate(zip(axes[0], names, maps)):
+        own = configs[base + k]
+        mesh = ax.pcolormesh(t_days, store.read("z"), c.T, shading="nearest", cmap=cmap, norm=norm)
+        z_star = (store.group["z_star"][replica, k, :written] if replica is not None
+                  else store.group["z_star"][k, :written])
+        ax.plot(t_days, z_star, "w--", lw=1.1, label="z$_*$(t)")
+        ax.axhline(own.strategy.h, color="#e0b000", ls=":", lw=1.0, label="H")
+        ax.set_ylim(cfg.domain.lz, 0)
+        ax.set_xlabel("t / $\\tau_{day}$")
+        head = f"{name}: Pe = {own.motility.pe:g}, W = {own.motility.w:g}, N = {own.swarm.n}"
+        if summary and "species" in summary:
+            sp = summary["species"][k]
+            head += (f"\nmu/Lz = {sp['mu_over_lz']:.3f}, alpha = {sp['alpha']:.2f}: "
+                     f"{REGIME_TITLES.get(sp['regime'], sp['regime'])}")
+        ax.set_title(head, fontsize=8, color=SPECIES_COLOURS[k % len(SPECIES_COLOURS)])
+        ax.legend(loc="lower right", fontsize=7)
+    axes[0][0].set_ylabel("z [$\\sigma$] (depth)")
+    fig.colorbar(mesh, ax=axes[0].tolist(), label="C$_h$(z, t) [$\\sigma^{-3}$]")
+    path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
+    return save_figure(fig, path)
+
+
+def species_depth_profiles(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """A mixed swarm's n(z), each species' depth PDF in its own colour with its niche H, and the
+    whole column's in grey (paper Fig. 4, per species)."""
+    names = store.species
+    configs = store.class_configs()
+    base = 0 if replica is None else replica * len(names)
+    written = store.frames_written
+    t = torch.as_tensor(store.read("time")[:written])
+    edges = store.read("z_edges")
+    fig, ax = plt.subplots(figsize=(4.8, 5.6), constrained_layout=True)
+    floor = np.inf
+    total = 0.0
+    pdfs = []
+    for k in range(len(names)):
+        own = configs[base + k]
+        a = own.analysis
+        n = depth_profile(torch.as_tensor(_species_c_h(store, replica, k)),
+                          window_mask(t, own.light.tau_day, a.window_start, a.window_end)).numpy()
+        total = total + n
+        dz = own.domain.lz / own.output.bins
+        pdf = n / (n.sum() * dz)
+        pdfs.append(pdf)
+        if (pdf > 0).any():
+            floor = min(floor, pdf[pdf > 0].min() / 3)
+    floor = max(floor if np.isfinite(floor) else 1e-8, 1e-9)
+    cfg = configs[base]
+    dz = cfg.domain.lz / cfg.output.bins
+    whole = total / (total.sum() * dz)
+    ax.stairs(np.maximum(whole, floor), edges, orientation="horizontal", baseline=floor, fill=True, color="#bbbbbb",
+              alpha=0.6, label="all species")
+    summary = _summary(store, replica)
+    for k, (name, pdf) in enumerate(zip(names, pdfs)):
+        colour = SPECIES_COLOURS[k % len(SPECIES_COLOURS)]
+        label = name
+        if summary and "species" in summary:
+            sp = summary["species"][k]
+            label += f" (mu/Lz {sp['mu_over_lz']:.2f}, alpha {sp['alpha']:.1f})"
+        ax.stairs(np.maximum(pdf, floor), edges, orientation="horizontal", baseline=floor, color=colour, lw=1.3,
+                  label=label)
+        ax.axhline(configs[base + k].strategy.h, color=colour, ls="--", lw=0.9)
+    ax.set_xscale("log")
+    ax.set_xlim(floor, max(max(p.max() for p in pdfs), floor) * 3)
+    ax.set_ylim(cfg.domain.lz, 0)
+    ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
+    ax.set_ylabel("z [$\\sigma$] (depth); dashed: each species' H")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"{len(names)} species, N = {store.config.swarm.n}", fontsize=9)
+    path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
+    return save_figure(fig, path)
+
+
 def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
     """In a background flow: C_h(z, t) over the run, the window's n(z), and the flow's shear
     profile |omega|(z) (horizontal mean) with the critical 2 / tau_G of gyrotactic tumbling, all on
@@ -185,8 +286,11 @@ def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
     written = store.frames_written
     t = store.read("time")[:written]
     z = store.read("z")
-    c = np.asarray(store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written],
-                   np.float64)
+    c = np.asarray(store.group["C_h"][replica, ..., :written, :] if replica is not None
+                   else store.group["C_h"][..., :written, :], np.float64)
+    if store.species:  # every species together
+        c = c.sum(0)
+        cfg = store.replica_configs()[replica or 0]
     a = cfg.analysis
     n = depth_profile(torch.as_tensor(c), window_mask(torch.as_tensor(t), cfg.light.tau_day, a.window_start,
                                                       a.window_end)).numpy()
@@ -244,9 +348,14 @@ def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     cfg = store.config
     paths = []
     replicas = range(store.group["C_h"].shape[0]) if store.batched else [None]
+    mixed = bool(store.species)
     for r in replicas:
-        paths.append(concentration_map(store, out, r))
-        paths.append(depth_profile_figure(store, out, r))
+        if mixed:
+            paths.append(species_concentration_map(store, out, r))
+            paths.append(species_depth_profiles(store, out, r))
+        else:
+            paths.append(concentration_map(store, out, r))
+            paths.append(depth_profile_figure(store, out, r))
         if cfg.flow.kind != "none":
             paths.append(flow_figure(store, out, r))
     if cfg.swarm.n == 1 and cfg.output.tracks >= 1 and not store.batched:

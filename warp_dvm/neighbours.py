@@ -55,7 +55,7 @@ class NeighbourList:
         budget above the split) and the split in use."""
         d = self.device
         wp.launch(d.kernels.slot_budgets, d.n_slots, inputs=[d.model, d.environments_arg, d.strategies_arg,
-                                                              d.replicas, d.positions, d.swarm.budget])
+                                                              d.replicas, d.swarm, d.positions, d.swarm.budget])
         p = d.model
         p.budget_max = float(d.swarm.budget.numpy().max())
         split = d.parameters.budget_split

@@ -1,9 +1,10 @@
 """The observers: what a run records every ``output.every`` steps, on the device (paper, Methods).
 
-Each frame holds, per replica, the depth histogram of the swimmers in the column (C_h(z, t) once
-divided by lx ly dz), how many are still in the column, the summed up.p, the target depth
-z_*(t), and the tracked swimmers' positions (x and y unwrapped), orientations and strategy
-velocities. Frames stay on the device (``performance.frames_on_device`` of them) until
+Each frame holds, per class (per replica, and per species of a mixed swarm: class = replica *
+n_species + species), the depth histogram of the swimmers in the column (C_h(z, t) once divided
+by lx ly dz), how many are still in the column, the summed up.p, the target depth z_*(t), and the
+tracked swimmers' (the first ``output.tracks`` of each species) positions (x and y unwrapped),
+orientations and strategy velocities. Frames stay on the device (``performance.frames_on_device`` of them) until
 :meth:`FrameRecorder.frames` or a full buffer copies them to the host.
 """
 
@@ -31,7 +32,8 @@ OBSERVE_SLOTS_PER_THREAD = 64
 
 @dataclass
 class Frames:
-    """Output frames recorded on the device, copied to the host. Leading axis: replica."""
+    """Output frames recorded on the device, copied to the host. Leading axis: class, replica *
+    n_species + species (the replica for a swarm of one species); :meth:`by_species` splits it."""
 
     step: np.ndarray  # (frame,)
     z_star: np.ndarray  # (replica, frame) target depth z_*(t)
@@ -44,6 +46,11 @@ class Frames:
 
     def __len__(self) -> int:
         return len(self.step)
+
+    def by_species(self, name: str, n_species: int) -> np.ndarray:
+        """Field ``name`` with its class axis split into (replica, species)."""
+        a = getattr(self, name)
+        return a.reshape(a.shape[0] // n_species, n_species, *a.shape[1:])
 
     def c_h(self, lx: float, ly: float, lz: float) -> np.ndarray:
         """C_h(z, t), the horizontally averaged concentration: swimmers per depth bin / (lx ly dz), sigma^-3."""
@@ -59,9 +66,9 @@ class Frames:
 @wp.kernel
 def record_targets(params: ModelParams, environments: wp.array(dtype=Environment), replicas: Replicas, step: int,
                    frame: int, z_star: wp.array2d(dtype=float)):
-    """z_*(t) of each replica at this frame (its parameter set's)."""
-    r = wp.tid()
-    z_star[frame, r] = day_state_at(step, params.dt, environments[replicas.parameter_set[r]]).z_star
+    """z_*(t) of each class at this frame (its parameter set's)."""
+    c = wp.tid()
+    z_star[frame, c] = day_state_at(step, params.dt, environments[replicas.parameter_set[c]]).z_star
 
 
 @wp.kernel
@@ -90,6 +97,7 @@ def observe_kernel(kernels):
         return _observers[kernels.module]
     strategy_velocity, set_of, env_of, strategy_of = (kernels.strategy_velocity, kernels.set_of, kernels.env_of,
                                                       kernels.strategy_of)
+    class_of = kernels.class_of
     env_type, sp_type = kernels.env_type, kernels.strategy_params_type
 
     @wp.kernel(module=kernels.module)
@@ -105,16 +113,16 @@ def observe_kernel(kernels):
         inv_bin_width: float,
         n_tracks: int,
         slots_per_thread: int,
-        histogram: wp.array3d(dtype=int),  # [frame, replica, bin]
-        active: wp.array2d(dtype=int),  # [frame, replica]
-        up_sum: wp.array2d(dtype=wp.int64),  # [frame, replica], fixed point
-        track_position: wp.array3d(dtype=wp.vec3),  # [frame, replica, track]
+        histogram: wp.array3d(dtype=int),  # [frame, class, bin]
+        active: wp.array2d(dtype=int),  # [frame, class]
+        up_sum: wp.array2d(dtype=wp.int64),  # [frame, class], fixed point
+        track_position: wp.array3d(dtype=wp.vec3),  # [frame, class, track]
         track_orientation: wp.array3d(dtype=wp.vec3),
         track_w: wp.array3d(dtype=float),  # strategy velocity w of the tracked swimmers
     ):
         """Depth histogram, active count, summed up.p and tracks of one output frame.
 
-        Each thread takes a run of consecutive slots and adds up runs of equal (replica, bin)
+        Each thread takes a run of consecutive slots and adds up runs of equal (class, bin)
         before one atomic: slots are in cell order, one slab of depth after another, so a crowded
         layer costs few atomics.
         """
@@ -133,44 +141,47 @@ def observe_kernel(kernels):
             p_w = positions[i]
             p = xyz(p_w)
             r = replica_of(i, params.n_per_replica)
+            swimmer = swarm.swimmer[i]
+            c = class_of(swimmer, r, params, replicas)  # the replica, for a swarm of one species
             e = swarm.orientation[i]
             inside = p[2] <= params.lz
             if inside:
                 b = wp.min(int(p[2] * inv_bin_width), bins - 1)
-                if r != run_replica or b != run_bin:
+                if c != run_replica or b != run_bin:
                     if run_count > 0:
                         wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
-                    run_replica = r
+                    run_replica = c
                     run_bin = b
                     run_count = 0
                 run_count += 1
-                if r != sum_replica:
+                if c != sum_replica:
                     if sum_count > 0:
                         wp.atomic_add(active, frame, sum_replica, sum_count)
                         wp.atomic_add(up_sum, frame, sum_replica, sum_up)
-                    sum_replica = r
+                    sum_replica = c
                     sum_count = 0
                     sum_up = wp.int64(0)
                 sum_count += 1
                 sum_up += wp.int64(wp.dot(UP, e) * UP_SCALE)
-            local = swarm.swimmer[i] - r * params.n_per_replica
+            # the track's place: the swimmer's local id within its species
+            local = swimmer - r * params.n_per_replica - replicas.species_start[c - r * params.n_species]
             if local < n_tracks:
-                s = set_of(replicas, r)
+                s = set_of(replicas, c)
                 env = env_of(environments, s)
-                if r != day_replica:
+                if c != day_replica:
                     day = day_state_at(step, params.dt, env)
-                    day_replica = r
+                    day_replica = c
                 if inside:
                     img = swarm.image[i]
-                    track_position[frame, r, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
+                    track_position[frame, c, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
                                                               p[1] + float(img[1]) * params.ly, p[2])
                 else:
-                    track_position[frame, r, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
-                track_orientation[frame, r, local] = e
+                    track_position[frame, c, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
+                track_orientation[frame, c, local] = e
                 w = float(0.0)
                 if inside:
                     w = strategy_velocity(p[2], p_w[3], day, env, strategy_of(strategies, s))
-                track_w[frame, r, local] = w
+                track_w[frame, c, local] = w
         if run_count > 0:
             wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
         if sum_count > 0:
@@ -187,7 +198,7 @@ class FrameRecorder:
 
     def __init__(self, engine, bins: int, tracks: int, frames_on_device: int, lz: float):
         self.engine = engine  # the Simulation's parts: params, kernels, swarm, positions (simulation.Engine)
-        r, f, t = engine.n_replicas, frames_on_device, max(tracks, 1)
+        r, f, t = engine.n_classes, frames_on_device, max(tracks, 1)
         self.n_tracks, self.bins, self.capacity = tracks, bins, frames_on_device
         self.inv_bin_width = bins / lz
         self.frame_step = np.zeros(f, np.int64)
@@ -215,7 +226,7 @@ class FrameRecorder:
             e.model, e.environments_arg, e.strategies_arg, e.swarm, e.replicas, e.positions, slot, step,
             self.inv_bin_width, self.n_tracks, per_thread, self.histogram, self.active, self.up_sum,
             self.track_position, self.track_orientation, self.track_w])
-        wp.launch(record_targets, e.n_replicas, inputs=[e.model, e.environments, e.replicas, step, slot, self.z_star])
+        wp.launch(record_targets, e.n_classes, inputs=[e.model, e.environments, e.replicas, step, slot, self.z_star])
         self.slot += 1
         if self.slot == self.capacity:
             self.download()
@@ -254,7 +265,7 @@ class FrameRecorder:
         return Frames.concatenate(parts)
 
     def empty(self) -> Frames:
-        r, b, t = self.engine.n_replicas, self.bins, self.n_tracks
+        r, b, t = self.engine.n_classes, self.bins, self.n_tracks
         return Frames(step=np.zeros(0, np.int64), z_star=np.zeros((r, 0)), counts=np.zeros((r, 0, b), np.int32),
                       n_active=np.zeros((r, 0), np.int32), p_up_mean=np.zeros((r, 0)),
                       track_position=np.zeros((r, 0, t, 3), np.float32),

@@ -2,9 +2,11 @@
 function, :func:`build_parameters` (no device, no arrays: what the engine then uploads).
 
 A batch holds replicas (each its own Pe, W, seed, and optionally its own light, niche and
-strategy parameters: ``Replica.overrides``). Replicas that share the light, the niche and the
-strategy parameters share a *parameter set*; most batches (a phase diagram over Pe and W) hold
-one, and the step kernel then takes that set by value.
+strategy parameters: ``Replica.overrides``). A replica of several species (``swarm.species``)
+holds a *class* per species, c = replica * n_species + species, with the replica's config and the
+species' own keys; with one species a class is a replica. Classes that share the light, the niche
+and the strategy parameters share a *parameter set*; most batches (a phase diagram over Pe and W)
+hold one, and the step kernel then takes that set by value.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from .geometry import grid_cells
 from .flows import resolved_flow as resolved_flows
 from .light import Environment
 from .plugins import ResolvedPlugins, resolved_plugins
+from .species import diameters, species_configs, species_starts
 
 #: Config keys that a replica may set for itself (``Replica.overrides``): those of the light, the
 #: niche, the strategy and the gyrotaxis. Everything else (the box, N, dt, the force) is shared.
@@ -81,6 +84,8 @@ class ModelParams:
     grid_scale_y: float
     neighbour_capacity: int
     n_per_replica: int
+    n_species: int  # species per replica (classes per replica)
+    unit_cutoff2: float  # the pair force's cutoff at unit diameter, squared (mixed diameters scale it)
     fault_distance: float  # a step longer than this is a numerical fault [sigma]
     # a background flow (flows.Flow): the velocity of the frame the neighbour lists move in, and
     # the flow's largest speed in it, which each displacement budget counts (0 without a flow)
@@ -90,13 +95,17 @@ class ModelParams:
 
 @wp.struct
 class Replicas:
-    """Per-replica parameters (arrays indexed by replica)."""
+    """Per-class parameters (arrays indexed by class, replica * n_species + species: by replica
+    for a swarm of one species)."""
 
-    seed: wp.array(dtype=wp.uint32)
+    seed: wp.array(dtype=wp.uint32)  # the replica's
     rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
     gyrotactic_rate: wp.array(dtype=float)  # 1 / tau_G, 0 without gyrotaxis
-    parameter_set: wp.array(dtype=int)  # the replica's light, niche and strategy parameters
+    parameter_set: wp.array(dtype=int)  # the class's light, niche and strategy parameters
     shape_factor: wp.array(dtype=float)  # G of Jeffery's equation (the flow's strain turns swimmers)
+    u0: wp.array(dtype=float)  # self-propulsion [sigma / tau_G]
+    diameter: wp.array(dtype=float)  # sigma_s [sigma]
+    species_start: wp.array(dtype=int)  # (n_species + 1,): species k holds local ids [start_k, start_k+1)
 
 
 @dataclass
@@ -106,16 +115,20 @@ class EngineParameters:
     model: ModelParams
     plugins: ResolvedPlugins  # of the base config
     replica_configs: list  # each replica's own config
+    class_configs: list  # each class's own config (one species alone, its replica's values)
     environments: list  # Environment of each parameter set
     strategy_params: list  # the strategy's Params of each parameter set
-    set_of_replica: np.ndarray  # (replica,) int32
-    seed: np.ndarray  # (replica,) uint32
-    rotational_amplitude: np.ndarray  # (replica,) float32
-    gyrotactic_rate: np.ndarray  # (replica,) float32
-    shape_factor: np.ndarray  # (replica,) float32, G
-    mean_w_down: np.ndarray  # (replica,) float32, W w_up
-    phenotype_quantum: np.ndarray  # (replica,) float32 [sigma / tau_G]
-    poisson: np.ndarray  # (replica,) int32, 1 for Poisson phenotypes
+    set_of_class: np.ndarray  # (class,) int32
+    seed: np.ndarray  # (class,) uint32, the replica's
+    rotational_amplitude: np.ndarray  # (class,) float32
+    gyrotactic_rate: np.ndarray  # (class,) float32
+    shape_factor: np.ndarray  # (class,) float32, G
+    u0: np.ndarray  # (class,) float32
+    diameter: np.ndarray  # (class,) float32
+    species_start: np.ndarray  # (n_species + 1,) int32
+    mean_w_down: np.ndarray  # (class,) float32, W w_up
+    phenotype_quantum: np.ndarray  # (class,) float32 [sigma / tau_G]
+    poisson: np.ndarray  # (class,) int32, 1 for Poisson phenotypes
     grid_dims: tuple  # the hash grid's cells (nx, ny, nz)
     nz_full: int  # cells of one replica's whole column
     budget_split: float  # as set [sigma]; model.budget_split is the one in use once phenotypes are drawn
@@ -125,6 +138,20 @@ class EngineParameters:
     @property
     def n_sets(self) -> int:
         return len(self.environments)
+
+    @property
+    def n_species(self) -> int:
+        return len(self.species_start) - 1
+
+    @property
+    def sized(self) -> bool:
+        """Whether a species' diameter differs from sigma = 1 (the pair force then mixes them)."""
+        return bool((self.diameter != 1.0).any())
+
+    @property
+    def set_of_replica(self) -> np.ndarray:
+        """(replica,) the parameter set of each replica's first species."""
+        return self.set_of_class[::self.n_species]
 
 
 def environment(config: Config) -> Environment:
@@ -166,9 +193,12 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
         if own.strategy.kind != config.strategy.kind:
             raise ConfigError(f"replicas[{r}].strategy.kind", "every replica runs the strategy of the config")
         configs.append(own)
-    # parameter sets: replicas of equal light, niche and strategy parameters
+    # the classes: each replica's species, in order (a replica of one species is one class)
+    classes = [c for own in configs for c in species_configs(own)]
+    n_species = len(classes) // n_replicas
+    # parameter sets: classes of equal light, niche and strategy parameters
     keys, environments, strategy_params, set_of = [], [], [], []
-    for own in configs:
+    for own in classes:
         env = environment(own)
         sp = resolved_plugins(own).strategy_params
         key = (_struct_key(env), _struct_key(sp))
@@ -184,8 +214,10 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     budget = 0.5 * pf.skin  # of a swimmer of the reference speed
     budget_cap = pf.budget_cap * budget
     budget_split = min(pf.budget_split, pf.budget_cap) * budget  # at the cap or above: none is fast
-    # the query radius of a reference swimmer for its partners that are not fast: 27 cells
-    cutoff = plugins.cutoff
+    # the query radius of a reference swimmer for its partners that are not fast: 27 cells. The
+    # lists and the grid reach the largest pair's cutoff, that of the two largest species
+    diameter = np.array([d for _ in configs for d in diameters(config)], np.float32)
+    cutoff = plugins.cutoff * float(diameter.max())
     cell = cutoff + budget + budget_split
     nx = grid_cells(config.domain.lx, cell)
     ny = grid_cells(config.domain.ly, cell)
@@ -211,12 +243,13 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.interaction_on = int(interacting)
     p.cutoff = cutoff
     p.cutoff2 = cutoff**2
-    # the reference swimmer: w_down = 0, the fastest parameter set's strategy
-    strategy_speed = max((plugins.strategy.host_top_speed(0.0, sp) if own.strategy.enabled else 0.0)
-                         for own, sp in zip(configs, (resolved_plugins(c).strategy_params for c in configs)))
+    p.unit_cutoff2 = plugins.cutoff**2
+    # the reference swimmer: w_down = 0, the fastest class's u0 and strategy
+    swim_speed = max(own.motility.u0 + (plugins.strategy.host_top_speed(0.0, resolved_plugins(own).strategy_params)
+                                        if own.strategy.enabled else 0.0) for own in classes)
     # a flow carries every swimmer up to its largest speed in the lists' frame, on top of swimming
     flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
-    p.budget_per_speed = budget / (config.motility.u0 + strategy_speed + flow_speed)
+    p.budget_per_speed = budget / (swim_speed + flow_speed)
     p.budget_cap = budget_cap
     p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
     p.grid_width = cell
@@ -228,20 +261,23 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.grid_scale_y = cell / (config.domain.ly / ny)
     p.neighbour_capacity = pf.neighbours
     p.n_per_replica = n
+    p.n_species = n_species
     p.fault_distance = SIGMA
     p.frame_velocity = wp.vec3(*(flow.bounds.frame_velocity if flow is not None else (0.0, 0.0, 0.0)))
     p.flow_speed = flow_speed
 
     dt = config.run.dt
     return EngineParameters(
-        model=p, plugins=plugins, replica_configs=configs, environments=environments,
-        strategy_params=strategy_params, set_of_replica=np.asarray(set_of, np.int32),
-        seed=np.array([c.run.seed for c in configs], np.uint32),
-        rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in configs], np.float32),
-        gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in configs],
+        model=p, plugins=plugins, replica_configs=configs, class_configs=classes, environments=environments,
+        strategy_params=strategy_params, set_of_class=np.asarray(set_of, np.int32),
+        seed=np.array([c.run.seed for c in classes], np.uint32),
+        rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in classes], np.float32),
+        gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in classes],
                                  np.float32),
-        shape_factor=np.array([c.motility.shape_factor for c in configs], np.float32),
-        mean_w_down=np.array([c.w_down for c in configs], np.float32),
-        phenotype_quantum=np.array([c.swarm.phenotype_quantum * c.motility.u0 for c in configs], np.float32),
-        poisson=np.array([int(c.swarm.phenotype == "poisson") for c in configs], np.int32),
+        shape_factor=np.array([c.motility.shape_factor for c in classes], np.float32),
+        u0=np.array([c.motility.u0 for c in classes], np.float32), diameter=diameter,
+        species_start=species_starts(config),
+        mean_w_down=np.array([c.w_down for c in classes], np.float32),
+        phenotype_quantum=np.array([c.swarm.phenotype_quantum * c.motility.u0 for c in classes], np.float32),
+        poisson=np.array([int(c.swarm.phenotype == "poisson") for c in classes], np.int32),
         grid_dims=(nx, ny, nz), nz_full=nz_full, budget_split=budget_split, interacting=interacting, flow=flow)

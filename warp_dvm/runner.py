@@ -272,14 +272,20 @@ def analyze_run(run_dir: str | Path) -> dict:
         store = RunStore.open(store.path, mode="r+")
     config = store.config
     written = store.frames_written
-    summaries = summarize(config, store.read("time")[:written], store.read("z"),
-                          store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
-                          store.group["n_active"][..., :written], store.replica_configs())
-    if store.batched:
-        result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s.to_dict()} for pe, w, seed, s
-                               in zip(store.read("pe"), store.read("w"), store.read("seed"), summaries)]}
+    if store.species:
+        from .species import summarize_species
+
+        replicas = summarize_species(store, written)
     else:
-        result = {"pe": config.motility.pe, "w": config.motility.w, **summaries[0].to_dict()}
+        replicas = summarize(config, store.read("time")[:written], store.read("z"),
+                             store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
+                             store.group["n_active"][..., :written], store.replica_configs())
+        replicas = [s.to_dict() for s in replicas]
+    if store.batched:
+        result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s} for pe, w, seed, s
+                               in zip(store.read("pe"), store.read("w"), store.read("seed"), replicas)]}
+    else:
+        result = {"pe": config.motility.pe, "w": config.motility.w, **replicas[0]}
     result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
     if "timing" in store.attrs:
         result["timing"] = store.attrs["timing"]

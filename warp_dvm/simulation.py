@@ -170,7 +170,8 @@ class Simulation:
             if self.neighbours is not None:
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(d.kernels.forces_by_swimmer, self.n_slots, inputs=[
-                    d.model, d.force_params, d.swarm, self.neighbours.grid.id, d.control, d.positions, out])
+                    d.model, d.force_params, d.swarm, d.replicas, self.neighbours.grid.id, d.control, d.positions,
+                    out])
                 return self._by_replica(out.numpy())
         return self._by_replica(np.zeros((self.n_slots, 3), np.float32))
 
@@ -221,13 +222,13 @@ class Simulation:
             total += self.neighbours.grid_bytes()
         return total
 
-    def sample_strategy(self, steps, z, w_down, replica: int = 0) -> dict:
+    def sample_strategy(self, steps, z, w_down, replica: int = 0, species: int = 0) -> dict:
         """The strategy's velocity ``w`` (positive up), its top speed ``top``, the target depth
-        ``z_star`` and dI/dt ``rate`` at samples (step, z, w_down), in replica ``replica``'s
-        parameter set, computed by the same device functions as the step's."""
+        ``z_star`` and dI/dt ``rate`` at samples (step, z, w_down), in the parameter set of species
+        ``species`` of replica ``replica``, computed by the same device functions as the step's."""
         d = self.device_state
         k = len(steps)
-        s = int(self.parameters.set_of_replica[replica])
+        s = int(self.parameters.set_of_class[replica * self.parameters.n_species + species])
         with wp.ScopedDevice(self.device):
             out = {name: wp.zeros(k, dtype=float) for name in ("w", "top", "z_star", "rate")}
             wp.launch(d.kernels.sample_strategy, k, inputs=[

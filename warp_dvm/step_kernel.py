@@ -8,7 +8,10 @@ and the plug-ins; the kernels only wire them together.
 
 The flow is a compile-time choice: without one (``flow.kind=none``) every ``wp.static(flowing)``
 branch is left out of the generated code, so the step is the one of still water, statement for
-statement, in the module of the same name.
+statement, in the module of the same name. So are several species (``several``: each swimmer's
+class, its u0, its parameter set, looked up from its id) and mixed diameters (``sized``: the pair
+force at sigma_ij = (sigma_i + sigma_j) / 2): a swarm of one species of diameter sigma compiles
+neither.
 """
 
 
@@ -26,6 +29,7 @@ from .neighbour_kernels import filed_at
 from .parameters import ModelParams, Replicas
 from .random import STREAM_MOTION, stream_state, unit_disk_point
 from .slots import Swarm, in_replica, load_position, replica_of, store_position, with_w, xyz
+from .species import species_of
 from .warp_settings import KERNEL_OPTIONS
 
 wp.set_module_options(KERNEL_OPTIONS)
@@ -65,21 +69,27 @@ def _qualified(plugin) -> str:
     return f"{cls.__module__}.{cls.__qualname__}".replace(".", "_")
 
 
-def engine_kernels(strategy, force, one_set: bool, flow=None) -> SimpleNamespace:
+def engine_kernels(strategy, force, one_set: bool, flow=None, several: bool = False,
+                   sized: bool = False) -> SimpleNamespace:
     """The kernels that call ``strategy``, ``force`` and ``flow`` (a :class:`~warp_dvm.flows.Flow`,
-    None in still water); ``one_set``: every replica shares one parameter set, which the kernels
-    then take by value (no per-swimmer load of it)."""
-    key = (type(strategy), type(force), one_set, None if flow is None else type(flow))
+    None in still water); ``one_set``: every class shares one parameter set, which the kernels
+    then take by value (no per-swimmer load of it); ``several``: several species per replica;
+    ``sized``: species of several diameters."""
+    key = (type(strategy), type(force), one_set, None if flow is None else type(flow), several, sized)
     if key not in _variants:
-        _variants[key] = _build(strategy, force, one_set, flow)
+        _variants[key] = _build(strategy, force, one_set, flow, several, sized)
     return _variants[key]
 
 
-def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
+def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> SimpleNamespace:
     module = f"warp_dvm_engine.{_qualified(strategy)}.{_qualified(force)}.{'one_set' if one_set else 'sets'}"
     flowing = flow is not None
     if flowing:
         module += f".{_qualified(flow)}"
+    if several:
+        module += ".species"
+    if sized:
+        module += ".sized"
     wp.set_module_options(KERNEL_OPTIONS, module=module)
     velocity, top_speed, pair = strategy.velocity, strategy.top_speed, force.force
     StrategyParams, ForceParams = strategy.Params, force.Params
@@ -113,6 +123,36 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         def strategy_of(strategies: sp_type, s: int):
             return strategies[s]
 
+    if several:
+        @wp.func
+        def class_of(swimmer: int, r: int, params: ModelParams, replicas: Replicas) -> int:
+            """The swimmer's class, replica * n_species + its species (from its local id)."""
+            return r * params.n_species + species_of(swimmer - r * params.n_per_replica, replicas.species_start,
+                                                     params.n_species)
+
+        @wp.func
+        def u0_of(c: int, params: ModelParams, replicas: Replicas) -> float:
+            return replicas.u0[c]
+    else:
+        @wp.func
+        def class_of(swimmer: int, r: int, params: ModelParams, replicas: Replicas) -> int:
+            return r
+
+        @wp.func
+        def u0_of(c: int, params: ModelParams, replicas: Replicas) -> float:
+            return params.u0
+
+    if sized:
+        @wp.func
+        def pair_diameter(sigma_i: float, j: int, swarm: Swarm, params: ModelParams, replicas: Replicas) -> float:
+            """sigma_ij = (sigma_i + sigma_j) / 2 with slot j's partner (of i's replica)."""
+            c = class_of(swarm.swimmer[j], replica_of(j, params.n_per_replica), params, replicas)
+            return 0.5 * (sigma_i + replicas.diameter[c])
+    else:
+        @wp.func
+        def pair_diameter(sigma_i: float, j: int, swarm: Swarm, params: ModelParams, replicas: Replicas) -> float:
+            return 1.0
+
     @wp.func
     def strategy_velocity(z: float, w_down: float, day: DayState, env: Environment,
                           sp: StrategyParams) -> float:
@@ -122,21 +162,31 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         return velocity(z, w_down, light_at(z, day, env), sp)
 
     @wp.func
-    def pair_force(p: wp.vec3, q: wp.vec3, params: ModelParams, fp: ForceParams) -> vec3l:
-        """The pair force on a swimmer at p from one at q, in fixed point (zero beyond the cutoff)."""
+    def pair_force(p: wp.vec3, q: wp.vec3, params: ModelParams, fp: ForceParams, sigma: float) -> vec3l:
+        """The pair force on a swimmer at p from one at q, in fixed point (zero beyond the cutoff).
+        Of mixed diameter sigma = sigma_ij (``sized``): the force of unit diameter with lengths in
+        units of sigma, F(d; sigma) = F(d / sigma; 1) / sigma (for WCA the potential
+        4 eps [(sigma/r)^12 - (sigma/r)^6] + eps up to 2^(1/6) sigma)."""
         d = minimum_image(p - q, params.lx, params.ly)
         r2 = wp.dot(d, d)
+        if wp.static(sized):
+            if r2 < params.unit_cutoff2 * sigma * sigma:
+                inv = 1.0 / sigma
+                return quantize_force(inv * pair(inv * d, (inv * inv) * r2, fp))
+            return vec3l()
         if r2 < params.cutoff2:
             return quantize_force(pair(d, r2, fp))
         return vec3l()
 
     @wp.func
     def total_force(i: int, p: wp.vec3, count: int, positions: wp.array(dtype=wp.vec4), swarm: Swarm,
-                    grid: wp.uint64, params: ModelParams, fp: ForceParams, shift: wp.vec3) -> wp.vec3:
+                    grid: wp.uint64, params: ModelParams, fp: ForceParams, shift: wp.vec3, replicas: Replicas,
+                    sigma_i: float) -> wp.vec3:
         """F_i = sum_j F(r_ij) over i's neighbour list (``count`` long at its last build), or over
         the hash grid when the list overflowed. Both visit every pair within the cutoff. In a flow
         the grid's points are where the swimmers were at the build, and the lists' frame has
-        drifted by ``shift`` since: the query looks from where p was in that frame."""
+        drifted by ``shift`` since: the query looks from where p was in that frame. ``sigma_i``: i's
+        diameter (``sized``)."""
         total = vec3l()
         if count <= params.neighbour_capacity:
             # two neighbours at a time: both indices, then both positions, are loaded together, so
@@ -147,11 +197,13 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
                 j1 = swarm.neighbours[k + 1, i]
                 q0 = load_position(positions, j0)
                 q1 = load_position(positions, j1)
-                total += pair_force(p, xyz(q0), params, fp)
-                total += pair_force(p, xyz(q1), params, fp)
+                total += pair_force(p, xyz(q0), params, fp, pair_diameter(sigma_i, j0, swarm, params, replicas))
+                total += pair_force(p, xyz(q1), params, fp, pair_diameter(sigma_i, j1, swarm, params, replicas))
                 k += 2
             if k < count:
-                total += pair_force(p, xyz(load_position(positions, swarm.neighbours[k, i])), params, fp)
+                j = swarm.neighbours[k, i]
+                total += pair_force(p, xyz(load_position(positions, j)), params, fp,
+                                    pair_diameter(sigma_i, j, swarm, params, replicas))
         else:
             # the grid was built with the lists: a neighbour within the cutoff now was filed within
             # cutoff + its budget of p
@@ -165,7 +217,8 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
             j = int(0)
             while wp.hash_grid_query_next(query, j):
                 if j != i and in_replica(j, r, params.n_per_replica):
-                    total += pair_force(p, xyz(load_position(positions, j)), params, fp)
+                    total += pair_force(p, xyz(load_position(positions, j)), params, fp,
+                                        pair_diameter(sigma_i, j, swarm, params, replicas))
         return dequantize_force(total)
 
     @wp.kernel(module=module)
@@ -223,13 +276,18 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         e = swarm.orientation[i]
         count = swarm.neighbour_count[i]
         at_build = swarm.position_at_build[i]  # and the budget
-        s = set_of(replicas, r)
+        c = class_of(swimmer, r, params, replicas)  # the replica, for a swarm of one species
+        s = set_of(replicas, c)
         day = days[step_offset, s]
-        seed = replicas.seed[r]
-        rotational_amplitude = replicas.rotational_amplitude[r]
-        gyrotactic_rate = replicas.gyrotactic_rate[r]
+        seed = replicas.seed[c]
+        rotational_amplitude = replicas.rotational_amplitude[c]
+        gyrotactic_rate = replicas.gyrotactic_rate[c]
+        u0 = u0_of(c, params, replicas)
+        sigma_i = float(1.0)
+        if wp.static(sized):
+            sigma_i = replicas.diameter[c]
         if wp.static(flowing):
-            shape_factor = replicas.shape_factor[r]
+            shape_factor = replicas.shape_factor[c]
             built_at = control[BUILT_AT]
 
         w = strategy_velocity(p[2], w_down, day, env_of(environments, s), strategy_of(strategies, s))
@@ -238,9 +296,9 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         # stored), the translational noise; the force's displacement dt F / gamma_T is added last.
         if wp.static(flowing):
             here = flow_sample(p, flow_time(step, params.dt), flow)
-            q = p + params.dt * (swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w) + here.velocity)
+            q = p + params.dt * (swimming_velocity(e, u0, wp.vec3(), params.gamma_t, w) + here.velocity)
         else:
-            q = p + params.dt * swimming_velocity(e, params.u0, wp.vec3(), params.gamma_t, w)
+            q = p + params.dt * swimming_velocity(e, u0, wp.vec3(), params.gamma_t, w)
         state = stream_state(seed, STREAM_MOTION, step, swimmer - r * params.n_per_replica)
         u, v, s2, state = unit_disk_point(state)
         inv = 1.0 / wp.sqrt(s2)
@@ -264,10 +322,11 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         if params.interaction_on != 0:
             if wp.static(flowing):
                 shift = frame_offset(params.frame_velocity, params.dt, step - built_at)
-                q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp, shift)
+                q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp, shift,
+                                                                replicas, sigma_i)
             else:
                 q += (params.dt / params.gamma_t) * total_force(i, p, count, positions, swarm, grid, params, fp,
-                                                                wp.vec3())
+                                                                wp.vec3(), replicas, sigma_i)
 
         q = wp.vec3(q[0], q[1], wp.max(q[2], 0.0))  # the surface is not crossed: z <- max(z, 0)
         moved = q - p
@@ -315,7 +374,7 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
                 control[STOP] = step_offset
 
     @wp.kernel(module=module)
-    def forces_by_swimmer(params: ModelParams, fp: ForceParams, swarm: Swarm, grid: wp.uint64,
+    def forces_by_swimmer(params: ModelParams, fp: ForceParams, swarm: Swarm, replicas: Replicas, grid: wp.uint64,
                           control: wp.array(dtype=int), positions: wp.array(dtype=wp.vec4),
                           forces: wp.array(dtype=wp.vec3)):
         """The pair force on every swimmer as the step kernel sums it (for checks)."""
@@ -323,21 +382,24 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
         f = wp.vec3()
         p = xyz(positions[i])
         shift = frame_offset(params.frame_velocity, params.dt, control[STEP] - control[BUILT_AT])
+        c = class_of(swarm.swimmer[i], replica_of(i, params.n_per_replica), params, replicas)
         if p[2] <= params.lz:
-            f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp, shift)
+            f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp, shift, replicas,
+                            replicas.diameter[c])
         forces[swarm.swimmer[i]] = f
 
     @wp.kernel(module=module)
     def slot_budgets(params: ModelParams, environments: env_type, strategies: sp_type, replicas: Replicas,
-                     positions: wp.array(dtype=wp.vec4), budgets: wp.array(dtype=float)):
+                     swarm: Swarm, positions: wp.array(dtype=wp.vec4), budgets: wp.array(dtype=float)):
         """Each slot's displacement budget: how far its swimmer may move before the lists are
         rebuilt [sigma], proportional to its top speed u0 + the strategy's top speed (so that the
         rare fast phenotypes of a Poisson swarm do not force rebuilds for everyone), up to the cap.
         A pair is listed when closer than cutoff + b_i + b_j, so no pair can come within the
         cutoff before one of the two has used up its budget."""
         i = wp.tid()
-        s = set_of(replicas, replica_of(i, params.n_per_replica))
-        speed = params.u0
+        c = class_of(swarm.swimmer[i], replica_of(i, params.n_per_replica), params, replicas)
+        s = set_of(replicas, c)
+        speed = u0_of(c, params, replicas)
         if env_of(environments, s).strategy_on != 0:
             speed += top_speed(positions[i][3], strategy_of(strategies, s))
         if wp.static(flowing):
@@ -372,6 +434,6 @@ def _build(strategy, force, one_set: bool, flow) -> SimpleNamespace:
 
     return SimpleNamespace(module=module, step=step_kernel, forces_by_swimmer=forces_by_swimmer,
                            slot_budgets=slot_budgets, sample_strategy=sample_strategy, sample_flow=sample_flow,
-                           strategy_velocity=strategy_velocity, set_of=set_of, env_of=env_of,
+                           strategy_velocity=strategy_velocity, set_of=set_of, env_of=env_of, class_of=class_of,
                            strategy_of=strategy_of, env_type=env_type, strategy_params_type=sp_type,
                            flow_params_type=FlowParams, flowing=flowing)

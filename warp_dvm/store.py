@@ -1,7 +1,10 @@
 """``run.zarr``: the one place that knows the layout of a run's store.
 
 Arrays (``dimension_names`` set, so ``xarray.open_zarr`` reads them; frame 0 is the
-initial state; a batched run puts a leading ``replica`` dimension on the per-replica ones):
+initial state; a batched run puts a leading ``replica`` dimension on the per-replica ones, and a
+swarm of several species a ``species`` dimension after it on C_h, z_star, n_active, p_up_mean
+and the tracks, with the coordinates ``species`` (names), ``species_n`` and ``species_diameter``;
+a swarm of one species has none, as before species existed):
 
 =====================  ==========================  =========================================
 array                  dims                        meaning
@@ -97,6 +100,10 @@ class RunStore:
         n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
         lead = (len(replicas),) if replicas else ()
         lead_dims = ["replica"] if replicas else []
+        species = config.swarm.species
+        if species:
+            lead += (len(species),)
+            lead_dims += ["species"]
 
         def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
             chunks = list(shape)
@@ -130,6 +137,11 @@ class RunStore:
         if replicas:
             for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
                 make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
+        if species:
+            make("species", (len(species),), ["species"], str, "", 0)[:] = np.array([sp.name for sp in species])
+            make("species_n", (len(species),), ["species"], "int64", 0, 0)[:] = [sp.n for sp in species]
+            make("species_diameter", (len(species),), ["species"], "float64", 0, 0)[:] = [
+                sp.diameter for sp in species]
         g.attrs.update({
             "config": config.to_dict(),
             "status": "running",
@@ -138,6 +150,7 @@ class RunStore:
             "frames_written": 0,
             "n_frames": n_frames,
             "batched": bool(replicas),
+            **({"species": [sp.name for sp in species]} if species else {}),
             **({"replica_overrides": [dict(r.overrides) for r in replicas]}
                if replicas and any(r.overrides for r in replicas) else {}),
             **_flow_attrs(config),
@@ -199,6 +212,18 @@ class RunStore:
         return [r.config(config) for r in self.replicas] or [config]
 
     @property
+    def species(self) -> list:
+        """The species' names of a swarm of several, [] for one (no ``species`` dimension)."""
+        return list(self.group.attrs.get("species", []))
+
+    def class_configs(self) -> list:
+        """The config of each (replica, species) in order, each species alone with its replica's
+        values (``species.species_configs``): the replica configs for a swarm of one species."""
+        from .species import species_configs
+
+        return [c for own in self.replica_configs() for c in species_configs(own)]
+
+    @property
     def frames_written(self) -> int:
         return int(self.group.attrs.get("frames_written", 0))
 
@@ -219,12 +244,18 @@ class RunStore:
         g = self.group
         domain = config.domain
         batched = self.batched
+        n_species = len(self.species)
 
-        def put(name, values):  # values lead with the replica axis; a solo store has none
+        def put(name, values):  # values lead with the class axis; a solo store has no replica axis, one
+            # species no species axis
+            lead = ()
+            if n_species:
+                values = values.reshape(values.shape[0] // n_species, n_species, *values.shape[1:])
+                lead = (slice(None),)
             if batched:
-                g[name][:, sl] = values
+                g[name][(slice(None),) + lead + (sl,)] = values
             else:
-                g[name][sl] = values[0]
+                g[name][lead + (sl,)] = values[0]
 
         g["time"][sl] = frames.step * config.run.dt
         g["step"][sl] = frames.step
