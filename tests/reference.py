@@ -150,3 +150,15 @@ def tumbling_period(shear, tau_g):
     """Beyond S tau_G / 2 = 1 the swimmer tumbles: the period of dtheta/dt = -S/2 - sin(theta)/tau_G
     is 2 pi / sqrt(S^2 / 4 - 1 / tau_G^2)."""
     return 2.0 * np.pi / np.sqrt(shear**2 / 4.0 - 1.0 / tau_g**2)
+
+
+def wca_forces_mixed(pos, lx, ly, diameter, epsilon=1.0):
+    """O(N^2) WCA forces of spheres of diameters sigma_i at the mixed sigma_ij = (sigma_i +
+    sigma_j) / 2: U = 4 eps [(sigma_ij/r)^12 - (sigma_ij/r)^6] + eps for r < 2^(1/6) sigma_ij."""
+    d, r2 = pair_separations(pos, lx, ly)
+    sig = 0.5 * (np.asarray(diameter, np.float64)[:, None] + np.asarray(diameter, np.float64)[None, :])
+    inside = r2 < (WCA_CUTOFF * sig) ** 2
+    r2s = np.where(inside, r2, 1.0)
+    s6 = (sig**2 / r2s) ** 3
+    mag = np.where(inside, 24 * epsilon * s6 * (2 * s6 - 1) / r2s, 0.0)
+    return (mag[..., None] * d).sum(1)

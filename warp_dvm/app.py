@@ -76,10 +76,15 @@ def resolve_scale(config: Config, overridden: set[str]) -> Config:
     changes = {"run.scale": scale}
     if "swarm.n" not in overridden:
         changes["swarm.n"] = max(1, round(config.swarm.n * f["swimmers"]))
+        if config.swarm.species and "swarm.species" not in overridden:  # each species scales, and N is their sum
+            species = [{**sp, "n": max(1, round(sp["n"] * f["swimmers"]))} for sp in config.to_dict()["swarm"]["species"]]
+            changes["swarm.species"] = species
+            changes["swarm.n"] = sum(sp["n"] for sp in species)
     for key, value in (("domain.lx", config.domain.lx), ("domain.ly", config.domain.ly)):
         if key not in overridden:
             changes[key] = value * f["side"]
-    n = changes.get("swarm.n", config.swarm.n)
+    n = min(sp["n"] for sp in changes["swarm.species"]) if "swarm.species" in changes else changes.get(
+        "swarm.n", config.swarm.n)
     if config.output.tracks > n and "output.tracks" not in overridden:
         changes["output.tracks"] = n
     resolved = config.replace(**changes)

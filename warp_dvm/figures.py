@@ -200,8 +200,8 @@ def species_concentration_map(store: RunStore, out: Path, replica: int | None = 
     norm = matplotlib.colors.LogNorm(vmin=positive.min(), vmax=max(max(m.max() for m in maps), positive.min() * 10))
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names) + 1, 4.2), sharey=True, constrained_layout=True,
                              squeeze=False)
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad(cmap(0.0))
+    cmap = matplotlib.colormaps["viridis"]
+    cmap = cmap.with_extremes(bad=cmap(0.0))  # empty bins (zero on the log scale) in the darkest colour
     summary = _summary(store, replica)
     for k, (ax, name, c) in enumerate(zip(axes[0], names, maps)):
         own = configs[base + k]
@@ -300,8 +300,8 @@ def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
                                          gridspec_kw={"width_ratios": [3.2, 1, 1]})
     positive = c[c > 0]
     vmin = positive.min() if positive.size else 1e-9
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad(cmap(0.0))
+    cmap = matplotlib.colormaps["viridis"]
+    cmap = cmap.with_extremes(bad=cmap(0.0))
     mesh = ax.pcolormesh(t, z, c.T, shading="nearest", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
     fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]", location="left", pad=0.02)
