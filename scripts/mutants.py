@@ -56,6 +56,7 @@ STORE = "tests/test_store.py"
 PLUGINS = "tests/test_plugins.py"
 RELIABILITY = "tests/test_reliability.py"
 FLOW = "tests/test_flow.py"
+SPECIES = "tests/test_species.py"
 
 MUTATIONS = [
     # ------------------------------------------------------------------ physics
@@ -106,13 +107,13 @@ MUTATIONS = [
       [f"{DYNAMICS}::test_surface_is_never_crossed_and_counts_add_up"],
       "a swimmer that leaves through the bottom stays just below it, within reach of those above"),
     M("phenotype-mean-in-u0", "warp_dvm/parameters.py",
-      "mean_w_down=np.array([c.w_down for c in configs], np.float32)",
-      "mean_w_down=np.array([c.motility.w * c.motility.u0 for c in configs], np.float32)",
+      "mean_w_down=np.array([c.w_down for c in classes], np.float32)",
+      "mean_w_down=np.array([c.motility.w * c.motility.u0 for c in classes], np.float32)",
       [f"{DYNAMICS}::test_phenotypes_are_poisson_multiples_of_their_quantum_with_mean_w_w_up"],
       "the phenotypes' mean w_down is W u0 instead of W w_up"),
     M("phenotype-poisson-mean-not-in-quanta", "warp_dvm/initial_state.py",
-      "float(wp.poisson(state, mean_w_down[r] / quantum[r]))",
-      "float(wp.poisson(state, mean_w_down[r]))",
+      "float(wp.poisson(state, mean_w_down[c] / quantum[c]))",
+      "float(wp.poisson(state, mean_w_down[c]))",
       [f"{DYNAMICS}::test_phenotypes_are_poisson_multiples_of_their_quantum_with_mean_w_w_up"],
       "the Poisson draw of k_i takes the mean w_down itself, not in units of the quantum"),
     # ------------------------------------------------------------------ plug-ins and parameter sets
@@ -205,6 +206,49 @@ MUTATIONS = [
       "    return shear * (1.0 - th)",
       [f"{FLOW}::test_flows_keep_within_the_bounds_they_declare"],
       "the shear layer's du_x/dz is not the derivative of its u_x"),
+    # ------------------------------------------------------------------ species
+    M("species-class-ignores-species", "warp_dvm/step_kernel.py",
+      "            return r * params.n_species + species_of(swimmer - r * params.n_per_replica, replicas.species_start,",
+      "            return r * params.n_species + 0 * species_of(swimmer - r * params.n_per_replica, "
+      "replicas.species_start,",
+      [f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "the step runs every swimmer with its replica's first species' parameters"),
+    M("species-u0-of-the-config", "warp_dvm/step_kernel.py",
+      "            return replicas.u0[c]",
+      "            return params.u0",
+      [f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "every species swims at the config's u0, not its own"),
+    M("species-phenotype-mean-of-the-first", "warp_dvm/initial_state.py",
+      "        w_down = quantum[c] * float(wp.poisson(state, mean_w_down[c] / quantum[c]))",
+      "        w_down = quantum[c] * float(wp.poisson(state, mean_w_down[r] / quantum[c]))",
+      [f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "each species' Poisson phenotypes are drawn about the replica's first species' mean"),
+    M("species-mixed-diameter-max", "warp_dvm/step_kernel.py",
+      "            return 0.5 * (sigma_i + replicas.diameter[c])",
+      "            return wp.max(sigma_i, replicas.diameter[c])",
+      [f"{SPECIES}::test_mixed_diameters_give_the_reference_forces"],
+      "a pair of two diameters interacts at the larger, not at their mean"),
+    M("species-lists-unit-cutoff", "warp_dvm/parameters.py",
+      "    cutoff = plugins.cutoff * float(diameter.max())",
+      "    cutoff = plugins.cutoff",
+      [f"{SPECIES}::test_mixed_diameters_give_the_reference_forces"],
+      "the neighbour lists and the grid reach only the unit diameter's cutoff: pairs of large swimmers "
+      "within their own cutoff go unlisted"),
+    M("species-placement-unit-diameter", "warp_dvm/initial_state.py",
+      "            if wp.dot(d, d) < sigma * sigma:",
+      "            if wp.dot(d, d) < 1.0:",
+      [f"{SPECIES}::test_a_crowded_mixed_layer_keeps_its_forces_exact_and_its_swimmers_apart"],
+      "the initial placement keeps swimmers sigma apart whatever their diameters"),
+    M("species-tracks-not-per-species", "warp_dvm/observers.py",
+      "            local = swimmer - r * params.n_per_replica - replicas.species_start[c - r * params.n_species]",
+      "            local = swimmer - r * params.n_per_replica",
+      [f"{SPECIES}::test_the_store_and_the_analysis_give_each_species_its_own"],
+      "the tracks follow the replica's first swimmers, not each species' own"),
+    M("species-not-shared-on-the-command-line", "warp_dvm/app.py",
+      "    counts = shares(sw.n, [sp[\"n\"] for sp in species])",
+      "    counts = [sp[\"n\"] for sp in species]",
+      [f"{SPECIES}::test_two_species_runs_from_the_command_line_as_a_batched_sweep"],
+      "a swarm.n given on the command line leaves the species' own counts as they were"),
     # ------------------------------------------------------------------ observers and analysis
     M("histogram-bin-off-by-one", "warp_dvm/observers.py",
       "                b = wp.min(int(p[2] * inv_bin_width), bins - 1)",

@@ -15,7 +15,7 @@ from warp_dvm.config import Config, ConfigError
 from warp_dvm.store import RunStore
 
 EXPERIMENTS = ["surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "single_swimmer_dark",
-               "single_swimmer_light"]
+               "single_swimmer_light", "gyrotactic_trapping", "two_species"]
 #: A tiny scale for the CLI runs: a few hundred steps of a few dozen swimmers.
 TINY = ["swarm.n=40", "domain.lx=8", "domain.ly=8", "run.steps=600", "output.every=100", "run.device=cpu"]
 

@@ -558,3 +558,26 @@ def test_replicas_of_their_own_shape_factor_equal_their_solo_runs(device):
         for key in ("position", "orientation"):
             np.testing.assert_array_equal(state[key][r * n:(r + 1) * n], solo[key], err_msg=f"{r} {key}")
     assert not np.array_equal(state["orientation"][:n], state["orientation"][n:2 * n])
+
+
+def test_gyrotactic_trapping_runs_from_the_command_line(tmp_path):
+    """``+experiment=gyrotactic_trapping``, shortened: the store records the flow (its kind and
+    bounds) beside the config, and the run draws the flow figure beside the others."""
+    import json
+    import subprocess
+
+    from warp_dvm.store import RunStore
+
+    run_dir = tmp_path / "trap"
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+experiment=gyrotactic_trapping", "run.steps=2000",
+                          "analysis.window_start=null",
+                          "output.every=200", "run.device=cpu", f"hydra.run.dir={run_dir}"],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    store = RunStore.open(run_dir)
+    record = store.attrs["flow"]
+    assert record["kind"] == "shear_layer" and record["max_gradient"] == 4.0
+    assert record["max_speed"] == pytest.approx(4.0 * 6.0 * np.tanh(200.0 / 6.0))
+    assert store.config.flow.params["shear"] == 4.0
+    assert (run_dir / "flow.png").stat().st_size > 10_000
+    assert json.loads((run_dir / "summary.json").read_text())["status"] == "complete"

@@ -134,14 +134,18 @@ def test_mixed_diameters_give_the_reference_forces(device, lx, ly):
 
 def test_a_crowded_mixed_layer_keeps_its_forces_exact_and_its_swimmers_apart(device):
     """Two species of diameters 1 and 1.5 pushed into one layer by their strategies (w_down = w_up
-    for all, L >> k_d: they pack at H): at odd moments between list builds the forces are the
-    mixed reference's, and no pair comes closer than 0.8 sigma_ij."""
+    for all, L >> k_d: they pack at H): placed no closer than sigma_ij, then at odd moments
+    between list builds the forces are the mixed reference's, and no pair comes closer than
+    0.8 sigma_ij."""
     species = [{"name": "small", "n": 300, "phenotype": "none"},
                {"name": "large", "n": 150, "diameter": 1.5, "phenotype": "none", "motility": {"u0": 0.7}}]
     cfg = mixed(device, species, light={"enabled": False}, strategy={"l": 1.0}, motility={"pe": 10.0, "w": 1.0},
                 swarm={"layer_width": 0.1}, output={"every": 1000, "tracks": 0})
     sim = Simulation(cfg)
     sigma = np.repeat([1.0, 1.5], [300, 150])
+    sig = 0.5 * (sigma[:, None] + sigma[None, :])
+    d, r2 = ref.pair_separations(sim.positions()[0], 8.0, 8.0)
+    assert (np.sqrt(r2) / sig).min() >= 1.0 - 1e-6  # placed apart by their own sigma_ij
     builds = sim.rebuild_count()
     for k in range(8):
         sim.advance(200 + 13 * k)
@@ -149,7 +153,6 @@ def test_a_crowded_mixed_layer_keeps_its_forces_exact_and_its_swimmers_apart(dev
         want = ref.wca_forces_mixed(pos, 8.0, 8.0, sigma)
         np.testing.assert_allclose(sim.forces()[0], want, rtol=1e-4, atol=2e-3)
         d, r2 = ref.pair_separations(pos, 8.0, 8.0)
-        sig = 0.5 * (sigma[:, None] + sigma[None, :])
         assert (np.sqrt(r2) / sig).min() > 0.8
     assert (np.abs(want).sum(1) > 1).sum() > 50  # crowded
     assert sim.rebuild_count() - builds > 8
@@ -215,6 +218,11 @@ def test_the_store_and_the_analysis_give_each_species_its_own(tmp_path):
         assert sp["name"] == species[k]["name"] and sp["n"] == species[k]["n"]
         assert sp["mu"] == pytest.approx(mu, rel=1e-9) and sp["alpha"] == pytest.approx(m4 / m2**2 - 3, rel=1e-9)
     assert summary["species"][0]["mu"] < 70 < summary["species"][1]["mu"]
+    # each species tracks its own first output.tracks swimmers: at the last frame, those of the final state
+    state, _ = store.read_checkpoint()
+    unwrapped = np.c_[state["position"][:, :2] + state["image"] * 8.0, state["position"][:, 2]]
+    for k, start in enumerate((0, 100)):
+        np.testing.assert_allclose(tracks.position.values[k, -1], unwrapped[start:start + 3], atol=1e-4)
     assert {p.name for p in result.figures} == {"concentration.png", "depth_profile.png"}
     assert all(p.stat().st_size > 10_000 for p in result.figures)
 
@@ -243,3 +251,32 @@ def test_species_config_errors_name_the_key():
     check({"n": 100, "species": {"a": 1}}, r"^swarm.species: must be a list")
     check({"n": 20000, "species": [{"name": "a", "n": 10000, "diameter": 2.0}, {"name": "b", "n": 10000}]},
           r"^swarm.n: the species are too dense to place", domain={"lx": 10.0, "ly": 10.0})
+
+
+def test_two_species_runs_from_the_command_line_as_a_batched_sweep(tmp_path):
+    """``+experiment=two_species`` in a batched sweep over Pe (a tiny N: the species share it as
+    they share the experiment's): every replica's summary has both species, each with its own
+    mu / Lz, the phase diagram aggregates the whole column (the species pooled), and the figures
+    are drawn per species."""
+    import subprocess
+    import sys
+
+    from warp_dvm.phase_diagram import aggregate
+
+    run_dir = tmp_path / "sweep"
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "+experiment=two_species", "+sweep=phase_diagram",
+                          "sweep.mode=batched", "sweep.pe=[1,10]", "sweep.w=[0.8]", "swarm.n=40", "domain.lx=8",
+                          "domain.ly=8", "run.steps=400", "output.every=100", "output.tracks=4", "run.device=cpu",
+                          f"hydra.run.dir={run_dir}"], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert [r["pe"] for r in summary["replicas"]] == [1.0, 10.0]
+    for r in summary["replicas"]:
+        assert [sp["name"] for sp in r["species"]] == ["deep_migrator", "surface_dweller"]
+        assert [sp["n"] for sp in r["species"]] == [20, 20]
+    store = RunStore.open(run_dir)
+    assert store.group["C_h"].shape[:2] == (2, 2)  # (replica, species, time, z)
+    phase = aggregate(run_dir)
+    for k, r in enumerate(summary["replicas"]):  # the whole column, as the pooled summary has it
+        assert phase.mu[k] / 4000.0 == pytest.approx(r["mu_over_lz"], rel=1e-9)
+    assert (run_dir / "concentration_r1.png").exists() and (run_dir / "depth_profile_r0.png").exists()

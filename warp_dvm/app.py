@@ -76,10 +76,12 @@ def resolve_scale(config: Config, overridden: set[str]) -> Config:
     changes = {"run.scale": scale}
     if "swarm.n" not in overridden:
         changes["swarm.n"] = max(1, round(config.swarm.n * f["swimmers"]))
-        if config.swarm.species and "swarm.species" not in overridden:  # each species scales, and N is their sum
-            species = [{**sp, "n": max(1, round(sp["n"] * f["swimmers"]))} for sp in config.to_dict()["swarm"]["species"]]
-            changes["swarm.species"] = species
-            changes["swarm.n"] = sum(sp["n"] for sp in species)
+    if config.swarm.species and "swarm.species" not in overridden:
+        # the species share the scaled N (or the N of the command line) as they shared the config's
+        species = config.to_dict()["swarm"]["species"]
+        counts = shares(changes.get("swarm.n", config.swarm.n), [sp["n"] for sp in species])
+        changes["swarm.species"] = [{**sp, "n": k} for sp, k in zip(species, counts)]
+        changes["swarm.n"] = sum(counts)
     for key, value in (("domain.lx", config.domain.lx), ("domain.ly", config.domain.ly)):
         if key not in overridden:
             changes[key] = value * f["side"]
@@ -91,6 +93,21 @@ def resolve_scale(config: Config, overridden: set[str]) -> Config:
     log.info("scale %s (run.scale=%s): N = %d, lx = %g, ly = %g", scale, config.run.scale, resolved.swarm.n,
              resolved.domain.lx, resolved.domain.ly)
     return resolved
+
+
+def shares(total: int, weights: list) -> list:
+    """``total`` split in proportion to ``weights``, each share at least 1 (largest remainders)."""
+    total = max(total, len(weights))
+    raw = [total * w / sum(weights) for w in weights]
+    out = [max(1, int(r)) for r in raw]
+    for k in sorted(range(len(raw)), key=lambda k: raw[k] - int(raw[k]), reverse=True):
+        if sum(out) >= total:
+            break
+        out[k] += 1
+    while sum(out) > total:  # (the floor of 1 took more than its share)
+        k = max(range(len(out)), key=lambda k: out[k])
+        out[k] -= 1
+    return out
 
 
 def device_for_job(device: str, job_num: int, n_gpus: int) -> str:
@@ -116,9 +133,22 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     replicate = data.pop("replicate", None)  # the k-th seed of a sweep point
     if replicate is not None:
         data.setdefault("run", {})["seed"] = int(data.get("run", {}).get("seed", 0)) + int(replicate)
-    config = Config.from_dict(data).validate()  # the values as given are named in any error
     overridden = {o.lstrip("+~").split("=", 1)[0] for o in (overrides or [])}
+    config = species_share_n(Config.from_dict(data), overridden)
+    config = config.validate()  # the values as given are named in any error
     return resolve_scale(config, overridden).validate()
+
+
+def species_share_n(config: Config, overridden: set[str]) -> Config:
+    """A swarm.n given on the command line to a config of species (and not the species
+    themselves): the species share it as they share their own total."""
+    sw = config.swarm
+    if not sw.species or "swarm.n" not in overridden or "swarm.species" in overridden:
+        return config
+    species = config.to_dict()["swarm"]["species"]
+    counts = shares(sw.n, [sp["n"] for sp in species])
+    return config.replace(**{"swarm.species": [{**sp, "n": k} for sp, k in zip(species, counts)],
+                             "swarm.n": sum(counts)})
 
 
 def _remove_hydra_leftovers(run_dir: Path) -> None:

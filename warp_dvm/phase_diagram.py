@@ -228,6 +228,10 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
         mask = window_mask(time, cfg.light.tau_day, a.window_start, a.window_end)
         c = torch.as_tensor(np.asarray(store.group["C_h"][..., :written, :], np.float64))
         up = np.asarray(store.group["p_up_mean"][..., :written], np.float64)
+        if store.species:  # the phase diagram of a mixed swarm is the whole column's: its species pooled
+            active = np.asarray(store.group["n_active"][..., :written], np.float64)
+            c = c.sum(-3)
+            up = (np.nan_to_num(up) * active).sum(-2) / np.maximum(active.sum(-2), 1)
         if store.batched:
             profiles.append(depth_profile(c, mask))
             pes += list(store.read("pe"))
