@@ -186,6 +186,45 @@ def test_replicas_of_several_species_equal_their_solo_runs(device, graph_steps):
     assert batch.rebuild_count() > 5
 
 
+def target_depth_reference(z, z_star, speed, band):
+    return np.where(z < z_star - band, -speed, np.where(z > z_star + band, speed, 0.0))
+
+
+def test_species_of_different_strategy_kinds_each_swim_by_their_own(device):
+    """A paper swimmer (Eq. 3) and a target-depth swimmer (OpenDrift's kind) in one column, in a
+    batch of two replicas: the tracked swimmers' w is each kind's own formula at their depth and
+    their own species' target depth (tests/reference.py; float32 tanh: 1e-6 absolute), and each
+    replica is its solo run bit for bit."""
+    species = [{"name": "photokinetic", "n": 150, "strategy": {"h": 80.0}},
+               {"name": "tracker", "n": 150, "strategy": {"kind": "target_depth", "h": 150.0,
+                                                          "params": {"speed": 0.7, "dead_band": 4.0}}}]
+    base = mixed(device, species, light={"tau_day": 3.0, "k_d": 2e-3}, output={"every": 40, "tracks": 10},
+                 swarm={"layer_width": 0.2})
+    replicas = [Replica(10.0, 0.8, 1), Replica(1.0, 1.2, 2, {"strategy.l": 0.002})]
+    batch = Simulation(base, replicas).advance(400)
+    assert batch.device_state.kernels.module.startswith("warp_dvm_engine.warp_dvm_strategies_composite_Mixed_")
+    frames, state = batch.frames(), batch.state()
+    z = frames.by_species("track_position", 2)[..., 2]  # (replica, species, frame, track)
+    w = frames.by_species("track_w", 2)
+    z_star = frames.by_species("z_star", 2)
+    np.testing.assert_allclose(w[:, 1], target_depth_reference(z[:, 1], z_star[:, 1, :, None], 0.7, 4.0), atol=1e-6)
+    t = frames.step * base.run.dt
+    for r, rep in enumerate(replicas):
+        own = rep.config(base).replace(**{"swarm.species": [], "swarm.n": 150, "strategy.h": 80.0})
+        w_down = batch.w_down()[r][:10]
+        rate = ref.light_rate(z[r, 0], t[:, None], 3.0, 2e-3)
+        want = ref.strategy(z[r, 0], z_star[r, 0, :, None], rate, 2e-3, own.w_up, w_down[None], own.strategy.l,
+                            own.strategy.r)
+        np.testing.assert_allclose(w[r, 0], want, atol=1e-6)
+        solo = Simulation(rep.config(base)).advance(400)
+        f = solo.frames()
+        for name in ("counts", "track_position", "track_w", "z_star"):
+            np.testing.assert_array_equal(getattr(frames, name)[2 * r:2 * r + 2], getattr(f, name), err_msg=name)
+        n = base.swarm.n
+        np.testing.assert_array_equal(state["position"][r * n:(r + 1) * n], solo.state()["position"])
+    assert (np.abs(w[:, 1]) > 0.5).any() and (w[:, 1] == 0).any()  # the tracker swam, and held in its band
+
+
 def test_the_store_and_the_analysis_give_each_species_its_own(tmp_path):
     """A run of two species into a store: C_h, n_active, p_up_mean, z_star and the tracks carry a
     species dimension (xarray reads it, with the species' names), each species' C_h integrates to
@@ -243,8 +282,10 @@ def test_species_config_errors_name_the_key():
           r"^swarm.species\[1\].motility.pe: must be > 0")
     check({"n": 100, "species": [two[0], {**two[1], "strategy": {"h": 9000.0}}]},
           r"^swarm.species\[1\].strategy.h: the niche H = 9000.0 lies below the bottom")
-    check({"n": 100, "species": [two[0], {**two[1], "strategy": {"kind": "target_depth"}}]},
-          r"^swarm.species\[1\].strategy.kind: every species runs the config's strategy.kind")
+    check({"n": 100, "species": [two[0], {**two[1], "strategy": {"kind": "wander"}}]},
+          r"^swarm.species\[1\].strategy.kind: unknown 'wander'")
+    check({"n": 100, "species": [two[0], {**two[1], "strategy": {"kind": "target_depth", "params": {"sped": 1}}}]},
+          r"^swarm.species\[1\].strategy.params.sped: unknown key")
     check({"n": 100, "species": [two[0], {**two[1], "colour": "red"}]}, r"^swarm.species\[1\].colour: unknown key")
     check({"n": 100, "species": two}, r"^output.tracks: cannot track 60 swimmers of each species",
           output={"tracks": 60})

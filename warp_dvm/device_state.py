@@ -24,7 +24,7 @@ class DeviceSwarm:
         self.n_species = parameters.n_species
         self.n_classes = n_replicas * self.n_species
         plugins = parameters.plugins
-        self.strategy, self.force = plugins.strategy, plugins.force
+        self.strategy, self.force = parameters.strategy, plugins.force
         one_set = parameters.n_sets == 1
         flow = parameters.flow
         self.kernels = engine_kernels(self.strategy, self.force, one_set, None if flow is None else flow.flow,

@@ -24,6 +24,7 @@ from .flows import resolved_flow as resolved_flows
 from .light import Environment
 from .plugins import ResolvedPlugins, resolved_plugins
 from .species import diameters, species_configs, species_starts
+from .strategies.composite import mixed_strategy
 
 #: Config keys that a replica may set for itself (``Replica.overrides``): those of the light, the
 #: niche, the strategy and the gyrotaxis. Everything else (the box, N, dt, the force) is shared.
@@ -114,6 +115,7 @@ class EngineParameters:
 
     model: ModelParams
     plugins: ResolvedPlugins  # of the base config
+    strategy: object  # the strategy the engine compiles: the classes' kind, or their kinds together
     replica_configs: list  # each replica's own config
     class_configs: list  # each class's own config (one species alone, its replica's values)
     environments: list  # Environment of each parameter set
@@ -174,8 +176,8 @@ def struct_values(s) -> dict:
 
 
 def _struct_key(s) -> tuple:
-    """The values of a wp.struct instance, to tell parameter sets apart."""
-    return tuple(struct_values(s).items())
+    """The values of a wp.struct instance (and of the structs it holds), to tell parameter sets apart."""
+    return tuple((name, _struct_key(v) if hasattr(v, "_cls") else v) for name, v in struct_values(s).items())
 
 
 def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParameters:
@@ -196,11 +198,19 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     # the classes: each replica's species, in order (a replica of one species is one class)
     classes = [c for own in configs for c in species_configs(own)]
     n_species = len(classes) // n_replicas
+    # species of several strategy kinds: one strategy of them all, each set naming its kind
+    class_plugins = [resolved_plugins(own) for own in classes]
+    kinds = list(dict.fromkeys(type(cp.strategy) for cp in class_plugins))
+    strategy = class_plugins[0].strategy
+    if len(kinds) > 1:
+        strategy = mixed_strategy(tuple(next(cp.strategy for cp in class_plugins if type(cp.strategy) is k)
+                                        for k in kinds))
     # parameter sets: classes of equal light, niche and strategy parameters
     keys, environments, strategy_params, set_of = [], [], [], []
-    for own in classes:
+    for own, cp in zip(classes, class_plugins):
         env = environment(own)
-        sp = resolved_plugins(own).strategy_params
+        sp = cp.strategy_params if len(kinds) == 1 else strategy.params_of(kinds.index(type(cp.strategy)),
+                                                                            cp.strategy_params)
         key = (_struct_key(env), _struct_key(sp))
         if key not in keys:
             keys.append(key)
@@ -245,8 +255,8 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.cutoff2 = cutoff**2
     p.unit_cutoff2 = plugins.cutoff**2
     # the reference swimmer: w_down = 0, the fastest class's u0 and strategy
-    swim_speed = max(own.motility.u0 + (plugins.strategy.host_top_speed(0.0, resolved_plugins(own).strategy_params)
-                                        if own.strategy.enabled else 0.0) for own in classes)
+    swim_speed = max(own.motility.u0 + (cp.strategy.host_top_speed(0.0, cp.strategy_params)
+                                        if own.strategy.enabled else 0.0) for own, cp in zip(classes, class_plugins))
     # a flow carries every swimmer up to its largest speed in the lists' frame, on top of swimming
     flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
     p.budget_per_speed = budget / (swim_speed + flow_speed)
@@ -268,7 +278,8 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
 
     dt = config.run.dt
     return EngineParameters(
-        model=p, plugins=plugins, replica_configs=configs, class_configs=classes, environments=environments,
+        model=p, plugins=plugins, strategy=strategy, replica_configs=configs, class_configs=classes,
+        environments=environments,
         strategy_params=strategy_params, set_of_class=np.asarray(set_of, np.int32),
         seed=np.array([c.run.seed for c in classes], np.uint32),
         rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in classes], np.float32),

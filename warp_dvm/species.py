@@ -36,6 +36,8 @@ def species_overrides(species, prefix: str = "") -> dict:
                 raise ConfigError(f"{prefix}{section}.{key}", f"a species may set only {section}."
                                                               f"{{{', '.join(allowed)}}}; the rest is shared")
             out[f"{section}.{key}"] = value
+    if "kind" in species.strategy and "params" not in species.strategy:
+        out["strategy.params"] = {}  # another kind's parameters are not this one's
     for name, key in SPECIES_SWARM.items():
         if getattr(species, name) is not None:
             out[key] = getattr(species, name)
@@ -106,8 +108,6 @@ def validate_species(config: Config) -> None:
             cfg.validate()
         except ConfigError as err:
             raise ConfigError(f"swarm.species[{k}].{err.key}", err.message) from None
-        if cfg.strategy.kind != config.strategy.kind:
-            raise ConfigError(f"swarm.species[{k}].strategy.kind", "every species runs the config's strategy.kind")
         own.append(cfg)
     _check_density(config, own)
 
