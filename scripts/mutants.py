@@ -208,7 +208,8 @@ MUTATIONS = [
       "the shear layer's du_x/dz is not the derivative of its u_x"),
     # ------------------------------------------------------------------ species
     M("species-class-ignores-species", "warp_dvm/step_kernel.py",
-      "            return r * params.n_species + species_of(swimmer - r * params.n_per_replica, replicas.species_start,",
+      "            return r * params.n_species + species_of(swimmer - r * params.n_per_replica, "
+      "replicas.species_start,",
       "            return r * params.n_species + 0 * species_of(swimmer - r * params.n_per_replica, "
       "replicas.species_start,",
       [f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],

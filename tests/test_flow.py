@@ -368,7 +368,8 @@ def test_a_current_that_changes_in_time_carries_swimmers_by_its_integral(ideal, 
     data = {"u": (("time", "z", "y", "x"), u, {"units": "sigma/tau_G"}),
             "v": (("time", "z", "y", "x"), zero, {"units": "sigma/tau_G"}),
             "w": (("time", "z", "y", "x"), zero, {"units": "sigma/tau_G"})}
-    coords = {"time": ("time", times, {"units": "tau_G"}), "z": ("z", [0.0, lz], {"units": "sigma", "positive": "down"}),
+    coords = {"time": ("time", times, {"units": "tau_G"}),
+              "z": ("z", [0.0, lz], {"units": "sigma", "positive": "down"}),
               "y": ("y", [0.0], {"units": "sigma"}), "x": ("x", [0.0], {"units": "sigma"})}
     path = tmp_path / "tide.nc"
     xr.Dataset(data, coords=coords).to_netcdf(path, engine="scipy")
@@ -499,14 +500,14 @@ CROWDED_FLOWS = {"uniform": {"u_x": 20.0, "u_y": -12.0},
 
 @pytest.mark.parametrize("kind", sorted(CROWDED_FLOWS))
 def test_forces_stay_exact_between_list_builds_in_a_flow(device, kind):
-    """A crowded layer carried by a flow: a current of 23 sigma / tau_G, 4x the fastest swimmer
-    (its frame drifts by several budgets between builds), a shear layer of 8 / tau_G across the
-    layer (neighbours a sigma apart in depth drift apart by more than their budgets between
-    builds that did not count the flow), cells turning the layer over. At odd moments between list builds the forces are the
-    O(N^2) reference's (as in tests/test_forces.py: float32 terms; a pair missed fails by O(1)),
-    and the run is the same bits whatever the engine settings: lists of capacity 1 (every force
-    from the hash grid, queried from where each swimmer was in the lists' drifting frame),
-    another skin, no graphs, another sort."""
+    """A crowded layer carried by a flow: a current of 23 sigma / tau_G, 4x the fastest swimmer (its
+    frame drifts by several budgets between builds), a shear layer of 8 / tau_G across the layer
+    (neighbours a sigma apart in depth drift apart by more than their budgets between builds that
+    did not count the flow), cells turning the layer over. At odd moments between list builds the
+    forces are the O(N^2) reference's (as in tests/test_forces.py: float32 terms; a pair missed
+    fails by O(1)), and the run is the same bits whatever the engine settings: lists of capacity 1
+    (every force from the hash grid, queried from where each swimmer was in the lists' drifting
+    frame), another skin, no graphs, another sort."""
     flow = {"flow": {"kind": kind, "params": CROWDED_FLOWS[kind]}}
     runs = []
     for perf in ({}, {"neighbours": 1}, {"graph_steps": 0, "sort_every": 37, "skin": 0.15}):

@@ -9,6 +9,7 @@ day-night light cycle.
 __version__ = "0.2.0"
 
 from .config import Config, ConfigError  # noqa: E402
+from .flows import Flow  # noqa: E402
 from .forces import PairForce  # noqa: E402
 from .observers import Frames  # noqa: E402
 from .parameters import Replica  # noqa: E402
@@ -16,5 +17,5 @@ from .simulation import NumericalFault, Simulation  # noqa: E402
 from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
+__all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
            "SwarmState", "__version__"]

@@ -19,8 +19,8 @@ import numpy as np
 import warp as wp
 
 from .config import I_STAR_REFERENCES, SIGMA, TARGET_RULES, Config, ConfigError
-from .geometry import grid_cells
 from .flows import resolved_flow as resolved_flows
+from .geometry import grid_cells
 from .light import Environment
 from .plugins import ResolvedPlugins, resolved_plugins
 from .species import diameters, species_configs, species_starts

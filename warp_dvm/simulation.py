@@ -102,6 +102,16 @@ class Simulation:
             if self.step % o.every == 0:
                 self.recorder.record(self.step)
 
+    @property
+    def n_species(self) -> int:
+        """Species per replica (1 without ``swarm.species``); the frames' leading axis is replica x
+        species (``Frames.by_species``)."""
+        return self.parameters.n_species
+
+    def species_of(self) -> np.ndarray:
+        """(n,) the species of each swimmer of a replica, by its local id."""
+        return np.repeat(np.arange(self.n_species), np.diff(self.parameters.species_start))
+
     # ------------------------------------------------------------------ stepping
     @property
     def step(self) -> int:

@@ -20,8 +20,8 @@ from types import SimpleNamespace
 import warp as wp
 
 from .control import BUILT_AT, END, FAULT, INTERVAL, NO_STOP, REBUILD, STEP, STOP
-from .forces import dequantize_force, quantize_force, vec3l
 from .flows.base import NoFlowParams, flow_reorientation, flow_time, frame_offset
+from .forces import dequantize_force, quantize_force, vec3l
 from .geometry import minimum_image, nearest_image, wrap_into_box
 from .light import DayState, Environment, day_state_at, light_at
 from .motion import gyrotactic_torque, rotational_diffusion_step, swimming_velocity

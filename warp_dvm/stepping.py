@@ -132,7 +132,8 @@ class Stepper:
         for offset in range(k):
             cur = parity ^ (offset & 1)
             wp.launch(step, d.n_slots, inputs=[
-                d.model, d.environments_arg, d.strategies_arg, d.force_params, d.flow_params, d.swarm, d.replicas, grid_id,
+                d.model, d.environments_arg, d.strategies_arg, d.force_params, d.flow_params, d.swarm, d.replicas,
+                grid_id,
                 d.control, offset, k, self.days, d.position_buffers[cur], d.position_buffers[cur ^ 1], d.flags,
                 d.fault])
         wp.launch(SK.end_group, 1, inputs=[d.control, k])

@@ -98,8 +98,8 @@ def _unit(name: str, attrs: dict, table: dict, section, what: str) -> float:
     key = "sigma_m" if table is _LENGTHS else "tau_g_s"
     scale = getattr(section, key)
     if scale is None:
-        raise ConfigError(f"flow.params.{key}", f"{name} is in {text!r}: give the "
-                                                f"{'swimmer diameter sigma in metres' if key == 'sigma_m' else 'tau_G in seconds'}")
+        what = "the swimmer diameter sigma in metres" if key == "sigma_m" else "tau_G in seconds"
+        raise ConfigError(f"flow.params.{key}", f"{name} is in {text!r}: give {what}")
     return factor / scale
 
 

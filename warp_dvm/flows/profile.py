@@ -35,8 +35,8 @@ def _sampler(flow):
 def sample_flow(config, points, t: float = 0.0):
     """The flow of ``config`` at ``points`` (k, 3) and time t on the CPU: ``velocity``,
     ``vorticity`` (k, 3) and ``strain_rate`` (k, 3, 3); None in still water."""
-    from . import resolved_flow
     from ..warp_settings import configure_warp
+    from . import resolved_flow
 
     configure_warp()
     resolved = resolved_flow(config)
