@@ -17,5 +17,5 @@ from .simulation import NumericalFault, Simulation  # noqa: E402
 from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
-           "SwarmState", "__version__"]
+__all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation",
+           "Strategy", "SwarmState", "__version__"]
