@@ -35,7 +35,7 @@ check)
   ;;
 search)
   timeout "$limit" python3 -m warp_dvm.scorecard.search benchmarks/calibration/space_stage1.json --out "$WORK/search" \
-      --device cuda --chunk 80 --no-progress 2>&1 | tail -20
+      --device cuda --chunk 24 --no-progress 2>&1 | tail -20
   cp "$WORK/search"/*.json* "$OUT/" 2>/dev/null
   ;;
 paper)
@@ -44,7 +44,7 @@ paper)
 import json, sys
 best = json.load(open(sys.argv[1]))["ranking"][0]
 fixed = json.load(open("benchmarks/calibration/space_stage1.json"))["fixed"]
-sets = {**fixed, **{k: v for k, v in best["candidate"].items() if k != "single_w"}}
+sets = {**{k: v for k, v in fixed.items() if k != "run.days"}, **{k: v for k, v in best["candidate"].items() if k != "single_w"}}
 args = [f"--set {k}={json.dumps(v)}" for k, v in sets.items()]
 if "single_w" in best["candidate"]:
     args.append(f"--single-w {best['candidate']['single_w']}")
@@ -53,7 +53,7 @@ PY
   fi
   cat "$WORK/winner.txt"
   timeout -s TERM "$limit" python3 -m warp_dvm.reproduce --scale paper --device cuda --out "$WORK/paper" \
-      --no-progress $(cat "$WORK/winner.txt") 2>&1 | tail -50
+      --seeds "${SEEDS:-3}" --no-progress $(cat "$WORK/winner.txt") 2>&1 | tail -50
   mkdir -p "$OUT/paper"
   cp -r "$WORK/paper/reproduction.json" "$WORK/paper/figures" "$OUT/paper/" 2>/dev/null
   cp "$WORK/winner.txt" "$OUT/"

@@ -3,7 +3,7 @@
 # N = 10^4, 4 days), timed, with its figures and summary in $OUT/deep_dvm. Run again, it
 # resumes an unfinished run (and refuses a finished one).
 set -u -o pipefail
-OUT=${OUT:-benchmarks/results}
+OUT=${OUT:-outputs/benchmarks}
 mkdir -p "$OUT"
 start=$(date +%s.%N)
 # shellcheck disable=SC2086

@@ -16,7 +16,7 @@
 #   PARTS=4 EXTRA="swarm.n=1000 domain.lx=12.649 domain.ly=12.649" benchmarks/gpu_phase_diagram.sh
 #   PARTS=2 SCALE=small benchmarks/gpu_phase_diagram.sh
 set -u
-OUT=${OUT:-benchmarks/results}
+OUT=${OUT:-outputs/benchmarks}
 PD_DIR=${PD_DIR:-$OUT/phase_diagram}
 PARTS=${PARTS:-1}
 LIMIT=${LIMIT:-86400}

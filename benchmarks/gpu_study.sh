@@ -4,7 +4,7 @@
 # few variants. TESTS, CASES (kernel-time cases; none = skip), PERFS (engine settings to time
 # kernel by kernel, e.g. "default budget_cap=3") and SCALING_ARGS narrow it to a short visit.
 set -u
-OUT=${OUT:-benchmarks/results}
+OUT=${OUT:-outputs/benchmarks}
 t0=$(date +%s)
 mkdir -p "$OUT"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/card.txt"

@@ -223,8 +223,9 @@ class Simulation:
         return {**self.stepper.statistics(), **lists}
 
     def memory_bytes(self) -> int:
-        """Device memory held by the swarm's arrays and its neighbour structures."""
-        arrays = self.device_state.arrays() + self.recorder.arrays()
+        """Device memory held by the swarm's arrays and its neighbour structures (the output frames'
+        buffers, per replica, are not counted)."""
+        arrays = self.device_state.arrays()
         if self.neighbours is not None:
             arrays += self.neighbours.arrays()
         total = sum(a.capacity for a in arrays)

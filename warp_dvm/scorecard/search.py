@@ -3,9 +3,10 @@ whole scorecard, hundreds at a time in one batch per kind of run.
 
     python -m warp_dvm.scorecard.search SPACE.json --out DIR [--device cuda] [--chunk 100]
 
-SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``. The fixed keys set
-the shared config (the time step, the box, N: what a batch shares); the axes (keys a replica may
-set, ``parameters.REPLICA_KEYS``) span the candidates, every combination. Each candidate's score
+SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``, or a list of
+``"candidates"`` in place of the axes. The fixed keys set the shared config (the time step, the
+box, N: what a batch shares); the axes (keys a replica may set, ``parameters.REPLICA_KEYS``) span
+the candidates, every combination. Each candidate's score
 and verdicts go to ``DIR/candidates.jsonl`` as it is done, so that an interrupted search resumes
 where it stopped; ``DIR/ranking.json`` lists them best first.
 """
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
+from ..simulation import NumericalFault
 from . import contexts, evaluate, score
 from .runs import SCALES, plan, run_in_memory
 
@@ -32,20 +34,23 @@ DERIVED_AXES = {"night_bias", "single_w"}
 
 
 def candidates(space: dict) -> list[dict]:
-    """Every combination of the space's axes, as replica overrides (derived axes resolved)."""
+    """Every combination of the space's axes, and its listed candidates, as replica overrides
+    (derived axes resolved)."""
+    fixed_k_d = space.get("fixed", {}).get("light.k_d")
     axes = space.get("axes", {})
-    bad = sorted(set(axes) - REPLICA_KEYS - DERIVED_AXES)
+    listed = space.get("candidates", [])
+    bad = sorted(set(axes).union(*map(set, listed)) - REPLICA_KEYS - DERIVED_AXES)
     if bad:
         raise ConfigError(bad[0], "a search axis must be a key a replica may set (parameters.REPLICA_KEYS)")
     names = list(axes)
+    combos = [dict(zip(names, values)) for values in itertools.product(*(axes[n] for n in names))] if axes else []
     out = []
-    for values in itertools.product(*(axes[n] for n in names)):
-        cand = dict(zip(names, values))
+    for cand in combos + [dict(c) for c in listed]:
         if "night_bias" in cand:
             c = float(cand.pop("night_bias"))
-            k_d = cand.get("light.k_d")
+            k_d = cand.get("light.k_d", fixed_k_d)
             if k_d is None:
-                raise ConfigError("night_bias", "needs light.k_d on an axis")
+                raise ConfigError("night_bias", "needs light.k_d, on an axis or fixed")
             cand["strategy.l"] = float(k_d) / c
             t = math.tanh(-c)
             cand.setdefault("single_w", (1.0 + t) / (1.0 - 2.0 * t))
@@ -68,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--chunk", type=int, default=100, help="candidates per batch")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
+    from ..warp_settings import configure_warp
+
+    configure_warp()
     space = json.loads(args.space.read_text())
     base = Config().replace(**{"run.device": args.device, **space.get("fixed", {})}).validate()
     todo = candidates(space)
@@ -86,7 +94,17 @@ def main(argv: list[str] | None = None) -> int:
         chunks += [group[k:k + args.chunk] for k in range(0, len(group), args.chunk)]
     for chunk in chunks:
         began = time.monotonic()
-        results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+        try:
+            results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+        except NumericalFault as fault:
+            # one candidate's fault ends the batch: the chunk is recorded as faulted, not retried,
+            # so that a resumed search goes on to the next chunk (rerun it with a smaller dt)
+            with log.open("a") as f:
+                for cand in chunk:
+                    done[key_of(cand)] = {"candidate": cand, "fault": str(fault)}
+                    f.write(json.dumps(done[key_of(cand)]) + "\n")
+            print(f"{len(chunk)} candidates faulted: {fault}", file=sys.stderr)
+            continue
         configs = [base.replace(**{k: v for k, v in c.items() if k != "single_w"}) for c in chunk]
         with log.open("a") as f:
             for cand, ctx in zip(chunk, contexts(results, configs)):
@@ -96,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
                 done[key_of(cand)] = row
                 f.write(json.dumps(row) + "\n")
         print(f"{len(chunk)} candidates in {time.monotonic() - began:.0f} s", file=sys.stderr)
-    ranking = sorted(done.values(), key=lambda r: -r["score"]["score"])
+    ranking = sorted((r for r in done.values() if "score" in r), key=lambda r: -r["score"]["score"])
     (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "ranking": ranking},
                                                       indent=1) + "\n")
     for r in ranking[:10]:

@@ -52,7 +52,7 @@ def run_lammps(args) -> dict:
             "particle_steps_per_s": atoms * steps / seconds}
 
 
-def run_warp_dvm(args) -> dict:
+def run_warp_dvm(args, root: Path = ROOT, code_name: str = "warp_dvm") -> dict:
     code = f"""
 import json, time, warp as wp
 from warp_dvm import Config, Simulation
@@ -64,10 +64,10 @@ cfg = Config.from_dict({{"swarm": {{"n": {args.n}, "initial": "uniform"}},
 sim = Simulation(cfg)
 sim.advance({args.steps})  # warm-up: compilation, graph capture, first rebuilds
 t = time.perf_counter(); sim.advance({args.steps}); seconds = time.perf_counter() - t
-print(json.dumps({{"code": "warp_dvm", "seconds": seconds, "steps": {args.steps}, "n": sim.n_slots,
+print(json.dumps({{"code": {code_name!r}, "seconds": seconds, "steps": {args.steps}, "n": sim.n_slots,
     "particle_steps_per_s": sim.n_slots * {args.steps} / seconds, "rebuilds": sim.rebuild_count()}}))
 """
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1"}
     out = subprocess.run(["taskset", "-c", str(args.core), sys.executable, "-c", code], capture_output=True,
                          text=True, env=env, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -84,20 +84,29 @@ def main(argv=None) -> int:
     ap.add_argument("--core", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--performance", default="", help="warp_dvm engine settings, e.g. skin=0.3")
+    ap.add_argument("--against", type=Path, help="also time the warp_dvm of this source tree (the engine "
+                                                 "before a change), in turn with this one")
+    ap.add_argument("--no-lammps", action="store_true", help="time warp_dvm only (with --against)")
     args = ap.parse_args(argv)
     args.performance = parse_settings(args.performance)
     results = []
     for _ in range(args.repeats):
-        results.append(run_lammps(args))
+        if not args.no_lammps:
+            results.append(run_lammps(args))
         results.append(run_warp_dvm(args))
-    best = {code: max(r["particle_steps_per_s"] for r in results if r["code"] == code)
-            for code in ("LAMMPS", "warp_dvm")}
+        if args.against:
+            results.append(run_warp_dvm(args, args.against.resolve(), "against"))
+    codes = sorted({r["code"] for r in results})
+    best = {code: max(r["particle_steps_per_s"] for r in results if r["code"] == code) for code in codes}
     for r in results:
         print(json.dumps(r))
     print(f"\nN = {args.n}, {args.steps} steps, one core, best of {args.repeats}:")
-    print(f"  LAMMPS   {best['LAMMPS']:.3g} particle-steps/s")
-    print(f"  warp_dvm {best['warp_dvm']:.3g} particle-steps/s")
-    print(f"  ratio warp_dvm / LAMMPS = {best['warp_dvm'] / best['LAMMPS']:.2f}  ({time.strftime('%Y-%m-%d')})")
+    for code in codes:
+        print(f"  {code:9} {best[code]:.3g} particle-steps/s")
+    if "LAMMPS" in best:
+        print(f"  ratio warp_dvm / LAMMPS = {best['warp_dvm'] / best['LAMMPS']:.2f}  ({time.strftime('%Y-%m-%d')})")
+    if "against" in best:
+        print(f"  ratio warp_dvm / {args.against} = {best['warp_dvm'] / best['against']:.3f}")
     return 0
 
 
