@@ -9,6 +9,7 @@ Every number of the model is a field here. The sections follow the paper:
 - ``light``: the day-night light field ``I(z, t) = I0 exp(-k_d z) tau(t)`` (paper Eq. 1);
 - ``strategy``: the photokinetic swimming strategy (paper Eqs. 2-3);
 - ``interaction``: WCA excluded volume;
+- ``flow``: the background flow that carries and turns the swimmers (none by default);
 - ``run``: time step, duration, seed, device;
 - ``output``: what is recorded and how often;
 - ``analysis``: the averaging window of n(z) and the paper's regime thresholds;
@@ -26,7 +27,7 @@ import dataclasses
 import math
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 #: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
 #: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
@@ -56,8 +57,33 @@ class ConfigError(ValueError):
 
 
 @dataclass
+class SpeciesConfig:
+    """One species of a mixed swarm (``swarm.species``, docs/species_and_flow.md). A species
+    takes every value of the config except those it sets here: its own motility, strategy,
+    phenotypes, initial layer and diameter. The box, the light, the time step, the pair force
+    and the flow are shared."""
+
+    #: Its name, unique (the store's ``species`` coordinate, the figures' legends).
+    name: str = "swimmers"
+    #: Its swimmers per replica; the species' counts sum to ``swarm.n``.
+    n: int = 1
+    #: Its diameter sigma_s [sigma]: a pair of species i and j interacts at the mixed diameter
+    #: sigma_ij = (sigma_i + sigma_j) / 2, the pair force's length scaled by it.
+    diameter: float = 1.0
+    #: Its own motility keys (u0, pe, w, w_up, tau_g, shape_factor).
+    motility: Dict[str, Any] = field(default_factory=dict)
+    #: Its own strategy keys (enabled, kind, params, h, l, r, target, branch, surface).
+    strategy: Dict[str, Any] = field(default_factory=dict)
+    #: Its phenotype distribution (as ``swarm.phenotype``, ``swarm.phenotype_quantum``) and its
+    #: initial layer's width (as ``swarm.layer_width``); null = the config's.
+    phenotype: Optional[str] = None
+    phenotype_quantum: Optional[float] = None
+    layer_width: Optional[float] = None
+
+
+@dataclass
 class SwarmConfig:
-    #: Number of swimmers N (per replica in a batched run).
+    #: Number of swimmers N (per replica in a batched run); with species, their total.
     n: int = 10_000
     #: ``poisson``: w_down,i = u0 k_i with k_i ~ Poisson(w_down / u0), drawn once per swimmer
     #: (paper, Methods); ``none``: every swimmer swims down at the mean w_down.
@@ -72,6 +98,9 @@ class SwarmConfig:
     initial: str = "layer"
     #: Standard deviation of the initial layer, as a fraction of H.
     layer_width: float = 0.1
+    #: Several species sharing the column (:class:`SpeciesConfig`); empty = one species, the
+    #: config itself.
+    species: List[SpeciesConfig] = field(default_factory=list)
 
 
 @dataclass
@@ -98,6 +127,9 @@ class MotilityConfig:
     tau_g: Optional[float] = 1.0
     #: Translational diffusion D_T [sigma^2 / tau_G]; the paper has none.
     d_t: float = 0.0
+    #: Shape factor G of Jeffery's equation, (a^2 - 1) / (a^2 + 1) for a spheroid of aspect
+    #: ratio a: how the strain rate of a background flow turns a swimmer (0 = spheres, the paper's).
+    shape_factor: float = 0.0
 
 
 @dataclass
@@ -168,6 +200,20 @@ class InteractionConfig:
     epsilon: float = 1.0
     #: Translational friction gamma_T.
     gamma_t: float = 1.0
+
+
+@dataclass
+class FlowConfig:
+    """The background flow u(r, t) (docs/species_and_flow.md): it carries the swimmers, and its
+    vorticity and strain rate turn them (the Pedley-Kessler form of Jeffery's equation)."""
+
+    #: ``none`` (still water, the paper's), ``uniform``, ``linear_shear``, ``shear_layer``,
+    #: ``taylor_green``, ``gridded`` (a field read from a Zarr or NetCDF file), or
+    #: ``package.module:Name``, a :class:`warp_dvm.flows.Flow` of the user's own. The Hydra group
+    #: ``flow=KIND`` sets this key and the defaults of the flow's parameters.
+    kind: str = "none"
+    #: The flow's own typed parameters (conf/flow/KIND.yaml lists them with their defaults).
+    params: Dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -270,6 +316,7 @@ class Config:
     light: LightConfig = field(default_factory=LightConfig)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     interaction: InteractionConfig = field(default_factory=InteractionConfig)
+    flow: FlowConfig = field(default_factory=FlowConfig)
     run: RunConfig = field(default_factory=RunConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
@@ -379,11 +426,12 @@ class Config:
         from .plugins import resolved_plugins
 
         plugins = resolved_plugins(self)  # the strategy and force named, their parameter sections checked
+        cutoff = plugins.cutoff * max((sp.diameter for sp in s.species), default=1.0)  # the largest pair's
         for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
             _finite(key, value)
-            if value < 2.0 * (plugins.cutoff + pf.skin):
+            if value < 2.0 * (cutoff + pf.skin):
                 raise ConfigError(key, f"must be at least 2 (cutoff + skin) = "
-                                       f"{2 * (plugins.cutoff + pf.skin):.3g} sigma, got {value}")
+                                       f"{2 * (cutoff + pf.skin):.3g} sigma, got {value}")
         _positive("domain.lz", d.lz)
         _positive("motility.u0", m.u0)
         _positive("motility.pe", m.pe)
@@ -393,6 +441,10 @@ class Config:
         if m.tau_g is not None:
             _positive("motility.tau_g", m.tau_g)
         _non_negative("motility.d_t", m.d_t)
+        _finite("motility.shape_factor", m.shape_factor)
+        if not -1.0 <= m.shape_factor <= 1.0:
+            raise ConfigError("motility.shape_factor", f"must lie in [-1, 1] (a spheroid's (a^2 - 1) / (a^2 + 1)), "
+                                                       f"got {m.shape_factor}")
         _positive("light.tau_day", li.tau_day)
         _positive("light.i_star", li.i_star)
         _choice("light.i_star_relative_to", li.i_star_relative_to, I_STAR_REFERENCES)
@@ -422,6 +474,7 @@ class Config:
         if speed * r.dt > MAX_DISPLACEMENT_STEP:
             raise ConfigError("run.dt", f"too large for stability: a swimmer moves up to "
                                         f"{speed * r.dt:.3g} sigma per step (> {MAX_DISPLACEMENT_STEP})")
+        self._validate_flow(speed, plugins.cutoff)
         if r.steps is not None:
             _non_negative("run.steps", r.steps)
         _positive("run.days", r.days)
@@ -436,6 +489,10 @@ class Config:
         _non_negative("output.tracks", o.tracks)
         if o.tracks > s.n:
             raise ConfigError("output.tracks", f"cannot track {o.tracks} of {s.n} swimmers")
+        if s.species:
+            from .species import validate_species
+
+            validate_species(self)
         _non_negative("output.checkpoint_every", o.checkpoint_every)
         _non_negative("output.checkpoint_minutes", o.checkpoint_minutes)
         if o.checkpoint_every and o.checkpoint_every % o.every:
@@ -448,7 +505,7 @@ class Config:
         run_days = self.n_steps * r.dt / li.tau_day
         if a.window_start is not None and a.window_start > run_days:
             raise ConfigError("analysis.window_start", f"starts after the end of the run ({run_days:.3g} days)")
-        if it.enabled and it.epsilon > 0:
+        if it.enabled and it.epsilon > 0 and not s.species:  # (species: species.validate_species)
             layer = s.initial == "layer"
             spread = math.sqrt(2 * math.pi) * s.layer_width * st.h if layer else d.lz
             density = s.n / (d.lx * d.ly * max(spread, SIGMA))
@@ -472,6 +529,30 @@ class Config:
         return self
 
 
+    def _validate_flow(self, speed: float, cutoff: float) -> None:
+        """The flow named and its parameters (one-line errors under ``flow.``), and the time step
+        in it: neighbours drift apart by up to |grad u| cutoff dt a step, which adds to the swimming
+        displacement that the stiff pair force must resolve; the whole drift u dt must stay well
+        within the fault distance (sigma); and the flow turns a swimmer by up to |grad u| dt a step,
+        which must stay a small rotation like the noise's."""
+        from .flows import resolved_flow
+
+        flow = resolved_flow(self)
+        if flow is None:
+            return
+        b, dt = flow.bounds, self.run.dt
+        relative = (speed + b.max_gradient * cutoff) * dt
+        if relative > MAX_DISPLACEMENT_STEP:
+            raise ConfigError("run.dt", f"too large for stability in flow.kind={self.flow.kind}: neighbours move up to "
+                                        f"{relative:.3g} sigma apart per step (> {MAX_DISPLACEMENT_STEP})")
+        if (speed + b.max_speed) * dt > 0.5 * SIGMA:
+            raise ConfigError("run.dt", f"too large for flow.kind={self.flow.kind}: a swimmer is carried up to "
+                                        f"{(speed + b.max_speed) * dt:.3g} sigma per step (> {0.5 * SIGMA})")
+        if b.max_gradient * dt > MAX_ROTATIONAL_STEP:
+            raise ConfigError("run.dt", f"too large for flow.kind={self.flow.kind}: the flow turns a swimmer by up to "
+                                        f"{b.max_gradient * dt:.3g} rad per step (> {MAX_ROTATIONAL_STEP})")
+
+
 # ---------------------------------------------------------------------- helpers
 #: Keys that change no result: a run may resume, or be aggregated with others, across them
 #: (a resume on another device continues the run, but not bit for bit).
@@ -491,10 +572,15 @@ def first_difference(stored: dict, current: dict, ignore: frozenset = frozenset(
             name = f"{section}.{key}"
             if name in RESULT_FREE_KEYS or name in ignore:
                 continue
+            if key not in stored.get(section, {}) and value == _DEFAULTS.get(section, {}).get(key, _MISSING):
+                continue  # a key added since the store was made, at the default that means what it meant
             old = stored.get(section, {}).get(key)
             if old != value:
                 return name, old, value
     return None
+
+
+_MISSING = object()
 
 
 def _is_cuda_ordinal(device: str) -> bool:
@@ -555,6 +641,13 @@ def _coerce(key: str, annotation: Any, value: Any) -> Any:
         if not hasattr(value, "keys"):
             raise ConfigError(key, f"must be a mapping, got {value!r}")
         return dict(value)
+    if typing.get_origin(annotation) is list:
+        (item,) = typing.get_args(annotation)
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__") or hasattr(value, "keys"):
+            raise ConfigError(key, f"must be a list, got {value!r}")
+        if dataclasses.is_dataclass(item):
+            return [_from_mapping(item, v, f"{key}[{i}].") for i, v in enumerate(value)]
+        return [_coerce(f"{key}[{i}]", item, v) for i, v in enumerate(value)]
     raise TypeError(f"unsupported annotation {annotation} for {key}")
 
 
@@ -579,3 +672,7 @@ def _from_mapping(cls: type, data: Any, prefix: str) -> Any:
         else:
             kwargs[f.name] = _coerce(key, hint, data[f.name])
     return cls(**kwargs)
+
+
+#: Every key's default, by section (what a key that an older store lacks meant there).
+_DEFAULTS = Config().to_dict()

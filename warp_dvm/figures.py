@@ -203,6 +203,172 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
     return path
 
 
+#: One colour per species, in order (the figures' legends name them).
+SPECIES_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+
+
+def _species_c_h(store: RunStore, replica: int | None, species: int) -> np.ndarray:
+    written = store.frames_written
+    c = store.group["C_h"][replica, species, :written] if replica is not None else store.group["C_h"][species,
+                                                                                                     :written]
+    return np.asarray(c, np.float64)
+
+
+def species_concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """A mixed swarm's C_h(z, t), one panel per species side by side on one colour scale, each
+    with its own z_*(t) dashed and its niche H dotted (paper Fig. 3, per species)."""
+    names = store.species
+    configs = store.class_configs()
+    base = 0 if replica is None else replica * len(names)
+    written = store.frames_written
+    cfg = configs[base]
+    t_days = store.read("time")[:written] / cfg.light.tau_day
+    maps = [_species_c_h(store, replica, k) for k in range(len(names))]
+    positive = np.concatenate([m[m > 0] for m in maps]) if any((m > 0).any() for m in maps) else np.array([1e-9])
+    norm = matplotlib.colors.LogNorm(vmin=positive.min(), vmax=max(max(m.max() for m in maps), positive.min() * 10))
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names) + 1, 4.2), sharey=True, constrained_layout=True,
+                             squeeze=False)
+    cmap = matplotlib.colormaps["viridis"]
+    cmap = cmap.with_extremes(bad=cmap(0.0))  # empty bins (zero on the log scale) in the darkest colour
+    summary = _summary(store, replica)
+    for k, (ax, name, c) in enumerate(zip(axes[0], names, maps)):
+        own = configs[base + k]
+        mesh = ax.pcolormesh(t_days, store.read("z"), c.T, shading="nearest", cmap=cmap, norm=norm)
+        z_star = (store.group["z_star"][replica, k, :written] if replica is not None
+                  else store.group["z_star"][k, :written])
+        ax.plot(t_days, z_star, "w--", lw=1.1, label="z$_*$(t)")
+        ax.axhline(own.strategy.h, color="#e0b000", ls=":", lw=1.0, label="H")
+        ax.set_ylim(cfg.domain.lz, 0)
+        ax.set_xlabel("t / $\\tau_{day}$")
+        head = f"{name}: Pe = {own.motility.pe:g}, W = {own.motility.w:g}, N = {own.swarm.n}"
+        if summary and "species" in summary:
+            sp = summary["species"][k]
+            head += (f"\nmu/Lz = {sp['mu_over_lz']:.3f}, alpha = {sp['alpha']:.2f}: "
+                     f"{REGIME_TITLES.get(sp['regime'], sp['regime'])}")
+        ax.set_title(head, fontsize=8, color=SPECIES_COLOURS[k % len(SPECIES_COLOURS)])
+        ax.legend(loc="lower right", fontsize=7)
+    axes[0][0].set_ylabel("z [$\\sigma$] (depth)")
+    fig.colorbar(mesh, ax=axes[0].tolist(), label="C$_h$(z, t) [$\\sigma^{-3}$]")
+    path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
+    return save_figure(fig, path)
+
+
+def species_depth_profiles(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """A mixed swarm's n(z), each species' depth PDF in its own colour with its niche H, and the
+    whole column's in grey (paper Fig. 4, per species)."""
+    names = store.species
+    configs = store.class_configs()
+    base = 0 if replica is None else replica * len(names)
+    written = store.frames_written
+    t = torch.as_tensor(store.read("time")[:written])
+    edges = store.read("z_edges")
+    fig, ax = plt.subplots(figsize=(4.8, 5.6), constrained_layout=True)
+    floor = np.inf
+    total = 0.0
+    pdfs = []
+    for k in range(len(names)):
+        own = configs[base + k]
+        a = own.analysis
+        n = depth_profile(torch.as_tensor(_species_c_h(store, replica, k)),
+                          window_mask(t, own.light.tau_day, a.window_start, a.window_end)).numpy()
+        total = total + n
+        dz = own.domain.lz / own.output.bins
+        pdf = n / (n.sum() * dz)
+        pdfs.append(pdf)
+        if (pdf > 0).any():
+            floor = min(floor, pdf[pdf > 0].min() / 3)
+    floor = max(floor if np.isfinite(floor) else 1e-8, 1e-9)
+    cfg = configs[base]
+    dz = cfg.domain.lz / cfg.output.bins
+    whole = total / (total.sum() * dz)
+    ax.stairs(np.maximum(whole, floor), edges, orientation="horizontal", baseline=floor, fill=True, color="#bbbbbb",
+              alpha=0.6, label="all species")
+    summary = _summary(store, replica)
+    for k, (name, pdf) in enumerate(zip(names, pdfs)):
+        colour = SPECIES_COLOURS[k % len(SPECIES_COLOURS)]
+        label = name
+        if summary and "species" in summary:
+            sp = summary["species"][k]
+            label += f" (mu/Lz {sp['mu_over_lz']:.2f}, alpha {sp['alpha']:.1f})"
+        ax.stairs(np.maximum(pdf, floor), edges, orientation="horizontal", baseline=floor, color=colour, lw=1.3,
+                  label=label)
+        ax.axhline(configs[base + k].strategy.h, color=colour, ls="--", lw=0.9)
+    ax.set_xscale("log")
+    ax.set_xlim(floor, max(max(p.max() for p in pdfs), floor) * 3)
+    ax.set_ylim(cfg.domain.lz, 0)
+    ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
+    ax.set_ylabel("z [$\\sigma$] (depth); dashed: each species' H")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(f"{len(names)} species, N = {store.config.swarm.n}", fontsize=9)
+    path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
+    return save_figure(fig, path)
+
+
+def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
+    """In a background flow: C_h(z, t) over the run, the window's n(z), and the flow's shear
+    profile |omega|(z) (horizontal mean) with the critical 2 / tau_G of gyrotactic tumbling, all on
+    one depth axis in sigma (docs/species_and_flow.md)."""
+    from .flows.profile import depth_profile as flow_depth_profile
+
+    cfg = _config(store, replica)
+    written = store.frames_written
+    t = store.read("time")[:written]
+    z = store.read("z")
+    c = np.asarray(store.group["C_h"][replica, ..., :written, :] if replica is not None
+                   else store.group["C_h"][..., :written, :], np.float64)
+    if store.species:  # every species together
+        c = c.sum(0)
+        cfg = store.replica_configs()[replica or 0]
+    a = cfg.analysis
+    n = depth_profile(torch.as_tensor(c), window_mask(torch.as_tensor(t), cfg.light.tau_day, a.window_start,
+                                                      a.window_end)).numpy()
+    fine = np.linspace(0.0, cfg.domain.lz, 2001)
+    flow = flow_depth_profile(cfg, fine)
+    fig, (ax, ax_n, ax_s) = plt.subplots(1, 3, figsize=(10, 4.4), sharey=True, constrained_layout=True,
+                                         gridspec_kw={"width_ratios": [3.2, 1, 1]})
+    positive = c[c > 0]
+    vmin = positive.min() if positive.size else 1e-9
+    cmap = matplotlib.colormaps["viridis"]
+    cmap = cmap.with_extremes(bad=cmap(0.0))
+    mesh = ax.pcolormesh(t, z, c.T, shading="nearest", cmap=cmap,
+                         norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
+    fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]", location="left", pad=0.02)
+    ax.set_ylim(cfg.domain.lz, 0)
+    ax.set_xlabel("t [$\\tau_G$]")
+    ax.set_ylabel("z [$\\sigma$] (depth)")
+    summary = _summary(store, replica)
+    head = f"{cfg.flow.kind} flow, Pe = {cfg.motility.pe:g}, N = {cfg.swarm.n}"
+    if summary:
+        head += f": mu = {summary['mu']:.1f} $\\sigma$, alpha = {summary['alpha']:.1f}"
+    ax.set_title(head, fontsize=9)
+    ax_n.plot(n, z, color="#8e6bbf", lw=1.2)
+    ax_n.set_xscale("log")
+    ax_n.xaxis.set_major_locator(matplotlib.ticker.LogLocator(numticks=3))
+    if (n > 0).any():
+        ax_n.set_xlim(n[n > 0].min() / 2, n.max() * 2)
+    ax_n.set_xlabel("n(z) = <C$_h$> [$\\sigma^{-3}$]")
+    window = summary["window_days"] if summary else None
+    ax_n.set_title("window" if window is None else
+                   f"t = {window[0] * cfg.light.tau_day:.0f}-{window[1] * cfg.light.tau_day:.0f} $\\tau_G$", fontsize=9)
+    shear = flow["vorticity"]
+    ax_s.plot(shear, fine, color="#1f77b4", lw=1.4, label="|$\\omega$|, shear")
+    if cfg.motility.tau_g is not None:
+        critical = 2.0 / cfg.motility.tau_g
+        ax_s.axvline(critical, color="#d62728", ls="--", lw=1.1, label="2 / $\\tau_G$")
+        over = shear > critical
+        if over.any():  # where gyrotactic swimmers tumble: the edges on the map, shaded beside it
+            top, bottom = fine[over].min(), fine[over].max()
+            for edge in (top, bottom):
+                ax.axhline(edge, color="#ff7f7f", ls=":", lw=0.9)
+            for axis in (ax_n, ax_s):
+                axis.axhspan(top, bottom, color="#d62728", alpha=0.12, lw=0)
+    ax_s.set_xlabel("|$\\omega$| [$\\tau_G^{-1}$]")
+    ax_s.legend(fontsize=7, loc="lower right")
+    ax_s.set_title("flow", fontsize=9)
+    path = out / (f"flow_r{replica}.png" if replica is not None else "flow.png")
+    return save_figure(fig, path)
+
+
 def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     """Every figure a run makes: Figs. 3 and 4 (per replica in a batch), Fig. 2 for single
     swimmers, the video when ``output.video`` is set."""
@@ -210,9 +376,16 @@ def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     cfg = store.config
     paths = []
     replicas = range(store.group["C_h"].shape[0]) if store.batched else [None]
+    mixed = bool(store.species)
     for r in replicas:
-        paths.append(concentration_map(store, out, r))
-        paths.append(depth_profile_figure(store, out, r))
+        if mixed:
+            paths.append(species_concentration_map(store, out, r))
+            paths.append(species_depth_profiles(store, out, r))
+        else:
+            paths.append(concentration_map(store, out, r))
+            paths.append(depth_profile_figure(store, out, r))
+        if cfg.flow.kind != "none":
+            paths.append(flow_figure(store, out, r))
     if cfg.swarm.n == 1 and cfg.output.tracks >= 1 and not store.batched:
         paths.append(trajectory_figure(store, out))
     if cfg.output.video and cfg.output.tracks >= 1 and not store.batched:

@@ -102,6 +102,16 @@ class Simulation:
             if self.step % o.every == 0:
                 self.recorder.record(self.step)
 
+    @property
+    def n_species(self) -> int:
+        """Species per replica (1 without ``swarm.species``); the frames' leading axis is replica x
+        species (``Frames.by_species``)."""
+        return self.parameters.n_species
+
+    def species_of(self) -> np.ndarray:
+        """(n,) the species of each swimmer of a replica, by its local id."""
+        return np.repeat(np.arange(self.n_species), np.diff(self.parameters.species_start))
+
     # ------------------------------------------------------------------ stepping
     @property
     def step(self) -> int:
@@ -170,7 +180,8 @@ class Simulation:
             if self.neighbours is not None:
                 out = wp.zeros(self.n_slots, dtype=wp.vec3)
                 wp.launch(d.kernels.forces_by_swimmer, self.n_slots, inputs=[
-                    d.model, d.force_params, d.swarm, self.neighbours.grid.id, d.positions, out])
+                    d.model, d.force_params, d.swarm, d.replicas, self.neighbours.grid.id, d.control, d.positions,
+                    out])
                 return self._by_replica(out.numpy())
         return self._by_replica(np.zeros((self.n_slots, 3), np.float32))
 
@@ -222,19 +233,34 @@ class Simulation:
             total += self.neighbours.grid_bytes()
         return total
 
-    def sample_strategy(self, steps, z, w_down, replica: int = 0) -> dict:
+    def sample_strategy(self, steps, z, w_down, replica: int = 0, species: int = 0) -> dict:
         """The strategy's velocity ``w`` (positive up), its top speed ``top``, the target depth
-        ``z_star`` and dI/dt ``rate`` at samples (step, z, w_down), in replica ``replica``'s
-        parameter set, computed by the same device functions as the step's."""
+        ``z_star`` and dI/dt ``rate`` at samples (step, z, w_down), in the parameter set of species
+        ``species`` of replica ``replica``, computed by the same device functions as the step's."""
         d = self.device_state
         k = len(steps)
-        s = int(self.parameters.set_of_replica[replica])
+        s = int(self.parameters.set_of_class[replica * self.parameters.n_species + species])
         with wp.ScopedDevice(self.device):
             out = {name: wp.zeros(k, dtype=float) for name in ("w", "top", "z_star", "rate")}
             wp.launch(d.kernels.sample_strategy, k, inputs=[
                 self.config.run.dt, self.parameters.environments[s], self.parameters.strategy_params[s],
                 wp.array(np.asarray(steps, np.int32), dtype=int), wp.array(np.asarray(z, np.float32), dtype=float),
                 wp.array(np.asarray(w_down, np.float32), dtype=float), *out.values()])
+            return {name: a.numpy().astype(np.float64) for name, a in out.items()}
+
+    def sample_flow(self, points, t: float = 0.0) -> dict:
+        """The background flow at ``points`` (k, 3) [sigma] and time ``t`` [tau_G], computed by the
+        same device function as the step's: ``velocity`` (k, 3), ``vorticity`` (k, 3) and
+        ``strain_rate`` (k, 3, 3). Raises ValueError in still water (``flow.kind=none``)."""
+        d = self.device_state
+        if not d.kernels.flowing:
+            raise ValueError("flow.kind=none: there is no flow to sample")
+        k = len(points)
+        with wp.ScopedDevice(self.device):
+            out = {"velocity": wp.zeros(k, dtype=wp.vec3), "vorticity": wp.zeros(k, dtype=wp.vec3),
+                   "strain_rate": wp.zeros(k, dtype=wp.mat33)}
+            wp.launch(d.kernels.sample_flow, k, inputs=[
+                d.flow_params, float(t), wp.array(np.asarray(points, np.float32), dtype=wp.vec3), *out.values()])
             return {name: a.numpy().astype(np.float64) for name, a in out.items()}
 
     # ------------------------------------------------------------------ helpers

@@ -1,7 +1,10 @@
 """``run.zarr``: the one place that knows the layout of a run's store.
 
 Arrays (``dimension_names`` set, so ``xarray.open_zarr`` reads them; frame 0 is the
-initial state; a batched run puts a leading ``replica`` dimension on the per-replica ones):
+initial state; a batched run puts a leading ``replica`` dimension on the per-replica ones, and a
+swarm of several species a ``species`` dimension after it on C_h, z_star, n_active, p_up_mean
+and the tracks, with the coordinates ``species`` (names), ``species_n`` and ``species_diameter``;
+a swarm of one species has none, as before species existed):
 
 =====================  ==========================  =========================================
 array                  dims                        meaning
@@ -41,6 +44,8 @@ xarray Dataset and presents the tracks in the CF trajectory layout.
 
 Attributes: ``config`` (the resolved config), ``status`` (``running``, ``complete``,
 ``interrupted``, ``failed``), ``warp_dvm_version``, ``warp_version``, ``frames_written``,
+in a background flow ``flow`` (its kind and bounds, and for a gridded field its file, grid and
+sha256: what the config's path alone does not pin down),
 ``writers`` (one record per process that ran the store: host, pid, device, versions, the
 cluster job) and, after the analysis, ``analysis``.
 
@@ -97,6 +102,9 @@ CF_ATTRIBUTES = {
     "pe": {"long_name": "Peclet number Pe = u0 / (D_R sigma)", "units": "1"},
     "w": {"long_name": "asymmetry W = w_down / w_up", "units": "1"},
     "seed": {"long_name": "seed of the random streams", "units": "1"},
+    "species": {"long_name": "name of the species"},
+    "species_n": {"long_name": "swimmers of the species", "units": "1"},
+    "species_diameter": {"long_name": "diameter of the species' swimmers", "units": "sigma"},
 }
 #: Suffix of the files a write fills before renaming them into place.
 PARTIAL_SUFFIX = ".partial"
@@ -285,6 +293,10 @@ class RunStore:
             n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
             lead = (len(replicas),) if replicas else ()
             lead_dims = ["replica"] if replicas else []
+            species = config.swarm.species
+            if species:
+                lead += (len(species),)
+                lead_dims += ["species"]
 
             def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
                 chunks = list(shape)
@@ -318,6 +330,11 @@ class RunStore:
             if replicas:
                 for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
                     make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
+            if species:
+                make("species", (len(species),), ["species"], str, "", 0)[:] = np.array([sp.name for sp in species])
+                make("species_n", (len(species),), ["species"], "int64", 0, 0)[:] = [sp.n for sp in species]
+                make("species_diameter", (len(species),), ["species"], "float64", 0, 0)[:] = [
+                    sp.diameter for sp in species]
             for name, cf in CF_ATTRIBUTES.items():
                 if name in g:
                     g[name].attrs.update(cf)
@@ -336,9 +353,11 @@ class RunStore:
                 "frames_written": 0,
                 "n_frames": n_frames,
                 "batched": bool(replicas),
+                **({"species": [sp.name for sp in species]} if species else {}),
                 "writers": [],
                 **({"replica_overrides": [dict(r.overrides) for r in replicas]}
                    if replicas and any(r.overrides for r in replicas) else {}),
+                **_flow_attrs(config),
                 **(attrs or {}),
             })
         except OSError as err:
@@ -414,6 +433,18 @@ class RunStore:
         return [r.config(config) for r in self.replicas] or [config]
 
     @property
+    def species(self) -> list:
+        """The species' names of a swarm of several, [] for one (no ``species`` dimension)."""
+        return list(self.group.attrs.get("species", []))
+
+    def class_configs(self) -> list:
+        """The config of each (replica, species) in order, each species alone with its replica's
+        values (``species.species_configs``): the replica configs for a swarm of one species."""
+        from .species import species_configs
+
+        return [c for own in self.replica_configs() for c in species_configs(own)]
+
+    @property
     def frames_written(self) -> int:
         return int(self.group.attrs.get("frames_written", 0))
 
@@ -472,6 +503,7 @@ class RunStore:
         sl = slice(first, first + n)
         domain = config.domain
         batched = self.batched
+        n_species = len(self.species)
         values = {
             "time": frames.step * config.run.dt, "step": frames.step, "z_star": frames.z_star.astype(np.float32),
             "C_h": frames.c_h(domain.lx, domain.ly, domain.lz).astype(np.float32),
@@ -489,10 +521,17 @@ class RunStore:
                 value = values[name]
                 if name in ("time", "step"):  # one value per frame, for every replica
                     arr[sl] = value
-                elif batched:
-                    arr[:, sl] = value
-                else:  # per-replica values lead with the replica axis; a solo store has none
-                    arr[sl] = value[0]
+                    continue
+                # the others lead with the class axis (replica x species): a solo store has no
+                # replica axis, a swarm of one species no species axis
+                lead = ()
+                if n_species:
+                    value = value.reshape(value.shape[0] // n_species, n_species, *value.shape[1:])
+                    lead = (slice(None),)
+                if batched:
+                    arr[(slice(None),) + lead + (sl,)] = value
+                else:
+                    arr[lead + (sl,)] = value[0]
             except OSError as err:
                 raise StoreWriteError(name, doing, err) from err
         self._commit(frames_written=first + n)
@@ -626,6 +665,14 @@ class RunStore:
             return int(self.group[f"checkpoint/{slot}"].attrs["step"])
         except (KeyError, OSError):
             return None
+
+
+def _flow_attrs(config: Config) -> dict:
+    """``{"flow": ...}``, the record of a background flow (none in still water)."""
+    from .flows import resolved_flow
+
+    flow = resolved_flow(config)
+    return {} if flow is None else {"flow": _json_attrs(flow.describe(config))}
 
 
 def _json_attrs(attrs: dict) -> dict:
