@@ -17,8 +17,8 @@ from .simulation import NumericalFault, Simulation  # noqa: E402
 from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation", "Strategy",
-           "SwarmState", "__version__", "open_run", "trajectories"]
+__all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation",
+           "Strategy", "SwarmState", "__version__", "open_run", "trajectories"]
 
 
 def __getattr__(name):
