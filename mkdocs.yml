@@ -80,7 +80,7 @@ nav:
   - Calibration and reproduction:
       - The search: calibration.md
       - The scorecard: reproduction.md
-  - Beyond the paper: species and flow: species_and_flow.md
+  - "Beyond the paper: species and flow": species_and_flow.md
   - Output format: output.md
   - As a library: library.md
   - Running on a cluster:

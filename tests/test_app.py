@@ -14,8 +14,10 @@ import warp_dvm.app as app
 from warp_dvm.config import Config, ConfigError
 from warp_dvm.store import RunStore
 
+#: The paper's experiments; those beyond it (two_species, gyrotactic_trapping) have their own
+#: command-line tests in test_species.py and test_flow.py, with their species axis and flow record.
 EXPERIMENTS = ["surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "single_swimmer_dark",
-               "single_swimmer_light", "gyrotactic_trapping", "two_species"]
+               "single_swimmer_light"]
 #: A tiny scale for the CLI runs: a few hundred steps of a few dozen swimmers.
 TINY = ["swarm.n=40", "domain.lx=8", "domain.ly=8", "run.steps=600", "output.every=100", "run.device=cpu"]
 

@@ -14,6 +14,18 @@ from .parameters import EngineParameters, Replicas
 from .slots import Swarm
 from .step_kernel import engine_kernels
 
+#: The arrays of the ``Replicas`` struct, by replica or class: (field, EngineParameters
+#: attribute, dtype); the memory estimate (memory.device_parts) counts the same list.
+REPLICA_ARRAYS = (
+    ("seed", "seed", wp.uint32),
+    ("rotational_amplitude", "rotational_amplitude", float),
+    ("gyrotactic_rate", "gyrotactic_rate", float),
+    ("parameter_set", "set_of_class", int),
+    ("shape_factor", "shape_factor", float),
+    ("u0", "u0", float),
+    ("diameter", "diameter", float),
+    ("species_start", "species_start", int),
+)
 
 class DeviceSwarm:
     """The arrays of one Simulation on its device (made inside its ``wp.ScopedDevice``)."""
@@ -38,14 +50,8 @@ class DeviceSwarm:
         self.environments_arg = parameters.environments[0] if one_set else self.environments
         self.strategies_arg = parameters.strategy_params[0] if one_set else self.strategies
         reps = Replicas()
-        reps.seed = wp.array(parameters.seed, dtype=wp.uint32)
-        reps.rotational_amplitude = wp.array(parameters.rotational_amplitude, dtype=float)
-        reps.gyrotactic_rate = wp.array(parameters.gyrotactic_rate, dtype=float)
-        reps.parameter_set = wp.array(parameters.set_of_class, dtype=int)
-        reps.shape_factor = wp.array(parameters.shape_factor, dtype=float)
-        reps.u0 = wp.array(parameters.u0, dtype=float)
-        reps.diameter = wp.array(parameters.diameter, dtype=float)
-        reps.species_start = wp.array(parameters.species_start, dtype=int)
+        for field, name, dtype in REPLICA_ARRAYS:
+            setattr(reps, field, wp.array(getattr(parameters, name), dtype=dtype))
         self.replicas = reps
         n_slots = self.n_slots
         # (x, y, z, w_down,i) of each slot (slots.load_position), double-buffered; a list build files

@@ -15,6 +15,8 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .config import Config, ConfigError
 
 #: Warp indexes arrays with 32-bit byte strides and dimensions.
@@ -60,6 +62,7 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     counts the slot list of the fast swimmers wherever one may be needed.
     """
     from .control import N_CONTROL, N_FLAGS
+    from .device_state import REPLICA_ARRAYS
     from .light import DayState, Environment
     from .parameters import Replica, build_parameters
     from .stepping import UNCAPTURED_GROUP
@@ -89,13 +92,15 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     frames = f * r * (4 * o.bins + 4 + 8 + t * (12 + 12 + 4) + 4)
     parts.append(Part("output frames", ("output.bins", "performance.frames_on_device", "output.tracks"), frames,
                       host=f * r * (20 * o.bins + 56 * t)))
-    # the replicas' seeds, noise, gyrotaxis and parameter sets, the sets themselves, the control
+    # the arrays by replica and class (seeds, noise, gyrotaxis, parameter sets, the species' sizes),
+    # the sets themselves, the control
     # (and its copy on the host, on the CPU device itself), the flags, the fault and the day table
     # of a group of steps for each parameter set
     group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
     strategy = params.plugins.strategy
     sets = params.n_sets * (_struct_bytes(Environment) + _struct_bytes(strategy.Params))
-    small = (4 * 4 * r + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
+    by_class = sum(4 * np.size(getattr(params, name)) for _, name, _ in REPLICA_ARRAYS)
+    small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))
     return parts

@@ -18,6 +18,7 @@ import dataclasses
 import datetime
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -78,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--single-w", type=float, default=None,
                         help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
     parser.add_argument("--seeds", type=int, default=None, help="seeds per phase-diagram point (default: the scale's)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="simulations at once (default: one per core on a CPU, one on a GPU)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     from .warp_settings import configure_warp
@@ -98,7 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         scale = dataclasses.replace(scale, seeds=args.seeds)
     batches = plan(config, scale, [{"single_w": args.single_w}] if args.single_w is not None else None)
     began = time.monotonic()
-    results = run_batches(batches, out / "runs", progress=not args.no_progress)
+    workers = args.workers
+    if workers is None:
+        from .simulation import resolve_device
+
+        workers = (os.cpu_count() or 1) if resolve_device(config.run.device) == "cpu" else 1
+    results = run_batches(batches, out / "runs", progress=not args.no_progress, workers=workers)
     seconds = time.monotonic() - began
     (ctx,) = contexts(results, [config])
     rows = evaluate(ctx)

@@ -226,26 +226,48 @@ def read_batch(store: RunStore, roles: list) -> list[ReplicaResult]:
                            store.read("z"), arrays)
 
 
-def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True) -> dict:
-    """Run every batch into ``out_dir/NAME`` (a complete store is reused, an unfinished one
-    resumed from its last checkpoint), and read them back: {batch name: [ReplicaResult]}."""
-    from tqdm import tqdm
-
+def _run_batch(batch: Batch, run_dir: Path, progress: bool) -> None:
+    """Run one batch into ``run_dir`` (resumed from its last checkpoint if a store is there)."""
     from ..runner import run_experiment
 
-    results = {}
-    with tqdm(total=len(batches), unit="simulation", disable=not progress, desc="scorecard") as bar:
-        for b in batches:
-            run_dir = Path(out_dir) / b.name
-            path = run_dir / STORE_NAME
-            done = path.exists() and RunStore.open(path).status == "complete"
-            if not done:
-                config = b.config.replace(**{"run.resume": path.exists(), "output.checkpoint_minutes": 2.0})
+    path = run_dir / STORE_NAME
+    config = batch.config.replace(**{"run.resume": path.exists(), "output.checkpoint_minutes": 2.0})
+    run_experiment(config, run_dir, replicas=batch.replicas, progress=progress)
+
+
+def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, workers: int = 1) -> dict:
+    """Run every batch into ``out_dir/NAME`` (a complete store is reused, an unfinished one
+    resumed from its last checkpoint), and read them back: {batch name: [ReplicaResult]}.
+
+    ``workers`` > 1 runs that many batches at once, each in a process of its own: Warp's CPU
+    kernels use one core, so on a CPU the batches would otherwise leave the other cores idle."""
+    from tqdm import tqdm
+
+    todo = []
+    for b in batches:
+        path = Path(out_dir) / b.name / STORE_NAME
+        if not (path.exists() and RunStore.open(path).status == "complete"):
+            todo.append(b)
+    with tqdm(total=len(batches), initial=len(batches) - len(todo), unit="simulation", disable=not progress,
+              desc="scorecard") as bar:
+        if workers > 1 and len(todo) > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            # the largest first, so that the small ones fill in beside it
+            todo.sort(key=lambda b: -len(b.replicas) * b.config.swarm.n)
+            bar.set_postfix_str(", ".join(f"{b.name}: {len(b.replicas)} x {b.config.swarm.n}" for b in todo))
+            with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
+                running = [pool.submit(_run_batch, b, Path(out_dir) / b.name, False) for b in todo]
+                for done in as_completed(running):
+                    done.result()
+                    bar.update()
+        else:
+            for b in todo:
                 bar.set_postfix_str(f"{b.name}: {len(b.replicas)} x {b.config.swarm.n} swimmers")
-                run_experiment(config, run_dir, replicas=b.replicas, progress=progress)
-            results[b.name] = read_batch(RunStore.open(path), b.roles)
-            bar.update()
-    return results
+                _run_batch(b, Path(out_dir) / b.name, progress)
+                bar.update()
+    return {b.name: read_batch(RunStore.open(Path(out_dir) / b.name / STORE_NAME), b.roles) for b in batches}
 
 
 def run_in_memory(batches: list[Batch], progress: bool = True) -> dict:
