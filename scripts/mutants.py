@@ -282,14 +282,15 @@ MUTATIONS = [
       "        pass",
       [f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
       "writing frames does not move frames_written"),
-    M("checkpoint-always-slot-a", "warp_dvm/store.py",
+    M("checkpoint-always-slot-a", "warp_dvm/store_checkpoints.py",
       '        slot = "b" if last == "a" else "a"\n',
       '        slot = "a"\n',
       [f"{STORE}::test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last"],
       "every checkpoint overwrites slot a, the only complete one"),
-    M("checkpoint-pointer-first", "warp_dvm/store.py",
+    M("checkpoint-pointer-first", "warp_dvm/store_checkpoints.py",
       '        slot = "b" if last == "a" else "a"\n',
       '        slot = "b" if last == "a" else "a"\n'
+      '        from .store_files import _json_attrs\n'
       '        self.group.attrs.update(_json_attrs({"checkpoint": slot, **attrs}))\n',
       [f"{STORE}::test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last"],
       "the pointer names the new slot before the slot is written"),

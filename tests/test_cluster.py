@@ -17,7 +17,7 @@ import pytest
 import warp as wp
 
 from warp_dvm import Config, Replica, Simulation
-from warp_dvm import store as store_module
+from warp_dvm import store_files as store_module
 from warp_dvm.lock import LOCK_NAME, LockHeld, RunLock, read_holder
 from warp_dvm.memory import device_parts, simulation_memory_bytes, store_bytes
 from warp_dvm.runner import RunWriteError, run_experiment

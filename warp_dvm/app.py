@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from .config import Config, ConfigError
 from .lock import LockHeld, RunLock
 from .simulation import NumericalFault, resolve_device
-from .store import StoreError, StoreWriteError, write_file
+from .store_files import StoreError, StoreWriteError, write_file
 
 log = logging.getLogger("warp_dvm")
 

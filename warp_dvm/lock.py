@@ -29,7 +29,7 @@ import uuid
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .store import StoreError, StoreWriteError, write_file
+from .store_files import StoreError, StoreWriteError, write_file
 
 log = logging.getLogger("warp_dvm")
 

@@ -56,27 +56,33 @@ written leaves the other intact.
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import shutil
 import socket
-import uuid
-import warnings
 from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import zarr
-from zarr.core.buffer import default_buffer_prototype
-from zarr.storage import LocalStore, MemoryStore
 
 from . import __version__
 from .config import Config
+from .store_checkpoints import CheckpointSlots
+from .store_files import (  # noqa: F401 - PARTIAL_SUFFIX and consolidate re-exported from here
+    CHUNK_BYTES,
+    PARTIAL_SUFFIX,
+    StoreError,
+    StoreWriteError,
+    _json_attrs,
+    _metadata_documents,
+    _open_group,
+    consolidate,
+    consolidated_root,
+    write_file,
+)
+from .store_verify import StoreVerification
 
 STORE_NAME = "run.zarr"
-#: Bytes aimed at per chunk.
-CHUNK_BYTES = 1 << 20
 #: Store format: 2 grows its arrays frame by frame (1 made them at full length).
 FORMAT_VERSION = 2
 #: Formats a run may resume (a format-1 store is cut to its checkpoint and goes on as format 2).
@@ -106,154 +112,13 @@ CF_ATTRIBUTES = {
     "species_n": {"long_name": "swimmers of the species", "units": "1"},
     "species_diameter": {"long_name": "diameter of the species' swimmers", "units": "sigma"},
 }
-#: Suffix of the files a write fills before renaming them into place.
-PARTIAL_SUFFIX = ".partial"
 #: Arrays with a time dimension, in the order a write of frames fills them.
 FRAME_ARRAYS = ("time", "step", "z_star", "C_h", "n_active", "p_up_mean", "tracks/position",
                 "tracks/orientation", "tracks/w")
 
 
-class StoreError(RuntimeError):
-    """A store that cannot be written, resumed or read as asked."""
-
-
-class StoreWriteError(StoreError):
-    """An ``OSError`` (a full disk, an I/O error, a vanished mount) while writing ``what``."""
-
-    def __init__(self, what: str, doing: str, err: OSError):
-        self.what, self.doing, self.os_error = what, doing, err
-        reason = err.strerror or str(err) or type(err).__name__
-        code = f"[Errno {err.errno}] " if err.errno else ""
-        super().__init__(f"{what}: cannot write {doing}: {code}{reason}")
-
-
-# ---------------------------------------------------------------------- the write layer
-def _write_all(f, data) -> None:
-    f.write(data)
-
-
-def write_file(path: str | Path, data, exclusive: bool = False) -> None:
-    """Write ``data`` (bytes-like) to ``path`` atomically: into a file beside it, renamed into
-    place once whole, so that a failed write (ENOSPC, EIO) or a kill leaves the old file (or
-    none), never part of one. ``exclusive``: fail with FileExistsError if ``path`` exists."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}{PARTIAL_SUFFIX}")
-    try:
-        with open(tmp, "wb") as f:
-            _write_all(f, data)
-        if exclusive:
-            try:
-                os.link(tmp, path)  # fails if path exists, unlike a rename
-            except FileExistsError:
-                raise
-            except OSError:  # a filesystem without hard links: an exclusive create, filled in place
-                with open(path, "xb") as f:
-                    _write_all(f, data)
-            os.unlink(tmp)
-        else:
-            os.replace(tmp, path)
-    except BaseException as err:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(err, OSError) and not isinstance(err, FileExistsError):
-            err.filename = str(path)  # the file meant, not the one beside it
-        raise
-
-
-class _AtomicLocalStore(LocalStore):
-    """zarr's local store with every key written by :func:`write_file`."""
-
-    def set_sync(self, key: str, value) -> None:  # zarr's synchronous path, where it takes it
-        self._check_writable()
-        write_file(self.root / key, value.as_buffer_like())
-
-    async def set(self, key: str, value) -> None:
-        await self._write(key, value, exclusive=False)
-
-    async def set_if_not_exists(self, key: str, value) -> None:
-        try:
-            await self._write(key, value, exclusive=True)
-        except FileExistsError:
-            pass
-
-    async def _write(self, key: str, value, exclusive: bool) -> None:
-        import asyncio
-
-        if not self._is_open:
-            await self._open()
-        self._check_writable()
-        await asyncio.to_thread(write_file, self.root / key, value.as_buffer_like(), exclusive)
-
-
-def _open_group(path: Path, mode: str) -> zarr.Group:
-    store = _AtomicLocalStore(path, read_only=mode == "r")
-    return zarr.open_group(store=store, mode=mode, use_consolidated=False)
-
-
 def _time_chunk(n_frames: int, bytes_per_frame: int) -> int:
     return int(max(1, min(n_frames, CHUNK_BYTES // max(bytes_per_frame, 1))))
-
-
-def _metadata_documents(root: Path) -> dict[str, bytes]:
-    """The ``zarr.json`` of every node of the store under ``root``, by key (no chunk is read:
-    an array's folder is not walked)."""
-    docs = {}
-
-    def walk(folder: Path, prefix: str):
-        doc = folder / "zarr.json"
-        if not doc.is_file():
-            return
-        data = doc.read_bytes()
-        docs[prefix + "zarr.json"] = data
-        if json.loads(data).get("node_type") != "group":
-            return
-        for child in sorted(folder.iterdir()):
-            if child.is_dir():
-                walk(child, f"{prefix}{child.name}/")
-
-    walk(root, "")
-    return docs
-
-
-def consolidated_root(docs: dict[str, bytes], attrs: dict | None = None,
-                      groups: tuple[str, ...] = ("",)) -> dict[str, bytes]:
-    """The ``zarr.json`` of each group in ``groups`` ("" = the root) with its consolidated
-    metadata, made by zarr itself from the node documents ``docs``, with ``attrs`` merged into the
-    root's attributes first. Nothing is written: the caller writes each document in one go.
-
-    The arrays' time extent in the consolidated metadata is ``frames_written`` of those
-    attributes: an array may have grown for frames whose writing then failed or was cut short,
-    and a reader is not to see them."""
-    prototype = default_buffer_prototype()
-    documents = {key: json.loads(data) for key, data in docs.items()}
-    root = documents["zarr.json"]
-    root["attributes"] = {**root.get("attributes", {}), **(attrs or {})}
-    frames = root["attributes"].get("frames_written")
-    plain = {}
-    for key, doc in documents.items():
-        doc.pop("consolidated_metadata", None)
-        dims = doc.get("dimension_names") or []
-        if frames is not None and doc.get("node_type") == "array" and "time" in dims:
-            t = dims.index("time")
-            doc["shape"][t] = min(doc["shape"][t], int(frames))
-        plain[key] = prototype.buffer.from_bytes(json.dumps(doc).encode())
-    memory = MemoryStore(plain)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
-        for group in groups:
-            zarr.consolidate_metadata(memory, path=group or None)
-    return {f"{g}/zarr.json" if g else "zarr.json": plain[f"{g}/zarr.json" if g else "zarr.json"].to_bytes()
-            for g in groups}
-
-
-def consolidate(path) -> None:
-    """Consolidated metadata (zarr-python's extension to format 3), so readers open it in one read."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
-        zarr.consolidate_metadata(str(path))
 
 
 def writer_record(device: str, device_kind: str, step: int, job: str | None) -> dict:
@@ -266,8 +131,68 @@ def writer_record(device: str, device_kind: str, step: int, job: str | None) -> 
             "warp_dvm_version": __version__, "job": job}
 
 
-class RunStore:
-    """A run's Zarr store. Make with :meth:`create`, open with :meth:`open`."""
+def _make_arrays(g: zarr.Group, config: Config, replicas) -> None:
+    """The arrays of the table above in the new store's group ``g``: those with a time dimension
+    empty (grown as frames are written), chunked at about :data:`CHUNK_BYTES` in time and one
+    replica and species a chunk; the others (the depths, the batch's and the species' values)
+    filled; each with its CF attributes."""
+    n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
+    lead = (len(replicas),) if replicas else ()
+    lead_dims = ["replica"] if replicas else []
+    species = config.swarm.species
+    if species:
+        lead += (len(species),)
+        lead_dims += ["species"]
+
+    def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
+        chunks = list(shape)
+        t = dims.index("time") if "time" in dims else None
+        if t is not None:
+            chunks[t] = _time_chunk(n_frames, per_frame_bytes)
+            shape = list(shape)
+            shape[t] = 0  # grown as frames are written
+            for k in range(t):  # one replica per chunk
+                chunks[k] = 1
+        chunks = [max(c, 1) for c in chunks]
+        return group.create_array(name, shape=tuple(shape), chunks=tuple(chunks), dtype=dtype,
+                                  fill_value=fill, dimension_names=dims)
+
+    make("time", (n_frames,), ["time"], "float64", np.nan, 8)
+    make("step", (n_frames,), ["time"], "int64", -1, 8)
+    make("z_star", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
+    edges = np.linspace(0.0, config.domain.lz, bins + 1)
+    make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
+    make("z", (bins,), ["z"], "float64", np.nan, 0)[:] = 0.5 * (edges[1:] + edges[:-1])
+    make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins)
+    make("n_active", lead + (n_frames,), lead_dims + ["time"], "int32", -1, 4)
+    make("p_up_mean", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
+    tg = g.require_group("tracks")
+    for name in ("position", "orientation"):
+        make(name, lead + (n_frames, tracks, 3), lead_dims + ["time", "track", "xyz"], "float32", np.nan,
+             12 * max(tracks, 1), group=tg)
+    make("w", lead + (n_frames, tracks), lead_dims + ["time", "track"], "float32", np.nan,
+         4 * max(tracks, 1), group=tg)
+    tg.attrs["featureType"] = "trajectory"
+    if replicas:
+        for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
+            make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
+    if species:
+        make("species", (len(species),), ["species"], str, "", 0)[:] = np.array([sp.name for sp in species])
+        make("species_n", (len(species),), ["species"], "int64", 0, 0)[:] = [sp.n for sp in species]
+        make("species_diameter", (len(species),), ["species"], "float64", 0, 0)[:] = [
+            sp.diameter for sp in species]
+    for name, cf in CF_ATTRIBUTES.items():
+        if name in g:
+            g[name].attrs.update(cf)
+
+
+class RunStore(CheckpointSlots, StoreVerification):
+    """A run's Zarr store. Make with :meth:`create`, open with :meth:`open`.
+
+    Here are the layout, the attributes and the frames; the checkpoint slots are
+    :class:`~warp_dvm.store_checkpoints.CheckpointSlots`, the check of the written chunks
+    :class:`~warp_dvm.store_verify.StoreVerification`, and every write goes through the atomic
+    files of :mod:`warp_dvm.store_files`."""
 
     def __init__(self, path: Path, group: zarr.Group, mode: str = "r"):
         self.path = Path(path)
@@ -290,54 +215,8 @@ class RunStore:
             shutil.rmtree(making)
         try:
             g = _open_group(making, mode="w")
-            n_frames, bins, tracks = config.n_frames, config.output.bins, config.output.tracks
-            lead = (len(replicas),) if replicas else ()
-            lead_dims = ["replica"] if replicas else []
+            _make_arrays(g, config, replicas)
             species = config.swarm.species
-            if species:
-                lead += (len(species),)
-                lead_dims += ["species"]
-
-            def make(name, shape, dims, dtype, fill, per_frame_bytes, group=g):
-                chunks = list(shape)
-                t = dims.index("time") if "time" in dims else None
-                if t is not None:
-                    chunks[t] = _time_chunk(n_frames, per_frame_bytes)
-                    shape = list(shape)
-                    shape[t] = 0  # grown as frames are written
-                    for k in range(t):  # one replica per chunk
-                        chunks[k] = 1
-                chunks = [max(c, 1) for c in chunks]
-                return group.create_array(name, shape=tuple(shape), chunks=tuple(chunks), dtype=dtype,
-                                          fill_value=fill, dimension_names=dims)
-
-            make("time", (n_frames,), ["time"], "float64", np.nan, 8)
-            make("step", (n_frames,), ["time"], "int64", -1, 8)
-            make("z_star", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
-            edges = np.linspace(0.0, config.domain.lz, bins + 1)
-            make("z_edges", (bins + 1,), ["z_edge"], "float64", np.nan, 0)[:] = edges
-            make("z", (bins,), ["z"], "float64", np.nan, 0)[:] = 0.5 * (edges[1:] + edges[:-1])
-            make("C_h", lead + (n_frames, bins), lead_dims + ["time", "z"], "float32", np.nan, 4 * bins)
-            make("n_active", lead + (n_frames,), lead_dims + ["time"], "int32", -1, 4)
-            make("p_up_mean", lead + (n_frames,), lead_dims + ["time"], "float32", np.nan, 4)
-            tg = g.require_group("tracks")
-            for name in ("position", "orientation"):
-                make(name, lead + (n_frames, tracks, 3), lead_dims + ["time", "track", "xyz"], "float32", np.nan,
-                     12 * max(tracks, 1), group=tg)
-            make("w", lead + (n_frames, tracks), lead_dims + ["time", "track"], "float32", np.nan,
-                 4 * max(tracks, 1), group=tg)
-            tg.attrs["featureType"] = "trajectory"
-            if replicas:
-                for name, dtype in (("pe", "float64"), ("w", "float64"), ("seed", "int64")):
-                    make(name, (len(replicas),), ["replica"], dtype, 0, 0)[:] = [getattr(r, name) for r in replicas]
-            if species:
-                make("species", (len(species),), ["species"], str, "", 0)[:] = np.array([sp.name for sp in species])
-                make("species_n", (len(species),), ["species"], "int64", 0, 0)[:] = [sp.n for sp in species]
-                make("species_diameter", (len(species),), ["species"], "float64", 0, 0)[:] = [
-                    sp.diameter for sp in species]
-            for name, cf in CF_ATTRIBUTES.items():
-                if name in g:
-                    g[name].attrs.update(cf)
             made = cls(making, g, mode="w")
             made._commit(**{
                 "Conventions": CF_CONVENTIONS,
@@ -351,7 +230,7 @@ class RunStore:
                 "warp_version": warp.__version__,
                 "format_version": FORMAT_VERSION,
                 "frames_written": 0,
-                "n_frames": n_frames,
+                "n_frames": config.n_frames,
                 "batched": bool(replicas),
                 **({"species": [sp.name for sp in species]} if species else {}),
                 "writers": [],
@@ -554,118 +433,6 @@ class RunStore:
         walk(self.group, "")
         return sorted(names)
 
-    def verify(self) -> list[str]:
-        """Problems of the written part of the store: missing or unreadable chunks, by array and time.
-
-        Missing chunk files would silently read as the fill value, so each chunk that should hold
-        written frames is looked for on disk and read.
-        """
-        problems = []
-        written = self.frames_written
-        time_values = None
-        try:
-            time_values = np.asarray(self.group["time"][:written])
-        except Exception:  # noqa: BLE001 - reported below with the rest
-            pass
-        for name in self.array_names():
-            try:
-                arr = self.group[name]
-                dims = list(arr.metadata.dimension_names or [])
-            except Exception as err:  # noqa: BLE001
-                problems.append(f"{name}: unreadable metadata ({type(err).__name__})")
-                continue
-            t_axis = dims.index("time") if "time" in dims else None
-            extent = list(arr.shape)
-            if t_axis is not None:
-                if extent[t_axis] < written:
-                    problems.append(f"{name}: {extent[t_axis]} frames, fewer than the {written} written")
-                    continue
-                extent[t_axis] = written
-            if 0 in extent:  # nothing written yet, or no tracks
-                continue
-            for index in np.ndindex(*[math.ceil(e / c) for e, c in zip(extent, arr.chunks)]):
-                key = self.path / name / "c" / "/".join(str(i) for i in index)
-                region = tuple(slice(i * c, min((i + 1) * c, e)) for i, c, e in zip(index, arr.chunks, extent))
-                issue = None
-                if not key.exists():
-                    issue = "missing chunk"
-                else:
-                    try:
-                        arr[region]
-                    except Exception as err:  # noqa: BLE001 - any decoding failure is corruption
-                        issue = f"unreadable chunk ({type(err).__name__})"
-                if issue:
-                    where = ""
-                    if t_axis is not None:
-                        frames = region[t_axis]
-                        where = f", frames {frames.start}-{frames.stop - 1}"
-                        if time_values is not None and len(time_values) >= frames.stop:
-                            where += f" (t = {time_values[frames.start]:g} to {time_values[frames.stop - 1]:g})"
-                    problems.append(f"{name}: {issue}{where}")
-        return problems
-
-    def remove_partial_files(self) -> int:
-        """Remove the files of writes that a kill cut short (never renamed into place)."""
-        count = 0
-        for p in self.path.rglob(f"*{PARTIAL_SUFFIX}"):
-            p.unlink(missing_ok=True)
-            count += 1
-        return count
-
-    # ------------------------------------------------------------------ checkpoints
-    def write_checkpoint(self, state: dict, frames_written: int, **attrs) -> None:
-        """Write the full state into the slot not holding the last checkpoint, then point at it;
-        ``attrs`` (the run's bookkeeping at that step) go into the same write as the pointer."""
-        last = self.group.attrs.get("checkpoint")
-        slot = "b" if last == "a" else "a"
-        name = f"checkpoint/{slot}"
-        doing = f"the checkpoint of step {int(state['step'])}"
-        try:
-            cg = self.group.require_group("checkpoint")
-            if slot in cg:
-                del cg[slot]
-            sg = cg.create_group(slot)
-            n = len(state["position"])
-            unwrapped = state["position"][:, :2] + state["image"] * np.array(
-                [self.config.domain.lx, self.config.domain.ly], np.float64)
-            for key, dims, value in (("position", ["swimmer", "xyz"], state["position"]),
-                                     ("image", ["swimmer", "xy"], state["image"]),
-                                     ("orientation", ["swimmer", "xyz"], state["orientation"]),
-                                     ("w_down", ["swimmer"], state["w_down"]),
-                                     ("unwrapped_xy", ["swimmer", "xy"], unwrapped)):
-                name = f"checkpoint/{slot}/{key}"
-                value = np.asarray(value)
-                chunk = (max(1, min(n, CHUNK_BYTES // max(value[0].nbytes, 1))),) + value.shape[1:]
-                sg.create_array(key, shape=value.shape, chunks=chunk, dtype=value.dtype,
-                                dimension_names=dims)[...] = value
-            name = f"checkpoint/{slot}"
-            sg.attrs.update({"step": int(state["step"]), "frames_written": int(frames_written), "complete": True})
-        except OSError as err:
-            raise StoreWriteError(name, doing, err) from err
-        self._commit(checkpoint=slot, **attrs)
-
-    def read_checkpoint(self) -> tuple[dict, int] | None:
-        """The last complete checkpoint as (state, frames_written), or None."""
-        slot = self.group.attrs.get("checkpoint")
-        if slot is None:
-            return None
-        sg = self.group[f"checkpoint/{slot}"]
-        if not sg.attrs.get("complete"):
-            raise StoreError(f"{self.path}: checkpoint {slot} is incomplete")
-        state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down")}
-        state["step"] = int(sg.attrs["step"])
-        return state, int(sg.attrs["frames_written"])
-
-    def checkpoint_step(self) -> int | None:
-        """The step of the last complete checkpoint, or None."""
-        slot = self.group.attrs.get("checkpoint")
-        if slot is None:
-            return None
-        try:
-            return int(self.group[f"checkpoint/{slot}"].attrs["step"])
-        except (KeyError, OSError):
-            return None
-
 
 def _flow_attrs(config: Config) -> dict:
     """``{"flow": ...}``, the record of a background flow (none in still water)."""
@@ -673,18 +440,3 @@ def _flow_attrs(config: Config) -> dict:
 
     flow = resolved_flow(config)
     return {} if flow is None else {"flow": _json_attrs(flow.describe(config))}
-
-
-def _json_attrs(attrs: dict) -> dict:
-    """``attrs`` as plain JSON values (numpy scalars and arrays included)."""
-    return json.loads(json.dumps(attrs, default=_jsonable))
-
-
-def _jsonable(value):
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating,)):
-        return None if not math.isfinite(value) else float(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON-serialisable: {type(value)}")
