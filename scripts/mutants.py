@@ -299,7 +299,7 @@ MUTATIONS = [
       "        pass",
       [f"{RELIABILITY}::test_resume_after_a_crash_writes_what_the_uninterrupted_run_wrote"],
       "a resume leaves the orientations unset instead of loading the checkpoint's"),
-    M("resume-one-frame-late", "warp_dvm/runner.py",
+    M("resume-one-frame-late", "warp_dvm/resume.py",
       "                state, written = checkpoint\n",
       "                state, written = checkpoint\n                state[\"step\"] += config.output.every\n",
       [f"{RELIABILITY}::test_sigkill_before_and_after_checkpoints_then_resume"],
