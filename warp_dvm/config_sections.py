@@ -72,9 +72,9 @@ class SwarmConfig:
 
 @dataclass
 class DomainConfig:
-    #: Periodic horizontal sizes [sigma].
-    lx: float = 40.0
-    ly: float = 40.0
+    #: Periodic horizontal sizes [sigma]: 0.25 swimmers per sigma^2 of area at N = 10^4.
+    lx: float = 200.0
+    ly: float = 200.0
     #: Column depth [sigma]: surface at z = 0, open bottom at z = lz.
     lz: float = 4000.0
 
@@ -105,8 +105,10 @@ class LightConfig:
     enabled: bool = True
     #: Length of one day-night cycle [tau_G] (calibrated, docs/calibration.md).
     tau_day: float = 1500.0
-    #: Isolume intensity I_* that the swimmers seek, as a fraction of ``i_star_relative_to``.
-    i_star: float = 0.85
+    #: Isolume intensity I_* that the swimmers seek, as a fraction of ``i_star_relative_to``
+    #: (calibrated: at 0.65 the isolume lies below H = 400 for 12% of each day; at the paper's
+    #: 0.85 it never does, docs/calibration.md).
+    i_star: float = 0.65
     #: ``i0``: I_* = i_star I0, a fixed intensity (the paper's "I_* = 0.85 I0"); ``surface_now``:
     #: I_* = i_star I0 tau(t), a fraction of the light at the surface at that moment (the isolume
     #: then lies at the fixed depth ln(1 / i_star) / k_d whenever the sun is up).
@@ -134,8 +136,9 @@ class StrategyConfig:
     params: Dict[str, Any] = field(default_factory=dict)
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
-    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated).
-    l: float = 0.00125  # noqa: E741  (the paper's name)
+    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: the
+    #: night-time bias k_d / L = 0.3 with k_d = ln(20) / 4000, docs/calibration.md).
+    l: float = 0.0025  # noqa: E741  (the paper's name)
     #: Rheobase R [1 / tau_G].
     r: float = 0.0
     #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:
@@ -185,9 +188,10 @@ class FlowConfig:
 
 @dataclass
 class RunConfig:
-    #: Time step [tau_G]: stable for the WCA stack pressed against the surface in Surface
-    #: Accumulation (dt = 0.005 is not), and 2 D_R dt = 0.04 at Pe = 0.1.
-    dt: float = 0.002
+    #: Time step [tau_G]. At 0.25 swimmers per sigma^2 of area the swarm pressed against the
+    #: surface is one sparse layer, which dt = 0.005 steps without a fault (a stack of several
+    #: layers, as at 1 or 6.25 per sigma^2, needs 0.002 or less); 2 D_R dt = 0.1 at Pe = 0.1.
+    dt: float = 0.005
     #: Number of steps; overrides ``days`` when set.
     steps: Optional[int] = None
     #: Duration in day-night cycles (used when ``steps`` is null).

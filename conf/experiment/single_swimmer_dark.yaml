@@ -3,12 +3,12 @@
 # (Pe = 0.1, D_R = 10) and gyrotaxis; it stays at its niche, a vertical excursion of ~25 sigma.
 swarm:
   n: 1
-  # the mean phenotype, and a W for which the night-time strategy velocity nearly vanishes
-  # below H (1/2 w_up (1 + T) + w_down (T - 1/2) = 0.05 u0, T = tanh(-k_d / L))
+  # the mean phenotype, and the W for which the night-time strategy velocity vanishes below H:
+  # 1/2 w_up (1 + T) + w_down (T - 1/2) = 0 at W = (1 + T) / (1 - 2 T), T = tanh(-k_d / L) = -0.291
   phenotype: none
 motility:
   pe: 0.1
-  w: 0.2
+  w: 0.448
 light:
   enabled: false
 run:

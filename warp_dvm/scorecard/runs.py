@@ -52,7 +52,8 @@ class Scale:
 
 
 SCALES = {
-    "small": Scale("small", preset_n=400, grid_n=60, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
+    # two CPU cores in about a quarter of an hour: the batches run side by side, one per core
+    "small": Scale("small", preset_n=200, grid_n=40, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=32, frame_tau=10.0, single_frame_tau=1.0),
     "paper": Scale("paper", preset_n=10_000, grid_n=10_000, seeds=3, pe=PAPER_PE, w=PAPER_W, singles=64,
                    frame_tau=10.0, single_frame_tau=0.5),
