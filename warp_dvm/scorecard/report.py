@@ -386,9 +386,28 @@ def scale_section(data: dict, figure_dir: str) -> str:
     return "\n".join(lines)
 
 
-#: Why a claim fails under every reading tried, where the reason is the model's own (filled from
-#: the search, docs/calibration.md).
-NOTES: dict = {}
+#: Why a claim fails under every reading tried, where the reason is the model's own or the
+#: scale's (from the search, docs/calibration.md).
+NOTES: dict = {
+    "rheobase_20": "No reading tried meets it: with R = 20 far above S, Eq. 3 gives A1 = -A2, and "
+                   "w = 1/2 w_up (1 + tanh A1) + 1/2 w_down (2 tanh A2 - 1) is at most about w_down / 2.",
+    "night_w_zero": "No reading tried meets it: Eq. 3's night-time velocity 1/2 w_up (1 + T) + w_down (T - 1/2), "
+                    "T = tanh(-k_d / L), vanishes for one W only (the single swimmer's); the presets' phenotypes "
+                    "average well below it.",
+    "sa_peak_at_niche": "Partly under every reading tried: at W = 0.1 (a Poisson mean of 0.2) 82 % of the "
+                        "phenotypes draw k = 0 and never dive, so they gather at the surface and the peak at H is "
+                        "the smaller one.",
+    "sa_surface_peak": "The surface peak is there, but the higher of the two (see sa_peak_at_niche).",
+    "isolume_zone": "One k_d cannot give both this and the paper's 5 % of the light at the bottom (bottom_light), "
+                    "which the shared set keeps.",
+    "sinking_mu": "No reading tried meets it: descending at about 0.2 u0 for four days, the Sinking swarm reaches "
+                  "mu / Lz of about 0.25-0.28, not 0.5.",
+    "dark_exploration": "At the edge of the order-of-magnitude band (10^1.5 = 31.6 sigma) under every reading "
+                        "tried: with D_R = 10 (Pe = 0.1) and tau_G = 1 the swimmer in the dark explores about 30 sigma "
+                        "in a day.",
+    "low_pe_insensitive": "At the small scale the grid has one Pe below 1 (0.1), so the claim cannot be tested; the "
+                          "paper scale has three.",
+}
 
 
 def write_markdown(docs: Path, parameter_text: str) -> Path:
