@@ -13,10 +13,13 @@ def device():
 
 @pytest.fixture
 def ideal(device):
-    """A config of free swimmers: no light, no strategy, no interaction."""
+    """A config of free swimmers: no light, no strategy, no interaction. Its box, I_*, L and dt
+    are pinned (those of the first calibration), so that the tests that switch the light or the
+    strategy on compare with references written for them, whatever the calibrated defaults."""
 
     def make(**overrides):
-        base = {"swarm": {"n": 2000}, "light": {"enabled": False}, "strategy": {"enabled": False},
+        base = {"swarm": {"n": 2000}, "domain": {"lx": 40.0, "ly": 40.0},
+                "light": {"enabled": False, "i_star": 0.85}, "strategy": {"enabled": False, "l": 0.00125},
                 "interaction": {"enabled": False}, "run": {"dt": 0.002, "device": device},
                 "output": {"every": 100, "tracks": 0}}
         cfg = Config.from_dict(base)

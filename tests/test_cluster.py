@@ -106,9 +106,10 @@ def test_runs_that_cannot_fit_are_refused_naming_their_key(tmp_path, overrides, 
 def test_memory_estimate_of_the_issue_case():
     """output.bins = 10^8 held 64 frames of 10^8 int32 bins on the device (the allocation of
     25 600 000 000 bytes that failed) before the frames reached the host."""
-    parts = {p.name: p for p in device_parts(Config().replace(**{"output.bins": 100_000_000}))}
+    issue_case = Config().replace(**{"output.bins": 100_000_000, "run.dt": 0.002})  # the dt of the issue's run
+    parts = {p.name: p for p in device_parts(issue_case)}
     assert parts["output frames"].device >= 25_600_000_000
-    assert store_bytes(Config().replace(**{"output.bins": 100_000_000})) > 1e12  # 3001 frames of 400 MB
+    assert store_bytes(issue_case) > 1e12  # 3001 frames of 400 MB
 
 
 # ---------------------------------------------------------------------- a full disk

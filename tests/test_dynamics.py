@@ -109,7 +109,8 @@ def test_same_seed_same_numbers_other_seed_not(device):
     def run(seed):
         cfg = Config.from_dict({"swarm": {"n": 800}, "domain": {"lx": 10.0, "ly": 10.0},
                                 "light": {"tau_day": 10.0}, "strategy": {"h": 400.0},
-                                "run": {"seed": seed, "device": device}, "output": {"every": 50, "tracks": 5}})
+                                "run": {"dt": 0.002, "seed": seed, "device": device},
+                                "output": {"every": 50, "tracks": 5}})
         sim = Simulation(cfg).advance(600)
         return sim.frames(), sim.state()
 
@@ -148,7 +149,7 @@ def test_groups_of_any_length_change_no_bit(device):
     def config():
         return Config.from_dict({"swarm": {"n": 400}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
                                  "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4}, "strategy": {"h": 20.0},
-                                 "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
+                                 "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
 
     first = Simulation(config()).advance(300)
     whole = first.state()
@@ -170,7 +171,7 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     most lengths."""
     cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
                             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
-                            "run": {"device": device}, "output": {"every": 60, "tracks": 5},
+                            "run": {"dt": 0.002, "device": device}, "output": {"every": 60, "tracks": 5},
                             "performance": {"graph_steps": 7}})
     runs = []
     for prepare in (False, True):
@@ -229,7 +230,7 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
     Without the plan (a read per group) there would be ~60 reads."""
     cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125},
                             "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
-                            "run": {"device": device}, "output": {"every": 100, "tracks": 0}})
+                            "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg).advance(300)
     counts, builds = advance_counted(sim, 1000, monkeypatch)
     assert sim.step == 1300
@@ -248,7 +249,7 @@ def test_intervals_longer_than_a_group_skip_few_steps(device, monkeypatch):
                             "domain": {"lx": 10.0, "ly": 10.0, "lz": 83.3},
                             "motility": {"pe": 10.0, "tau_g": None}, "light": {"enabled": False},
                             "strategy": {"enabled": False, "h": 1.0},
-                            "run": {"device": device}, "output": {"every": 2000, "tracks": 0}})
+                            "run": {"dt": 0.002, "device": device}, "output": {"every": 2000, "tracks": 0}})
     sim = Simulation(cfg).advance(500)
     counts, builds = advance_counted(sim, 2000, monkeypatch)
     assert sim.step == 2500

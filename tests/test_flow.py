@@ -32,7 +32,8 @@ def digest(sim) -> str:
 
 
 STILL = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
-         "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
+         "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0, "l": 0.00125},
+         "light": {"tau_day": 3.0, "i_star": 0.85},
          "output": {"every": 60, "tracks": 5}}
 #: Fingerprints of three runs of STILL (600 steps: one replica; two replicas of two parameter sets;
 #: two replicas of one) made by the engine before flows existed, on the CPU with Warp 1.20.1.
@@ -41,7 +42,7 @@ STILL_PLATFORM = ("1.20.1", "x86_64")
 
 
 def still_runs(device, **extra):
-    cfg = Config.from_dict({**STILL, "run": {"device": device}, **extra})
+    cfg = Config.from_dict({**STILL, "run": {"dt": 0.002, "device": device}, **extra})
     batches = {"solo": None, "sets": [Replica(10.0, 1.2, 1, {"strategy.l": 0.002}),
                                       Replica(1.0, 0.5, 2, {"motility.tau_g": None})],
                "one_set": [Replica(10.0, 1.2, 1), Replica(1.0, 0.5, 2)]}
@@ -53,7 +54,7 @@ def test_still_water_changes_no_bit(device):
     before flows (fingerprints recorded then, on the CPU, for one replica, several parameter sets
     and one), in the engine module of the same name. A zero current through the flow's own step
     gives the same bits too (u = 0 adds exactly nothing), so the flow path perturbs nothing."""
-    cfg = Config.from_dict({**STILL, "run": {"device": device}})
+    cfg = Config.from_dict({**STILL, "run": {"dt": 0.002, "device": device}})
     sim = Simulation(cfg)
     assert sim.device_state.kernels.module == "warp_dvm_engine.warp_dvm_strategies_paper_Paper." \
                                              "warp_dvm_forces_wca_WCA.one_set"
@@ -62,7 +63,7 @@ def test_still_water_changes_no_bit(device):
         pytest.skip(f"the fingerprints are of the CPU with Warp {STILL_PLATFORM[0]} on {STILL_PLATFORM[1]}")
     assert still_runs(device) == STILL_DIGESTS
     zero = {"flow": {"kind": "uniform", "params": {"u_x": 0.0}}}
-    flowing = Simulation(Config.from_dict({**STILL, "run": {"device": device}, **zero}))
+    flowing = Simulation(Config.from_dict({**STILL, "run": {"dt": 0.002, "device": device}, **zero}))
     assert flowing.device_state.kernels.flowing
     assert digest(flowing.advance(600)) == STILL_DIGESTS["solo"]
 
@@ -270,7 +271,7 @@ def shear_layer_dataset(nz, lz, shear, depth, thickness, nx=4, ny=3, lx=8.0, ly=
 
 def gridded_config(path, **extra):
     base = {"swarm": {"n": 10}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 100.0}, "strategy": {"h": 50.0},
-            "run": {"device": "cpu"}, "output": {"tracks": 0},
+            "run": {"dt": 0.002, "device": "cpu"}, "output": {"tracks": 0},
             "flow": {"kind": "gridded", "params": {"path": str(path), **extra.pop("params", {})}}}
     return Config.from_dict({**base, **extra})
 
@@ -449,7 +450,7 @@ def test_flows_keep_within_the_bounds_they_declare(device, kind):
     rounding (6e-8 |u| over 2e-2) and truncation (1e-4 |u'''| / 6) stay within 2e-4 max |grad u| +
     1e-4 max |u|."""
     cfg = Config.from_dict({"swarm": {"n": 10}, "domain": {"lx": 8.0, "ly": 6.0, "lz": 120.0},
-                            "strategy": {"h": 60.0}, "run": {"device": device}, "output": {"tracks": 0},
+                            "strategy": {"h": 60.0}, "run": {"dt": 0.002, "device": device}, "output": {"tracks": 0},
                             "flow": {"kind": kind, "params": FLOW_CASES[kind]}})
     bounds = resolved_flow(cfg).bounds
     sim = Simulation(cfg)
@@ -511,7 +512,7 @@ def test_forces_stay_exact_between_list_builds_in_a_flow(device, kind):
     flow = {"flow": {"kind": kind, "params": CROWDED_FLOWS[kind]}}
     runs = []
     for perf in ({}, {"neighbours": 1}, {"graph_steps": 0, "sort_every": 37, "skin": 0.15}):
-        cfg = Config.from_dict({**CROWDED, **flow, "run": {"device": device}, "performance": perf})
+        cfg = Config.from_dict({**CROWDED, **flow, "run": {"dt": 0.002, "device": device}, "performance": perf})
         sim = Simulation(cfg)
         if not perf:
             for k in range(6):
@@ -537,7 +538,7 @@ def test_a_uniform_current_costs_no_list_rebuilds(device):
     which a budget spent on the drift would cost."""
     counts = []
     for flow in ({}, {"flow": {"kind": "uniform", "params": CROWDED_FLOWS["uniform"]}}):
-        sim = Simulation(Config.from_dict({**CROWDED, **flow, "run": {"device": device}}))
+        sim = Simulation(Config.from_dict({**CROWDED, **flow, "run": {"dt": 0.002, "device": device}}))
         start = sim.rebuild_count()
         sim.advance(600)
         counts.append(sim.rebuild_count() - start)
@@ -548,7 +549,7 @@ def test_a_uniform_current_costs_no_list_rebuilds(device):
 def test_replicas_of_their_own_shape_factor_equal_their_solo_runs(device):
     """Replicas that differ in G (motility.shape_factor) and in Pe, in one batch in a shear layer:
     each is its solo run bit for bit, and G changes the orientations."""
-    base = Config.from_dict({**CROWDED, "run": {"device": device}, "swarm": {"n": 200, "layer_width": 0.1},
+    base = Config.from_dict({**CROWDED, "run": {"dt": 0.002, "device": device}, "swarm": {"n": 200, "layer_width": 0.1},
                              "flow": {"kind": "shear_layer", "params": {"shear": 3.0, "depth": 100.0}}})
     replicas = [Replica(10.0, 1.5, 1, {"motility.shape_factor": 0.9}), Replica(10.0, 1.5, 1),
                 Replica(1.0, 0.8, 2, {"motility.shape_factor": -0.6})]

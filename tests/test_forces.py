@@ -218,7 +218,7 @@ def test_engine_settings_change_no_bit(device):
     every swimmer is fast."""
     base = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
             "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
-            "run": {"device": device}, "output": {"every": 60, "tracks": 5}}
+            "run": {"dt": 0.002, "device": device}, "output": {"every": 60, "tracks": 5}}
     settings = [{}, {"graph_steps": 0}, {"graph_steps": 7, "sort_every": 0}, {"skin": 0.1, "sort_every": 30},
                 {"skin": 0.9, "budget_cap": 1.0}, {"neighbours": 2}, {"budget_cap": 5.0, "budget_split": 2.0},
                 {"budget_cap": 5.0, "budget_split": 2.0, "neighbours": 4},
@@ -242,7 +242,7 @@ def test_interleaved_simulations_equal_their_runs_alone(device):
         return Simulation(Config.from_dict({
             "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
             "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0}, "light": {"enabled": False},
-            "run": {"device": device, "seed": seed}, "output": {"every": 1000, "tracks": 0},
+            "run": {"dt": 0.002, "device": device, "seed": seed}, "output": {"every": 1000, "tracks": 0},
             "performance": {"graph_steps": 25, "sort_every": 50}}))
 
     alone = make(300, 8.0, 1).advance(400).state()

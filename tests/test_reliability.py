@@ -221,7 +221,8 @@ def test_complete_store_is_not_overwritten_and_changed_config_does_not_resume(tm
 
 def test_numerical_fault_names_step_and_swimmer_and_checkpoints(tmp_path, device):
     # two swimmers 0.4 sigma apart: the WCA force moves them far more than sigma in one step
-    cfg = Config.from_dict({"swarm": {"n": 3}, "domain": {"lx": 10.0, "ly": 10.0}, "run": {"device": device},
+    cfg = Config.from_dict({"swarm": {"n": 3}, "domain": {"lx": 10.0, "ly": 10.0},
+                            "run": {"dt": 0.002, "device": device},
                             "output": {"every": 10, "tracks": 1, "figures": False}})
     state = {"step": 0, "position": np.float32([[5, 5, 400], [5, 5.4, 400], [1, 1, 300]]),
              "image": np.zeros((3, 2), np.int32), "orientation": np.float32([[1, 0, 0]] * 3),
@@ -235,7 +236,7 @@ def test_numerical_fault_names_step_and_swimmer_and_checkpoints(tmp_path, device
     np.testing.assert_array_equal(good["position"], state["position"])
     # through the runner: a dense layer with a huge epsilon faults, and the store keeps a checkpoint
     bad = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.02}, "domain": {"lx": 8.0, "ly": 8.0},
-                            "interaction": {"epsilon": 3000.0}, "run": {"device": device, "steps": 1000},
+                            "interaction": {"epsilon": 3000.0}, "run": {"dt": 0.002, "device": device, "steps": 1000},
                             "output": {"every": 10, "figures": False}})
     with pytest.raises(NumericalFault):
         run_experiment(bad, tmp_path / "fault", progress=False)
@@ -310,7 +311,7 @@ def test_wall_clock_checkpoints_and_resume_without_checkpoint(tmp_path, monkeypa
     """output.checkpoint_minutes checkpoints at output frames; a store with frames but no
     checkpoint is started over by run.resume, to the same numbers."""
     cfg = Config.from_dict({"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0},
-                            "run": {"steps": 3000, "device": "cpu"},
+                            "run": {"dt": 0.002, "steps": 3000, "device": "cpu"},
                             "output": {"every": 500, "checkpoint_every": 0, "checkpoint_minutes": 1e-9,
                                        "figures": False}})
     written = []
@@ -376,7 +377,8 @@ class SteppingClock:
         block at one granule), a checkpoint every 1000 steps."""
         self.crash_at = crash_at
         cfg = {"swarm": {"n": 60}, "domain": {"lx": 8.0, "ly": 8.0},
-               "run": {"steps": 3000, "device": "cpu", "resume": resume}, "performance": {"graph_steps": 50},
+               "run": {"dt": 0.002, "steps": 3000, "device": "cpu", "resume": resume},
+               "performance": {"graph_steps": 50},
                "output": {"every": 500, "checkpoint_every": 1000, "checkpoint_minutes": 0, "figures": False}}
         if crash_at is None:
             return run_experiment(Config.from_dict(cfg), path, progress=False)

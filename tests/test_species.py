@@ -20,7 +20,7 @@ MIXED = {"domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0}, "strategy": {"h": 100.0}
 
 def mixed(device, species, **extra):
     n = sum(sp["n"] for sp in species)
-    base = {**MIXED, "swarm": {"n": n, "layer_width": 0.1, "species": species}, "run": {"device": device}}
+    base = {**MIXED, "swarm": {"n": n, "layer_width": 0.1, "species": species}, "run": {"dt": 0.002, "device": device}}
     for key, value in extra.items():
         base[key] = {**base.get(key, {}), **value}
     return Config.from_dict(base)
@@ -29,7 +29,7 @@ def mixed(device, species, **extra):
 def test_one_species_listed_is_the_swarm_without_species(device):
     """A species list of one species that sets nothing is the config itself: the same kernel
     and the same bits as no list (the engine compiles no species lookup for one species)."""
-    plain = Config.from_dict({**MIXED, "swarm": {"n": 300}, "run": {"device": device}})
+    plain = Config.from_dict({**MIXED, "swarm": {"n": 300}, "run": {"dt": 0.002, "device": device}})
     listed = mixed(device, [{"name": "all", "n": 300}])
     a, b = Simulation(plain).advance(300), Simulation(listed).advance(300)
     assert a.device_state.kernels.module == b.device_state.kernels.module
