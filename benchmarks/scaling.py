@@ -42,8 +42,8 @@ LAYER_SD = 5.0  # sigma
 
 
 #: The model of every case, written out rather than taken from the config's defaults, so that the
-#: benchmark times the same physics whatever the calibration chooses (these are the values the
-#: results in benchmarks/results were measured with).
+#: benchmark times the same physics whatever the calibration chooses, and results of different
+#: commits stay comparable.
 CASE_MODEL = {"light": {"tau_day": 1500.0, "k_d": None, "i_star": 0.85},
               "strategy": {"h": 400.0, "l": 0.00125, "r": 0.0, "target": "niche_floor", "branch": "target",
                            "surface": "clamp"},

@@ -99,7 +99,10 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
     strategy = params.plugins.strategy
     sets = params.n_sets * (_struct_bytes(Environment) + _struct_bytes(strategy.Params))
-    by_class = sum(4 * np.size(getattr(params, name)) for _, name, _ in REPLICA_ARRAYS)
+    import warp as wp
+
+    by_class = sum(wp.types.type_size_in_bytes(dtype) * np.size(getattr(params, name))
+                   for _, name, dtype in REPLICA_ARRAYS)
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))

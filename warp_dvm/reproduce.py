@@ -100,21 +100,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.seeds is not None:
         scale = dataclasses.replace(scale, seeds=args.seeds)
     batches = plan(config, scale, [{"single_w": args.single_w}] if args.single_w is not None else None)
-    began = time.monotonic()
-    workers = args.workers
-    if workers is None:
-        from .simulation import resolve_device
+    from .simulation import resolve_device
 
-        workers = (os.cpu_count() or 1) if resolve_device(config.run.device) == "cpu" else 1
+    device = resolve_device(config.run.device)
+    workers = args.workers or ((os.cpu_count() or 1) if device == "cpu" else 1)
+    began = time.monotonic()
     results = run_batches(batches, out / "runs", progress=not args.no_progress, workers=workers)
     seconds = time.monotonic() - began
     (ctx,) = contexts(results, [config])
     rows = evaluate(ctx)
     import warp as wp
 
-    from .simulation import resolve_device
-
-    device = resolve_device(config.run.device)
     meta = {"scale": args.scale, "device": f"{device} ({wp.get_device(device).name})",
             "date": datetime.date.today().isoformat(), "commit": commit(), "seconds": seconds,
             "runs": ", ".join(f"{b.name}: {len(b.replicas)} replicas of {b.config.swarm.n}" for b in batches),
