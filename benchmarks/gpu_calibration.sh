@@ -1,62 +1,113 @@
 #!/usr/bin/env bash
-# One GPU visit for the calibration, in stages that each fit one device call and resume where
-# the last one stopped (outputs under $WORK, which lasts while the machine stays warm; each
-# stage copies what it has into $OUT):
+# One GPU visit for the calibration, in stages that each resume where the last call stopped
+# (outputs under $WORK, which lasts while the machine stays warm; each call copies what it has
+# into $OUT):
 #
-#   benchmarks/gpu_calibration.sh check    CUDA physics of the plug-in engine, and the engine
-#                                          side by side with the one before the split
-#   benchmarks/gpu_calibration.sh search   the stage-1 search (benchmarks/calibration/space_stage1.json)
-#   benchmarks/gpu_calibration.sh paper    the paper-scale scorecard of the search's winner
+#   benchmarks/gpu_calibration.sh visit    every stage below in turn, within LIMIT seconds,
+#                                          skipping those done by an earlier call (or name
+#                                          several stages: ... search winner tests)
+#   benchmarks/gpu_calibration.sh check    the engine side by side with the one before the split
+#   benchmarks/gpu_calibration.sh paper    the paper-scale scorecard of the shared set
+#   benchmarks/gpu_calibration.sh search   a search (SPACE=benchmarks/calibration/space_stage1.json),
+#                                          into $WORK/search_NAME
+#   benchmarks/gpu_calibration.sh winner   the paper-scale scorecard of that search's winner
+#   benchmarks/gpu_calibration.sh tests    CUDA physics of the plug-in engine
 #
 # OLD=DIR: a copy of the engine before the split (warp_dvm, conf, benchmarks of that commit).
 set -uo pipefail
-stage=${1:?stage}
+[ $# -gt 0 ] || { echo "usage: $0 STAGE..." >&2; exit 2; }
 WORK=${WORK:-/tmp/visit}
 OUT=${OUT:-$WORK/out}
 mkdir -p "$WORK" "$OUT"
 export PYTHONPATH=${PYTHONPATH:-}
 limit=${LIMIT:-560}
+began=$SECONDS
+left() { echo $((limit - (SECONDS - began))); }
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
-case "$stage" in
-check)
-  WARP_DVM_TEST_DEVICE=cuda timeout 240 python3 -m pytest -q -x tests/test_plugins.py tests/test_light_strategy.py \
-      -k "not command_line" -p no:cacheprovider 2>&1 | tail -5 | tee "$OUT/cuda_tests.txt"
+
+check() {  # each engine twice, alternating; a run done by an earlier call is kept
   for round in 1 2; do
     for engine in new old; do
-      if [ "$engine" = old ]; then root=${OLD:?OLD}; else root=.; fi
-      (cd "$root" && PYTHONPATH=$PWD:$PYTHONPATH timeout 150 python3 benchmarks/scaling.py --device cuda --seconds 0.5 \
-          --sizes 1e6 --layouts layer --batch --out "$WORK/perf_${engine}_$round" --commit "$engine") \
-          > "$OUT/perf_${engine}_$round.txt" 2>&1
-      tail -6 "$OUT/perf_${engine}_$round.txt"
-      cp "$WORK/perf_${engine}_$round"/*.json "$OUT/" 2>/dev/null
-      for f in "$WORK/perf_${engine}_$round"/*.json; do cp "$f" "$OUT/perf_${engine}_${round}_$(basename "$f")"; done
+      name=perf_${engine}_$round
+      if [ ! -f "$WORK/$name.done" ] && [ "$(left)" -gt 130 ]; then
+        if [ "$engine" = old ]; then root=${OLD:?OLD}; else root=$PWD; fi
+        (cd "$root" && PYTHONPATH=$root:$PYTHONPATH timeout 125 python3 benchmarks/scaling.py --device cuda \
+            --seconds 0.5 --sizes 1e6 --layouts layer --batch --out "$WORK/$name" --commit "$engine") \
+            > "$WORK/$name.txt" 2>&1 && touch "$WORK/$name.done"
+      fi
+      [ -f "$WORK/$name.txt" ] && { tail -4 "$WORK/$name.txt"; cp "$WORK/$name.txt" "$OUT/"; }
+      for f in "$WORK/$name"/*.json; do [ -f "$f" ] && cp "$f" "$OUT/${name}_$(basename "$f")"; done
     done
   done
-  ;;
-search)
-  timeout "$limit" python3 -m warp_dvm.scorecard.search benchmarks/calibration/space_stage1.json --out "$WORK/search" \
-      --device cuda --chunk 24 --mix-days --no-progress 2>&1 | tail -20
-  cp "$WORK/search"/*.json* "$OUT/" 2>/dev/null
-  ;;
-paper)
-  if [ ! -f "$WORK/winner.txt" ]; then
-    python3 - "$WORK/search/ranking.json" > "$WORK/winner.txt" <<'PY'
-import json, sys
-best = json.load(open(sys.argv[1]))["ranking"][0]
-fixed = json.load(open("benchmarks/calibration/space_stage1.json"))["fixed"]
-sets = {**{k: v for k, v in fixed.items() if k != "run.days"}, **{k: v for k, v in best["candidate"].items() if k != "single_w"}}
-args = [f"--set {k}={json.dumps(v)}" for k, v in sets.items()]
-if "single_w" in best["candidate"]:
-    args.append(f"--single-w {best['candidate']['single_w']}")
+}
+
+paper() {  # resumable: an unfinished batch continues from its checkpoint (every 2 minutes)
+  if [ ! -f "$WORK/paper/reproduction.json" ] && [ "$(left)" -gt 60 ]; then
+    timeout -s TERM $(( $(left) - 20 )) python3 -m warp_dvm.reproduce --scale paper --device cuda \
+        --out "$WORK/paper" --seeds "${SEEDS:-3}" >> "$WORK/paper.log" 2>&1
+  fi
+  tr '\r' '\n' < "$WORK/paper.log" | grep -v '^\s*$' | tail -40
+  mkdir -p "$OUT/paper"
+  cp -r "$WORK/paper/reproduction.json" "$WORK/paper/reproduction.md" "$WORK/paper/figures" "$OUT/paper/" 2>/dev/null
+  tr '\r' '\n' < "$WORK/paper.log" | tail -400 > "$OUT/paper.log"
+}
+
+space=${SPACE:-benchmarks/calibration/space_stage1.json}
+found=$WORK/search_$(basename "$space" .json)
+
+search() {  # resumable by chunks of CHUNK candidates (each one batch)
+  if [ ! -f "$found/ranking.json" ] && [ "$(left)" -gt 120 ]; then
+    timeout "$(left)" python3 -m warp_dvm.scorecard.search "$space" --out "$found" --device cuda \
+        --chunk "${CHUNK:-24}" --mix-days --no-progress >> "$found.log" 2>&1
+  fi
+  [ -f "$found.log" ] && tail -14 "$found.log"
+  mkdir -p "$OUT/$(basename "$found")"
+  cp "$found"/*.json* "$found.log" "$OUT/$(basename "$found")/" 2>/dev/null
+}
+
+winner() {  # the search's best candidate at the paper scale, resumable as paper
+  [ -f "$found/ranking.json" ] || return 0
+  python3 - "$found/ranking.json" > "$found.winner" <<'PY'
+import functools, json, sys
+from warp_dvm.config import Config
+from warp_dvm.scorecard.runs import single_w
+best = json.load(open(sys.argv[1]))["ranking"][0]["candidate"]
+shared = Config()
+get = lambda key: functools.reduce(getattr, key.split("."), shared)
+if all(abs(get(k) - v) <= 0.01 * abs(v) if isinstance(v, float) else get(k) == v
+       for k, v in best.items() if k != "single_w") and abs(best.get("single_w", single_w(shared)) - single_w(shared)) <= 0.01 * single_w(shared):
+    sys.exit(3)  # the shared set (to its rounding), whose paper scale the stage paper ran
+args = [f"--set {k}={json.dumps(v)}" for k, v in best.items() if k != "single_w"]
+if "single_w" in best:
+    args.append(f"--single-w {best['single_w']}")
 print(" ".join(args))
 PY
+  [ $? = 3 ] && { echo "the winner is the shared set"; return 0; }
+  cat "$found.winner"
+  if [ ! -f "$found.paper/reproduction.json" ] && [ "$(left)" -gt 60 ]; then
+    timeout -s TERM $(( $(left) - 20 )) python3 -m warp_dvm.reproduce --scale paper --device cuda \
+        --out "$found.paper" $(cat "$found.winner") >> "$found.paper.log" 2>&1
   fi
-  cat "$WORK/winner.txt"
-  timeout -s TERM "$limit" python3 -m warp_dvm.reproduce --scale paper --device cuda --out "$WORK/paper" \
-      --seeds "${SEEDS:-3}" --no-progress $(cat "$WORK/winner.txt") 2>&1 | tail -50
-  mkdir -p "$OUT/paper"
-  cp -r "$WORK/paper/reproduction.json" "$WORK/paper/figures" "$OUT/paper/" 2>/dev/null
-  cp "$WORK/winner.txt" "$OUT/"
-  ;;
-esac
+  tr '\r' '\n' < "$found.paper.log" | grep -v '^\s*$' | tail -45
+  (cd "$WORK" && tar czf "$OUT/$(basename "$found").paper.tgz" "$(basename "$found").paper.log" \
+      "$(basename "$found").winner" "$(basename "$found").paper/reproduction.json" \
+      "$(basename "$found").paper/figures" 2>/dev/null)
+}
+
+tests() {
+  if [ ! -f "$WORK/tests.done" ] && [ "$(left)" -gt 130 ]; then
+    WARP_DVM_TEST_DEVICE=cuda timeout 120 python3 -m pytest -q -x tests/test_plugins.py -k "not command_line" \
+        -p no:cacheprovider > "$WORK/tests.txt" 2>&1 && touch "$WORK/tests.done"
+  fi
+  [ -f "$WORK/tests.txt" ] && { tail -5 "$WORK/tests.txt"; cp "$WORK/tests.txt" "$OUT/cuda_tests.txt"; }
+}
+
+for stage in "$@"; do
+  case "$stage" in
+  visit) check; paper; search; winner; tests ;;
+  check|paper|search|winner|tests) "$stage" ;;
+  *) echo "unknown stage $stage" >&2; exit 2 ;;
+  esac
+done
+echo "left: $(left) s"
 ls -la "$OUT"

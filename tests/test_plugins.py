@@ -122,15 +122,18 @@ def user_config(name, device, **extra):
 
 def test_user_strategy_and_force_run_in_a_simulation(device, user_module):
     """The user's Glide and Soft from their own module: the tracked swimmers' w is Glide's formula
-    at their depth and the target depth of the frame (float32 tanh: 1e-6 absolute on speeds of
-    0.7), and the forces are Soft's, summed over every pair (O(N^2) NumPy reference)."""
+    at their depth and the target depth of the frame, and the forces are Soft's, summed over every
+    pair (O(N^2) NumPy reference). The tolerance on w, 2e-5 on speeds of 0.7: z_* = ln(I0 tau /
+    I_*) / k_d in float32 carries ~1e-4 sigma at k_d = 1e-3 (an ulp or two of the logarithm, more
+    on CUDA than on the CPU), which tanh(dz / 15) turns into 5e-6 of w; a wrong formula is off by
+    0.01 or more."""
     name, _ = user_module
     cfg = user_config(name, device)
     sim = Simulation(cfg).advance(400)
     frames = sim.frames()
     z = frames.track_position[0, :, :, 2]
     want = glide_reference(z, frames.z_star[0][:, None], 0.7, 15.0)
-    np.testing.assert_allclose(frames.track_w[0], want, atol=2e-6)
+    np.testing.assert_allclose(frames.track_w[0], want, atol=2e-5)
     assert np.ptp(frames.z_star[0]) > 10 and np.abs(want).max() > 0.5  # the target moved, w took both signs
     assert (want > 0.1).any() and (want < -0.1).any()
     pos = sim.positions()[0]
