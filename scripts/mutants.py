@@ -57,6 +57,7 @@ PLUGINS = "tests/test_plugins.py"
 RELIABILITY = "tests/test_reliability.py"
 FLOW = "tests/test_flow.py"
 SPECIES = "tests/test_species.py"
+CLUSTER = "tests/test_cluster.py"
 
 MUTATIONS = [
     # ------------------------------------------------------------------ physics
@@ -304,6 +305,36 @@ MUTATIONS = [
       "                state, written = checkpoint\n                state[\"step\"] += config.output.every\n",
       [f"{RELIABILITY}::test_sigkill_before_and_after_checkpoints_then_resume"],
       "a resume continues one output interval after its checkpoint, from the checkpoint's state"),
+    M("lock-dead-holder-held", "warp_dvm/lock.py",
+      "        if not _alive(pid):\n",
+      "        if False:\n",
+      [f"{CLUSTER}::test_a_lock_of_this_host_is_held_while_its_process_lives"],
+      "the lock of a crashed run on this host is never stale: its folder can be resumed by no one"),
+    M("lock-pid-reuse-unseen", "warp_dvm/lock.py",
+      "        if holder.get(\"process_start\") and started and started != holder[\"process_start\"]:\n",
+      "        if False:\n",
+      [f"{CLUSTER}::test_a_lock_of_this_host_is_held_while_its_process_lives"],
+      "a lock whose pid now names another process is taken as held"),
+    M("lock-heartbeat-age-inverted", "warp_dvm/lock.py",
+      "    if now - beat > stale_seconds:\n",
+      "    if now - beat < stale_seconds:\n",
+      [f"{CLUSTER}::test_a_lock_of_another_host_is_held_until_its_heartbeat_is_old"],
+      "a lock of another host is taken over while its heartbeat is fresh, and held once it is old"),
+    M("lock-takeover-unseen", "warp_dvm/lock.py",
+      "            if holder and holder.get(\"token\") != self.record[\"token\"]:\n",
+      "            if False:\n",
+      [f"{CLUSTER}::test_a_run_whose_lock_is_taken_over_stops_without_writing"],
+      "a run whose lock was taken over goes on writing beside the run that took it"),
+    M("requeued-job-lock-held", "warp_dvm/lock.py",
+      "    if job is not None and holder.get(\"job\") == job:\n",
+      "    if False:\n",
+      [f"{CLUSTER}::test_a_lock_of_this_host_is_held_while_its_process_lives"],
+      "a requeued cluster job finds its own earlier run's lock held and cannot resume"),
+    M("requeue-not-handed-over", "warp_dvm/runner.py",
+      "            hand_over(self.signum)\n",
+      "            pass\n",
+      [f"{CLUSTER}::test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bit_for_bit"],
+      "the time-limit signal checkpoints but never reaches submitit's handler, so the job is not requeued"),
 ]
 
 
