@@ -10,22 +10,29 @@ import warp as wp
 from .control import N_CONTROL, N_FLAGS, NO_STOP, Control
 from .flows.base import NoFlowParams
 from .light import Environment
-from .parameters import EngineParameters, Replicas
+from .parameters import ClassParams, EngineParameters, Replicas
 from .slots import Swarm
 from .step_kernel import engine_kernels
 
-#: The arrays of the ``Replicas`` struct, by replica or class: (field, EngineParameters
-#: attribute, dtype); the memory estimate (memory.device_parts) counts the same list.
-REPLICA_ARRAYS = (
-    ("seed", "seed", wp.uint32),
-    ("rotational_amplitude", "rotational_amplitude", float),
-    ("gyrotactic_rate", "gyrotactic_rate", float),
-    ("parameter_set", "set_of_class", int),
-    ("shape_factor", "shape_factor", float),
-    ("u0", "u0", float),
-    ("diameter", "diameter", float),
-    ("species_start", "species_start", int),
+#: The fields of a class's row (``ClassParams``) and the EngineParameters array each comes from.
+CLASS_FIELDS = (
+    ("seed", "seed"),
+    ("rotational_amplitude", "rotational_amplitude"),
+    ("gyrotactic_rate", "gyrotactic_rate"),
+    ("parameter_set", "set_of_class"),
+    ("shape_factor", "shape_factor"),
+    ("u0", "u0"),
+    ("diameter", "diameter"),
 )
+
+
+def class_rows(parameters: EngineParameters) -> np.ndarray:
+    """The classes' ``ClassParams`` rows, as the structured NumPy array a Warp array is made from."""
+    rows = np.zeros(len(parameters.seed), dtype=ClassParams.numpy_dtype())
+    for field, name in CLASS_FIELDS:
+        rows[field] = getattr(parameters, name)
+    return rows
+
 
 class DeviceSwarm:
     """The arrays of one Simulation on its device (made inside its ``wp.ScopedDevice``)."""
@@ -50,8 +57,8 @@ class DeviceSwarm:
         self.environments_arg = parameters.environments[0] if one_set else self.environments
         self.strategies_arg = parameters.strategy_params[0] if one_set else self.strategies
         reps = Replicas()
-        for field, name, dtype in REPLICA_ARRAYS:
-            setattr(reps, field, wp.array(getattr(parameters, name), dtype=dtype))
+        reps.classes = wp.array(class_rows(parameters), dtype=ClassParams)
+        reps.species_start = wp.array(parameters.species_start, dtype=int)
         self.replicas = reps
         n_slots = self.n_slots
         # (x, y, z, w_down,i) of each slot (slots.load_position), double-buffered; a list build files

@@ -36,7 +36,7 @@ def draw_phenotypes(swarm: Swarm, replicas: Replicas, mean_w_down: wp.array(dtyp
     c = class_of_swimmer(swarm.swimmer[i], n_per_replica, n_species, replicas.species_start)
     w_down = mean_w_down[c]
     if poisson[c] != 0:
-        state = stream_state(replicas.seed[c], STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
+        state = stream_state(replicas.classes[c].seed, STREAM_PHENOTYPE, 0, swarm.swimmer[i] - r * n_per_replica)
         w_down = quantum[c] * float(wp.poisson(state, mean_w_down[c] / quantum[c]))
     positions[i] = with_w(wp.vec3(), w_down)
 
@@ -55,7 +55,8 @@ def draw_placements(params: ModelParams, swarm: Swarm, replicas: Replicas, posit
         return
     r = replica_of(i, params.n_per_replica)
     c = class_of_swimmer(swarm.swimmer[i], params.n_per_replica, params.n_species, replicas.species_start)
-    state = stream_state(replicas.seed[c], STREAM_PLACEMENT, attempt, swarm.swimmer[i] - r * params.n_per_replica)
+    state = stream_state(replicas.classes[c].seed, STREAM_PLACEMENT, attempt,
+                         swarm.swimmer[i] - r * params.n_per_replica)
     x = params.lx * wp.randf(state)
     y = params.ly * wp.randf(state)
     z = params.lz * wp.randf(state)
@@ -81,15 +82,16 @@ def find_overlaps(params: ModelParams, swarm: Swarm, replicas: Replicas, grid: w
     p = xyz(positions[i])
     me = swarm.swimmer[i]
     r = replica_of(i, params.n_per_replica)
-    sigma_i = replicas.diameter[class_of_swimmer(me, params.n_per_replica, params.n_species, replicas.species_start)]
+    sigma_i = replicas.classes[class_of_swimmer(me, params.n_per_replica, params.n_species,
+                                                replicas.species_start)].diameter
     query = wp.hash_grid_query(grid, filed_at(p, r, params), params.grid_width)
     j = int(0)
     hit = int(0)
     while wp.hash_grid_query_next(query, j):
         if in_replica(j, r, params.n_per_replica) and swarm.swimmer[j] < me:
             d = minimum_image(p - xyz(positions[j]), params.lx, params.ly)
-            sigma_j = replicas.diameter[class_of_swimmer(swarm.swimmer[j], params.n_per_replica, params.n_species,
-                                                         replicas.species_start)]
+            sigma_j = replicas.classes[class_of_swimmer(swarm.swimmer[j], params.n_per_replica, params.n_species,
+                                                        replicas.species_start)].diameter
             sigma = 0.5 * (sigma_i + sigma_j)
             if wp.dot(d, d) < sigma * sigma:
                 hit = 1

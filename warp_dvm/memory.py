@@ -62,9 +62,8 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     counts the slot list of the fast swimmers wherever one may be needed.
     """
     from .control import N_CONTROL, N_FLAGS
-    from .device_state import REPLICA_ARRAYS
     from .light import DayState, Environment
-    from .parameters import Replica, build_parameters
+    from .parameters import ClassParams, Replica, build_parameters
     from .stepping import UNCAPTURED_GROUP
 
     if replicas is None:
@@ -101,8 +100,8 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     sets = params.n_sets * (_struct_bytes(Environment) + _struct_bytes(strategy.Params))
     import warp as wp
 
-    by_class = sum(wp.types.type_size_in_bytes(dtype) * np.size(getattr(params, name))
-                   for _, name, dtype in REPLICA_ARRAYS)
+    by_class = (wp.types.type_size_in_bytes(ClassParams) * np.size(params.seed)
+                + 4 * np.size(params.species_start))
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))

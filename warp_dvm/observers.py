@@ -68,7 +68,7 @@ def record_targets(params: ModelParams, environments: wp.array(dtype=Environment
                    frame: int, z_star: wp.array2d(dtype=float)):
     """z_*(t) of each class at this frame (its parameter set's)."""
     c = wp.tid()
-    z_star[frame, c] = day_state_at(step, params.dt, environments[replicas.parameter_set[c]]).z_star
+    z_star[frame, c] = day_state_at(step, params.dt, environments[replicas.classes[c].parameter_set]).z_star
 
 
 @wp.kernel

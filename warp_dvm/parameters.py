@@ -95,17 +95,28 @@ class ModelParams:
 
 
 @wp.struct
-class Replicas:
-    """Per-class parameters (arrays indexed by class, replica * n_species + species: by replica
-    for a swarm of one species)."""
+class ClassParams:
+    """The parameters of one class (replica * n_species + species: the replica, for a swarm of
+    one species) that the kernels read."""
 
-    seed: wp.array(dtype=wp.uint32)  # the replica's
-    rotational_amplitude: wp.array(dtype=float)  # sqrt(2 D_R dt)
-    gyrotactic_rate: wp.array(dtype=float)  # 1 / tau_G, 0 without gyrotaxis
-    parameter_set: wp.array(dtype=int)  # the class's light, niche and strategy parameters
-    shape_factor: wp.array(dtype=float)  # G of Jeffery's equation (the flow's strain turns swimmers)
-    u0: wp.array(dtype=float)  # self-propulsion [sigma / tau_G]
-    diameter: wp.array(dtype=float)  # sigma_s [sigma]
+    seed: wp.uint32  # the replica's
+    rotational_amplitude: float  # sqrt(2 D_R dt)
+    gyrotactic_rate: float  # 1 / tau_G, 0 without gyrotaxis
+    parameter_set: int  # the class's light, niche and strategy parameters
+    shape_factor: float  # G of Jeffery's equation (the flow's strain turns swimmers)
+    u0: float  # self-propulsion [sigma / tau_G]
+    diameter: float  # sigma_s [sigma]
+
+
+@wp.struct
+class Replicas:
+    """The classes' parameters, one row each, and where each species' local ids start.
+
+    One array of rows rather than an array per parameter: Warp's CPU kernels copy every struct
+    argument into each task, so each array field would cost its descriptor's bytes per swimmer
+    and step."""
+
+    classes: wp.array(dtype=ClassParams)
     species_start: wp.array(dtype=int)  # (n_species + 1,): species k holds local ids [start_k, start_k+1)
 
 

@@ -113,7 +113,7 @@ def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> 
     else:
         @wp.func
         def set_of(replicas: Replicas, r: int) -> int:
-            return replicas.parameter_set[r]
+            return replicas.classes[r].parameter_set
 
         @wp.func
         def env_of(environments: env_type, s: int):
@@ -132,7 +132,7 @@ def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> 
 
         @wp.func
         def u0_of(c: int, params: ModelParams, replicas: Replicas) -> float:
-            return replicas.u0[c]
+            return replicas.classes[c].u0
     else:
         @wp.func
         def class_of(swimmer: int, r: int, params: ModelParams, replicas: Replicas) -> int:
@@ -147,7 +147,7 @@ def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> 
         def pair_diameter(sigma_i: float, j: int, swarm: Swarm, params: ModelParams, replicas: Replicas) -> float:
             """sigma_ij = (sigma_i + sigma_j) / 2 with slot j's partner (of i's replica)."""
             c = class_of(swarm.swimmer[j], replica_of(j, params.n_per_replica), params, replicas)
-            return 0.5 * (sigma_i + replicas.diameter[c])
+            return 0.5 * (sigma_i + replicas.classes[c].diameter)
     else:
         @wp.func
         def pair_diameter(sigma_i: float, j: int, swarm: Swarm, params: ModelParams, replicas: Replicas) -> float:
@@ -279,15 +279,15 @@ def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> 
         c = class_of(swimmer, r, params, replicas)  # the replica, for a swarm of one species
         s = set_of(replicas, c)
         day = days[step_offset, s]
-        seed = replicas.seed[c]
-        rotational_amplitude = replicas.rotational_amplitude[c]
-        gyrotactic_rate = replicas.gyrotactic_rate[c]
+        seed = replicas.classes[c].seed
+        rotational_amplitude = replicas.classes[c].rotational_amplitude
+        gyrotactic_rate = replicas.classes[c].gyrotactic_rate
         u0 = u0_of(c, params, replicas)
         sigma_i = float(1.0)
         if wp.static(sized):
-            sigma_i = replicas.diameter[c]
+            sigma_i = replicas.classes[c].diameter
         if wp.static(flowing):
-            shape_factor = replicas.shape_factor[c]
+            shape_factor = replicas.classes[c].shape_factor
             built_at = control[BUILT_AT]
 
         w = strategy_velocity(p[2], w_down, day, env_of(environments, s), strategy_of(strategies, s))
@@ -385,7 +385,7 @@ def _build(strategy, force, one_set: bool, flow, several: bool, sized: bool) -> 
         c = class_of(swarm.swimmer[i], replica_of(i, params.n_per_replica), params, replicas)
         if p[2] <= params.lz:
             f = total_force(i, p, swarm.neighbour_count[i], positions, swarm, grid, params, fp, shift, replicas,
-                            replicas.diameter[c])
+                            replicas.classes[c].diameter)
         forces[swarm.swimmer[i]] = f
 
     @wp.kernel(module=module)
