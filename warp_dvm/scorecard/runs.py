@@ -135,8 +135,9 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
             grid.roles.append(Role("grid", "gyrotaxis", f"tau_g={GYROTAXIS_TAU:g},w={w:g}", k))
         for light in (False, True):
             for s in range(scale.singles):
+                # Fig. 2's swimmer has the mean phenotype, whatever the candidate's phenotype reading
                 singles.replicas.append(Replica(SINGLE_PE, w_single, base.run.seed + s,
-                                                {**cand, "light.enabled": light}))
+                                                {**cand, "light.enabled": light, "swarm.phenotype": "none"}))
                 singles.roles.append(Role("singles", "single", "light" if light else "dark", k))
     for b in (presets, grid, singles):
         batches.append(b)
