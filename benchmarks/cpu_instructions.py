@@ -23,17 +23,14 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks" / "peers" / "lammps"))
+from side_by_side import peer_config  # noqa: E402
 
 RUN = """
 import os, subprocess, sys
 from warp_dvm import Config, Simulation
-n, warm, steps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
-cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"},
-    "domain": {"lx": 20.0, "ly": 20.0, "lz": 83.3 * n / 10000},
-    "motility": {"pe": 10.0, "tau_g": None}, "light": {"enabled": False},
-    "strategy": {"enabled": False, "h": 1.0}, "run": {"dt": 0.002, "device": "cpu"},
-    "output": {"every": 100, "tracks": 0}})
-sim = Simulation(cfg)
+warm, steps = int(sys.argv[1]), int(sys.argv[2])
+sim = Simulation(Config.from_dict(CONFIG))
 sim.advance(warm)
 sim.prepare_graphs()
 sim.advance(warm)
@@ -48,11 +45,13 @@ def count(root: Path, args) -> int:
     """Instructions of ``args.steps`` steps of the engine in ``root``."""
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "run.py"
-        script.write_text(RUN)
+        # the peer's density (0.3 per sigma^3 at lz = 83.3 for N = 10^4) at every N
+        config = peer_config(args.n, 20.0, 83.3 * args.n / 10_000, 10.0, 0.002, 100)
+        script.write_text(RUN.replace("CONFIG", repr(config)))
         out = Path(tmp) / "callgrind.out"
         env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, str(script),
-                        str(args.n), str(args.warm), str(args.steps)], env=env, check=True, capture_output=True)
+                        str(args.warm), str(args.steps)], env=env, check=True, capture_output=True)
         dump = Path(f"{out}.1").read_text()  # the counted span (the file without a suffix is the rest)
         return int(re.search(r"^summary: (\d+)", dump, re.M).group(1))
 

@@ -41,16 +41,19 @@ check() {  # each engine twice, alternating; a run done by an earlier call is ke
   done
 }
 
-paper() {  # resumable: an unfinished batch continues from its checkpoint (every 2 minutes)
-  if [ ! -f "$WORK/paper/reproduction.json" ] && [ "$(left)" -gt 60 ]; then
+scorecard() {  # DIR ARGS...: the paper-scale scorecard into DIR, resumable (an unfinished batch
+  # continues from its checkpoint, written every 2 minutes), stopped 20 s before the limit
+  local dir=$1; shift
+  if [ ! -f "$dir/reproduction.json" ] && [ "$(left)" -gt 60 ]; then
     timeout -s TERM $(( $(left) - 20 )) python3 -m warp_dvm.reproduce --scale paper --device cuda \
-        --out "$WORK/paper" --seeds "${SEEDS:-3}" >> "$WORK/paper.log" 2>&1
+        --out "$dir" "$@" >> "$dir.log" 2>&1
   fi
-  tr '\r' '\n' < "$WORK/paper.log" | grep -v '^\s*$' | tail -40
-  mkdir -p "$OUT/paper"
-  cp -r "$WORK/paper/reproduction.json" "$WORK/paper/reproduction.md" "$WORK/paper/figures" "$OUT/paper/" 2>/dev/null
-  tr '\r' '\n' < "$WORK/paper.log" | tail -400 > "$OUT/paper.log"
+  tr '\r' '\n' < "$dir.log" | grep -v '^\s*$' | tail -45
+  (cd "$(dirname "$dir")" && tar czf "$OUT/$(basename "$dir").tgz" "$(basename "$dir").log" \
+      "$(basename "$dir")/reproduction.json" "$(basename "$dir")/figures" 2>/dev/null)
 }
+
+paper() { scorecard "$WORK/paper"; }
 
 space=${SPACE:-benchmarks/calibration/space_stage1.json}
 found=$WORK/search_$(basename "$space" .json)
@@ -84,14 +87,8 @@ print(" ".join(args))
 PY
   [ $? = 3 ] && { echo "the winner is the shared set"; return 0; }
   cat "$found.winner"
-  if [ ! -f "$found.paper/reproduction.json" ] && [ "$(left)" -gt 60 ]; then
-    timeout -s TERM $(( $(left) - 20 )) python3 -m warp_dvm.reproduce --scale paper --device cuda \
-        --out "$found.paper" $(cat "$found.winner") >> "$found.paper.log" 2>&1
-  fi
-  tr '\r' '\n' < "$found.paper.log" | grep -v '^\s*$' | tail -45
-  (cd "$WORK" && tar czf "$OUT/$(basename "$found").paper.tgz" "$(basename "$found").paper.log" \
-      "$(basename "$found").winner" "$(basename "$found").paper/reproduction.json" \
-      "$(basename "$found").paper/figures" 2>/dev/null)
+  # shellcheck disable=SC2046  # the winner's --set arguments, one word each
+  scorecard "$found.paper" $(cat "$found.winner")
 }
 
 tests() {

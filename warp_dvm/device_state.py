@@ -14,25 +14,6 @@ from .parameters import ClassParams, EngineParameters, Replicas
 from .slots import Swarm
 from .step_kernel import engine_kernels
 
-#: The fields of a class's row (``ClassParams``) and the EngineParameters array each comes from.
-CLASS_FIELDS = (
-    ("seed", "seed"),
-    ("rotational_amplitude", "rotational_amplitude"),
-    ("gyrotactic_rate", "gyrotactic_rate"),
-    ("parameter_set", "set_of_class"),
-    ("shape_factor", "shape_factor"),
-    ("u0", "u0"),
-    ("diameter", "diameter"),
-)
-
-
-def class_rows(parameters: EngineParameters) -> np.ndarray:
-    """The classes' ``ClassParams`` rows, as the structured NumPy array a Warp array is made from."""
-    rows = np.zeros(len(parameters.seed), dtype=ClassParams.numpy_dtype())
-    for field, name in CLASS_FIELDS:
-        rows[field] = getattr(parameters, name)
-    return rows
-
 
 class DeviceSwarm:
     """The arrays of one Simulation on its device (made inside its ``wp.ScopedDevice``)."""
@@ -57,7 +38,7 @@ class DeviceSwarm:
         self.environments_arg = parameters.environments[0] if one_set else self.environments
         self.strategies_arg = parameters.strategy_params[0] if one_set else self.strategies
         reps = Replicas()
-        reps.classes = wp.array(class_rows(parameters), dtype=ClassParams)
+        reps.classes = wp.array(parameters.class_rows(), dtype=ClassParams)
         reps.species_start = wp.array(parameters.species_start, dtype=int)
         self.replicas = reps
         n_slots = self.n_slots

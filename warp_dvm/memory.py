@@ -100,8 +100,7 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     sets = params.n_sets * (_struct_bytes(Environment) + _struct_bytes(strategy.Params))
     import warp as wp
 
-    by_class = (wp.types.type_size_in_bytes(ClassParams) * np.size(params.seed)
-                + 4 * np.size(params.species_start))
+    by_class = wp.types.type_size_in_bytes(ClassParams) * np.size(params.seed) + params.species_start.nbytes
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))

@@ -152,6 +152,14 @@ class EngineParameters:
     def n_sets(self) -> int:
         return len(self.environments)
 
+    def class_rows(self) -> np.ndarray:
+        """The classes' ``ClassParams`` rows, as the structured NumPy array a Warp array is made
+        from: each field from the array of its name (``parameter_set`` from ``set_of_class``)."""
+        rows = np.zeros(len(self.seed), dtype=ClassParams.numpy_dtype())
+        for name in rows.dtype.names:
+            rows[name] = getattr(self, "set_of_class" if name == "parameter_set" else name)
+        return rows
+
     @property
     def n_species(self) -> int:
         return len(self.species_start) - 1

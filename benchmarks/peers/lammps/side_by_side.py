@@ -52,15 +52,20 @@ def run_lammps(args) -> dict:
             "particle_steps_per_s": atoms * steps / seconds}
 
 
+def peer_config(n: int, lx: float, lz: float, pe: float, dt: float, every: int, performance=None) -> dict:
+    """warp_dvm's config of the peer system (a plain dict, to hand to a process of another tree)."""
+    return {"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": lx, "lz": lz},
+            "motility": {"pe": pe, "tau_g": None}, "light": {"enabled": False},
+            "strategy": {"enabled": False, "h": 1.0}, "run": {"dt": dt, "device": "cpu"},
+            "output": {"every": every, "tracks": 0}, "performance": dict(performance or {})}
+
+
 def run_warp_dvm(args, root: Path = ROOT, code_name: str = "warp_dvm") -> dict:
+    config = peer_config(args.n, args.lx, args.lz, args.pe, args.dt, args.steps, args.performance)
     code = f"""
 import json, time, warp as wp
 from warp_dvm import Config, Simulation
-cfg = Config.from_dict({{"swarm": {{"n": {args.n}, "initial": "uniform"}},
-    "domain": {{"lx": {args.lx}, "ly": {args.lx}, "lz": {args.lz}}},
-    "motility": {{"pe": {args.pe}, "tau_g": None}}, "light": {{"enabled": False}},
-    "strategy": {{"enabled": False, "h": 1.0}}, "run": {{"dt": {args.dt}, "device": "cpu"}},
-    "output": {{"every": {args.steps}, "tracks": 0}}, "performance": {args.performance!r}}})
+cfg = Config.from_dict({config!r})
 sim = Simulation(cfg)
 sim.advance({args.steps})  # warm-up: compilation, graph capture, first rebuilds
 t = time.perf_counter(); sim.advance({args.steps}); seconds = time.perf_counter() - t
