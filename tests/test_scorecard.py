@@ -25,6 +25,30 @@ def test_measures_on_known_samples():
     assert measures.periodicity(t, rng.normal(0, 1, len(t)), 1000.0)["r2"] < 0.1
 
 
+def test_mean_vertical_velocity_from_displacements():
+    """A swarm whose swimmers in the column all rise at 0.5 in the selected frames, after a quarter
+    of it sank out through the bottom at 2 in the frames before: the mean velocity over the
+    selected intervals is +0.5 (up positive) to rounding, the swimmers that left not counted, and a
+    selection of no two consecutive frames has none. Depths move by whole bins, so C_h is exact."""
+    t = np.arange(0.0, 200.0, 10.0)
+    frames = t >= 100
+    n, lz = 400, 1000.0
+    edges = np.arange(0.0, lz + 1.0, 1.0)
+    z = 0.5 * (edges[1:] + edges[:-1])
+    start = np.where(np.arange(n) < n // 4, 900.5, 500.5)
+    c_h, n_active = [], []
+    for time in t:
+        depth = np.where(np.arange(n) < n // 4, start + 2.0 * time, start - 0.5 * max(time - 100.0, 0.0))
+        inside = depth < lz
+        c_h.append(np.histogram(depth[inside], edges)[0].astype(float))
+        n_active.append(inside.sum())
+    c_h, n_active = np.array(c_h), np.array(n_active)
+    assert n_active[-1] == 3 * n // 4
+    v = measures.mean_vertical_velocity(t, c_h, z, n_active, n, lz, frames)
+    assert v == pytest.approx(0.5, abs=1e-9)
+    assert np.isnan(measures.mean_vertical_velocity(t, c_h, z, n_active, n, lz, np.arange(len(t)) % 2 == 0))
+
+
 TINY = runs.Scale("tiny", preset_n=40, grid_n=20, seeds=1, pe=(0.1, 10.0, 1000.0), w=(0.1, 0.8, 1.35), singles=4,
                   frame_tau=2.0, single_frame_tau=0.5)
 #: configs built to break one claim each: no gyrotaxis (Surface Accumulation needs it), no

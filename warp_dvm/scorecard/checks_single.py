@@ -66,11 +66,19 @@ def isolume_dive_rise(ctx):
 
 
 def night_w_zero(ctx):
+    """The paper's <w> is the Methods' time- and horizontally-averaged "organism's vertical velocity
+    w(x, t)": the whole vertical velocity of Eq. 1, swimming u0 p included, measured here from the
+    whole swarm's displacement between night frames. Eq. 3's term alone does not vanish at night (it
+    holds the swimmers against their upward gyrotactic swimming); its mean over the tracked swimmers
+    is given beside."""
     r = _preset(ctx, "deep_dvm")
-    night = M.day_cycle(r.time, r.config.light) < NIGHT_TAU
-    w = r.track_w[night]
-    mean = float(np.nanmean(w)) / r.config.motility.u0
-    return Outcome(f"<w>/u0 = {mean:+.3f} at night", verdict(abs(mean) <= 0.1, abs(mean) <= 0.3), mean)
+    cfg = r.config
+    u0 = cfg.motility.u0
+    night = M.day_cycle(r.time, cfg.light) < NIGHT_TAU
+    mean = M.mean_vertical_velocity(r.time, r.c_h, r.z, r.n_active, cfg.swarm.n, cfg.domain.lz, night) / u0
+    strategy = float(np.nanmean(r.track_w[night])) / u0
+    return Outcome(f"<w>/u0 = {mean:+.3f} at night (Eq. 3's term alone {strategy:+.2f})",
+                   verdict(abs(mean) <= 0.1, abs(mean) <= 0.3), mean, {"strategy_term": strategy})
 
 
 def night_at_niche(ctx):

@@ -64,7 +64,8 @@ CLAIMS = [
           ">= 80 % of the daylight morning w < 0 and of the afternoon w > 0", single.isolume_dive_rise,
           "fig1c_strategy.png"),
     Claim("night_w_zero", "Results", "during nighttime, light-guided vertical migration ceases, <w>/u0 ~ 0",
-          "mean strategy velocity of the Deep DVM preset's tracked swimmers over night frames (tau < 1 %)",
+          "mean vertical velocity (the Methods' organism's velocity: Eq. 1's whole z component) of the Deep DVM "
+          "preset's swimmers in the column, from the swarm's displacement between night frames (tau < 1 %)",
           "~ 0", "|<w>| <= 0.1 u0 (a tenth of the swimming speed)", single.night_w_zero, "fig3_presets.png"),
     Claim("night_at_niche", "Results", "organisms remain statistically at fixed depth H until the next dawn",
           "median depth of the Deep DVM preset at the end of each night", "H", "within 0.5 H, every night",

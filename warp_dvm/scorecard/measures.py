@@ -91,6 +91,23 @@ def population_mean_depth(c_h: np.ndarray, z: np.ndarray, n_active: np.ndarray, 
     return (inside * n_active + lz * (n - n_active)) / n
 
 
+def mean_vertical_velocity(t: np.ndarray, c_h: np.ndarray, z: np.ndarray, n_active: np.ndarray, n: int,
+                           lz: float, frames: np.ndarray) -> float:
+    """Mean upward velocity of the swimmers in the column over the intervals between consecutive
+    ``frames`` (a boolean mask over t): the velocity they have (swimming, strategy, excluded volume
+    and the surface together), not one term of it. Between two frames the mean depth of the whole
+    swarm, with the swimmers that left counted at z = Lz, changes by the displacements of those in
+    the column only (one that leaves ends its path at Lz), so its change, over the share of them in
+    the column, is their mean velocity."""
+    k = np.flatnonzero(frames[:-1] & frames[1:])
+    if not len(k):
+        return math.nan
+    depth = population_mean_depth(c_h, z, n_active, n, lz)
+    inside = np.asarray(n_active, float)[k] / n
+    v = -(depth[k + 1] - depth[k]) / (t[k + 1] - t[k]) / np.where(inside > 0, inside, np.nan)
+    return float(np.nanmean(v)) if np.isfinite(v).any() else math.nan
+
+
 def periodicity(t: np.ndarray, x: np.ndarray, tau_day: float, first_day: float = 1.0,
                 bins_per_day: int = 24) -> dict:
     """How much of x(t) is one daily cycle: x is binned by time of day over the days from

@@ -74,10 +74,12 @@ def _plt():
     return plt, save_figure
 
 
-def _tag(ctx) -> str:
+def _tag(ctx, n: bool = True) -> str:
+    """The shared set in a figure's title; ``n``: with the swarms' N (not on the single swimmer's)."""
     cfg = ctx.config
-    return (f"N = {ctx.presets['deep_dvm'].config.swarm.n}, tau_day = {cfg.light.tau_day:g}, L = {cfg.strategy.l:g}, "
-            f"k_d = {cfg.k_d:.3g}, H = {cfg.strategy.h:g}")
+    swarm = f"N = {ctx.presets['deep_dvm'].config.swarm.n}, " if n else ""
+    return (f"{swarm}tau_day = {cfg.light.tau_day:g}, L = {cfg.strategy.l:g}, k_d = {cfg.k_d:.3g}, "
+            f"H = {cfg.strategy.h:g}")
 
 
 def fig_single_swimmer(ctx, out):
@@ -101,7 +103,8 @@ def fig_single_swimmer(ctx, out):
     axes[2].set_ylabel("PDF")
     axes[2].legend(fontsize=8)
     axes[2].set_title("(c) vertical speed over one day", fontsize=9)
-    fig.suptitle(f"Fig. 2: single swimmer, Pe = {ctx.dark[0].pe:g}, W = {ctx.dark[0].w:g}; {_tag(ctx)}", fontsize=9)
+    fig.suptitle(f"Fig. 2: single swimmer, Pe = {ctx.dark[0].pe:g}, W = {ctx.dark[0].w:g}; {_tag(ctx, n=False)}",
+                 fontsize=9)
     return save(fig, out / "fig2_single_swimmer.png")
 
 
@@ -391,9 +394,10 @@ def scale_section(data: dict, figure_dir: str) -> str:
 NOTES: dict = {
     "rheobase_20": "No reading tried meets it: with R = 20 far above S, Eq. 3 gives A1 = -A2, and "
                    "w = 1/2 w_up (1 + tanh A1) + 1/2 w_down (2 tanh A2 - 1) is at most about w_down / 2.",
-    "night_w_zero": "No reading tried meets it: Eq. 3's night-time velocity 1/2 w_up (1 + T) + w_down (T - 1/2), "
-                    "T = tanh(-k_d / L), vanishes for one W only (the single swimmer's); the presets' phenotypes "
-                    "average well below it.",
+    "night_w_zero": "The swimmers at the niche hold still at night (their Eq. 3 term, about -0.75 u0, cancels "
+                    "their upward gyrotactic swimming); the swarm's mean is that of the Poisson phenotypes that "
+                    "sink through the night (w_down >= 3 u0, a fifth at W = 0.8) until they leave "
+                    "(deep_keeps_swimmers).",
     "sa_peak_at_niche": "Partly under every reading tried: at W = 0.1 (a Poisson mean of 0.2) 82 % of the "
                         "phenotypes draw k = 0 and never dive, so they gather at the surface and the peak at H is "
                         "the smaller one.",
