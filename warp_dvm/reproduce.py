@@ -87,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
 
     configure_warp()
     from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
+    from .scorecard.runs import is_complete, stepping_seconds
     from .scorecard.report import make_figures, table_text, write_json, write_markdown
 
     try:
@@ -104,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
 
     device = resolve_device(config.run.device)
     workers = args.workers or ((os.cpu_count() or 1) if device == "cpu" else 1)
+    reused = [b.name for b in batches if is_complete(b, out / "runs")]
     began = time.monotonic()
     results = run_batches(batches, out / "runs", progress=not args.no_progress, workers=workers)
     seconds = time.monotonic() - began
@@ -114,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"scale": args.scale, "device": f"{device} ({wp.get_device(device).name})",
             "date": datetime.date.today().isoformat(), "commit": commit(), "seconds": seconds,
             "runs": ", ".join(f"{b.name}: {len(b.replicas)} replicas of {b.config.swarm.n}" for b in batches),
-            "config": config.to_dict(), "score": score(rows)}
+            "config": config.to_dict(), "score": score(rows),
+            "reused": reused, "stepping_seconds": stepping_seconds(batches, out / "runs")}
     figures = out / "figures"
     make_figures(ctx, figures)
     write_json(out / "reproduction.json", rows, meta)

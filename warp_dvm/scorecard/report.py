@@ -367,13 +367,22 @@ def fig_orientation(ctx, out):
 
 
 # ---------------------------------------------------------------------------- the markdown page
+def _run_time(meta: dict) -> str:
+    """How long the simulations took: this call's wall time, or, where it reused complete runs of
+    an earlier call (whose wall time is not known here), each batch's stepping time."""
+    if not meta.get("reused"):
+        return f"{meta['seconds']:.0f} s of simulation"
+    steps = ", ".join(f"{name} {sec:.0f} s" for name, sec in meta.get("stepping_seconds", {}).items())
+    return f"the runs of {', '.join(meta['reused'])} reused from an earlier call (stepping: {steps})"
+
+
 def scale_section(data: dict, figure_dir: str) -> str:
     meta, rows = data["meta"], data["claims"]
     s = data["score"]
     lines = [f"## Scale `{meta['scale']}`", "",
              f"{s['holds']} claims hold, {s['partly']} partly, {s['fails']} fail, of {s['total']}. "
-             f"Run on {meta['device']} on {meta['date']} (commit {meta['commit']}), {meta['seconds']:.0f} s of "
-             f"simulation; {meta['runs']}.", "", markdown_table(rows, figure_dir), "",
+             f"Run on {meta['device']} on {meta['date']} (commit {meta['commit']}), {_run_time(meta)}; "
+             f"{meta['runs']}.", "", markdown_table(rows, figure_dir), "",
              "### Figures", ""]
     for name in sorted({r["figure"] for r in rows if r["figure"]}):
         lines.append(f"![{name}]({figure_dir}/{name})")

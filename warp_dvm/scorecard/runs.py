@@ -237,6 +237,18 @@ def _run_batch(batch: Batch, run_dir: Path, progress: bool) -> None:
     run_experiment(config, run_dir, replicas=batch.replicas, progress=progress)
 
 
+def is_complete(batch: Batch, out_dir: Path) -> bool:
+    """Whether ``batch`` has a complete store in ``out_dir`` (run_batches reuses it)."""
+    path = Path(out_dir) / batch.name / STORE_NAME
+    return path.exists() and RunStore.open(path).status == "complete"
+
+
+def stepping_seconds(batches: list[Batch], out_dir: Path) -> dict:
+    """{batch name: the seconds its store spent stepping}, over every process that ran it."""
+    return {b.name: float(RunStore.open(Path(out_dir) / b.name / STORE_NAME).attrs.get("timing", {})
+                          .get("stepping_seconds", math.nan)) for b in batches}
+
+
 def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, workers: int = 1) -> dict:
     """Run every batch into ``out_dir/NAME`` (a complete store is reused, an unfinished one
     resumed from its last checkpoint), and read them back: {batch name: [ReplicaResult]}.
@@ -245,11 +257,7 @@ def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, work
     kernels use one core, so on a CPU the batches would otherwise leave the other cores idle."""
     from tqdm import tqdm
 
-    todo = []
-    for b in batches:
-        path = Path(out_dir) / b.name / STORE_NAME
-        if not (path.exists() and RunStore.open(path).status == "complete"):
-            todo.append(b)
+    todo = [b for b in batches if not is_complete(b, out_dir)]
     with tqdm(total=len(batches), initial=len(batches) - len(todo), unit="simulation", disable=not progress,
               desc="scorecard") as bar:
         if workers > 1 and len(todo) > 1:
