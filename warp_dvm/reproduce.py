@@ -87,8 +87,8 @@ def main(argv: list[str] | None = None) -> int:
 
     configure_warp()
     from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
-    from .scorecard.runs import is_complete, stepping_seconds
     from .scorecard.report import make_figures, table_text, write_json, write_markdown
+    from .scorecard.runs import is_complete, stepping_seconds
 
     try:
         config = base_config(args.device, args.set)
