@@ -11,6 +11,8 @@
 #   benchmarks/gpu_calibration.sh search   a search (SPACE=benchmarks/calibration/space_stage1.json),
 #                                          into $WORK/search_NAME
 #   benchmarks/gpu_calibration.sh winner   the paper-scale scorecard of that search's winner
+#   benchmarks/gpu_calibration.sh candidate  the paper-scale scorecard of the shared set changed by
+#                                          SETS="KEY=VALUE ...", into $WORK/paper_KEY_VALUE...
 #   benchmarks/gpu_calibration.sh tests    CUDA physics of the plug-in engine
 #
 # OLD=DIR: a copy of the engine before the split (warp_dvm, conf, benchmarks of that commit).
@@ -91,6 +93,12 @@ PY
   scorecard "$found.paper" $(cat "$found.winner")
 }
 
+candidate() {
+  local sets=${SETS:?SETS} args=()
+  for item in $sets; do args+=(--set "$item"); done
+  scorecard "$WORK/paper_$(echo "$sets" | tr -c 'A-Za-z0-9\n' _)" "${args[@]}"
+}
+
 tests() {
   if [ ! -f "$WORK/tests.done" ] && [ "$(left)" -gt 130 ]; then
     WARP_DVM_TEST_DEVICE=cuda timeout 120 python3 -m pytest -q -x tests/test_plugins.py -k "not command_line" \
@@ -102,7 +110,7 @@ tests() {
 for stage in "$@"; do
   case "$stage" in
   visit) check; paper; search; winner; tests ;;
-  check|paper|search|winner|tests) "$stage" ;;
+  check|paper|search|winner|candidate|tests) "$stage" ;;
   *) echo "unknown stage $stage" >&2; exit 2 ;;
   esac
 done
