@@ -58,6 +58,7 @@ RELIABILITY = "tests/test_reliability.py"
 FLOW = "tests/test_flow.py"
 SPECIES = "tests/test_species.py"
 CLUSTER = "tests/test_cluster.py"
+SCORECARD = "tests/test_scorecard.py"
 
 MUTATIONS = [
     # ------------------------------------------------------------------ physics
@@ -335,6 +336,11 @@ MUTATIONS = [
       "            pass\n",
       [f"{CLUSTER}::test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bit_for_bit"],
       "the time-limit signal checkpoints but never reaches submitit's handler, so the job is not requeued"),
+    M("night-velocity-over-the-whole-swarm", "warp_dvm/scorecard/measures.py",
+      "    v = -(depth[k + 1] - depth[k]) / (t[k + 1] - t[k]) / np.where(inside > 0, inside, np.nan)\n",
+      "    v = -(depth[k + 1] - depth[k]) / (t[k + 1] - t[k])\n",
+      [f"{SCORECARD}::test_mean_vertical_velocity_from_displacements"],
+      "the scorecard's night-time <w> averages over every swimmer, those that left the column too"),
 ]
 
 
