@@ -15,8 +15,6 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from .config import Config, ConfigError
 
 #: Warp indexes arrays with 32-bit byte strides and dimensions.
@@ -63,7 +61,7 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     """
     from .control import N_CONTROL, N_FLAGS
     from .light import DayState, Environment
-    from .parameters import ClassParams, Replica, build_parameters
+    from .parameters import Replica, build_parameters
     from .stepping import UNCAPTURED_GROUP
 
     if replicas is None:
@@ -98,9 +96,7 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     group_max = pf.graph_steps if pf.graph_steps > 0 else UNCAPTURED_GROUP
     strategy = params.plugins.strategy
     sets = params.n_sets * (_struct_bytes(Environment) + _struct_bytes(strategy.Params))
-    import warp as wp
-
-    by_class = wp.types.type_size_in_bytes(ClassParams) * np.size(params.seed) + params.species_start.nbytes
+    by_class = params.class_rows().nbytes + params.species_start.nbytes
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))

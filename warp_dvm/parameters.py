@@ -131,7 +131,7 @@ class EngineParameters:
     class_configs: list  # each class's own config (one species alone, its replica's values)
     environments: list  # Environment of each parameter set
     strategy_params: list  # the strategy's Params of each parameter set
-    set_of_class: np.ndarray  # (class,) int32
+    parameter_set: np.ndarray  # (class,) int32, each class's light, niche and strategy parameters
     seed: np.ndarray  # (class,) uint32, the replica's
     rotational_amplitude: np.ndarray  # (class,) float32
     gyrotactic_rate: np.ndarray  # (class,) float32
@@ -154,10 +154,10 @@ class EngineParameters:
 
     def class_rows(self) -> np.ndarray:
         """The classes' ``ClassParams`` rows, as the structured NumPy array a Warp array is made
-        from: each field from the array of its name (``parameter_set`` from ``set_of_class``)."""
+        from: each field from the array of its name."""
         rows = np.zeros(len(self.seed), dtype=ClassParams.numpy_dtype())
         for name in rows.dtype.names:
-            rows[name] = getattr(self, "set_of_class" if name == "parameter_set" else name)
+            rows[name] = getattr(self, name)
         return rows
 
     @property
@@ -172,7 +172,7 @@ class EngineParameters:
     @property
     def set_of_replica(self) -> np.ndarray:
         """(replica,) the parameter set of each replica's first species."""
-        return self.set_of_class[::self.n_species]
+        return self.parameter_set[::self.n_species]
 
 
 def environment(config: Config) -> Environment:
@@ -299,7 +299,7 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     return EngineParameters(
         model=p, plugins=plugins, strategy=strategy, replica_configs=configs, class_configs=classes,
         environments=environments,
-        strategy_params=strategy_params, set_of_class=np.asarray(set_of, np.int32),
+        strategy_params=strategy_params, parameter_set=np.asarray(set_of, np.int32),
         seed=np.array([c.run.seed for c in classes], np.uint32),
         rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in classes], np.float32),
         gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in classes],

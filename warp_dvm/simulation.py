@@ -239,7 +239,7 @@ class Simulation:
         ``species`` of replica ``replica``, computed by the same device functions as the step's."""
         d = self.device_state
         k = len(steps)
-        s = int(self.parameters.set_of_class[replica * self.parameters.n_species + species])
+        s = int(self.parameters.parameter_set[replica * self.parameters.n_species + species])
         with wp.ScopedDevice(self.device):
             out = {name: wp.zeros(k, dtype=float) for name in ("w", "top", "z_star", "rate")}
             wp.launch(d.kernels.sample_strategy, k, inputs=[
