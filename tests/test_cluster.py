@@ -84,6 +84,29 @@ def test_memory_estimate_equals_what_a_simulation_allocates(overrides, replicas)
     assert sum(p.device for p in parts if p.name != "hash grid") == warp_bytes(sim)
 
 
+def test_memory_estimate_counts_a_gridded_flow(tmp_path):
+    """A gridded flow's field is a Warp array of the step's flow parameters: the estimate counts
+    it, byte for byte (a field of 2 x 31 x 3 x 4 nodes, 8.9 kB, so that leaving it out fails)."""
+    import xarray as xr
+
+    z, y, x = np.linspace(0.0, 300.0, 31), np.arange(3) * 10 / 3, np.arange(4) * 2.5
+    shape = (2, 31, 3, 4)
+    ds = xr.Dataset({name: (("time", "z", "y", "x"), np.full(shape, 0.1), {"units": "sigma/tau_G"})
+                     for name in ("u", "v", "w")},
+                    coords={"time": ("time", [0.0, 50.0], {"units": "tau_G"}),
+                            "z": ("z", z, {"units": "sigma", "positive": "down"}),
+                            "y": ("y", y, {"units": "sigma"}), "x": ("x", x, {"units": "sigma"})})
+    ds.to_zarr(tmp_path / "field.zarr", zarr_format=3, consolidated=False)
+    cfg = Config.from_dict({"swarm": {"n": 200}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 300.0},
+                            "strategy": {"h": 100.0}, "run": {"device": "cpu"}, "output": {"every": 10},
+                            "flow": {"kind": "gridded", "params": {"path": str(tmp_path / "field.zarr")}}})
+    sim = Simulation(cfg, keep_last_good=True)
+    sim.advance(20)
+    parts = device_parts(cfg, keep_last_good=True, some_fast=sim.neighbours.some_fast)
+    assert {p.name: p.device for p in parts}["flow field"] == 12 * np.prod(shape)
+    assert sum(p.device for p in parts if p.name != "hash grid") == warp_bytes(sim)
+
+
 @pytest.mark.parametrize("overrides,key", [
     ({"output.bins": 2_000_000_000}, "output.bins"),  # beyond Warp's 32-bit byte strides
     ({"swarm.n": 200_000_000, "output.tracks": 200_000_000, "interaction.enabled": False}, "output.tracks"),

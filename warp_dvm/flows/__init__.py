@@ -27,6 +27,10 @@ class ResolvedFlow:
         """The flow's device parameters (made on the current Warp device)."""
         return self.flow.device_params(config, self.section)
 
+    def device_bytes(self, config) -> int:
+        """Bytes of the Warp arrays of the flow's device parameters."""
+        return self.flow.device_bytes(config, self.section)
+
     def describe(self, config) -> dict:
         """What a run's store records of the flow: its kind, bounds and the flow's own record."""
         b = self.bounds

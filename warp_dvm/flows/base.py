@@ -129,6 +129,11 @@ class Flow:
         """What a run's store records of the flow beyond its config (JSON values)."""
         return {}
 
+    def device_bytes(self, config, section) -> int:
+        """Bytes of the Warp arrays ``device_params`` allocates (the memory estimate counts them
+        before any is made); an analytic flow holds none."""
+        return 0
+
 
 @wp.struct
 class NoFlowParams:

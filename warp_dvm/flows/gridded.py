@@ -357,6 +357,9 @@ class Gridded(Flow):
         return FlowBounds(max_speed=speed, frame_velocity=frame, speed_in_frame=in_frame,
                           max_gradient=float(np.sqrt((largest**2).sum())))
 
+    def device_bytes(self, config, section: GriddedSection) -> int:
+        return cached_field(section, config).velocity.nbytes  # float32 (time, z, y, x, 3): one wp.vec3 array
+
     def describe(self, config, section: GriddedSection) -> dict:
         f = cached_field(section, config)
         return {"path": str(Path(section.path).expanduser().resolve()), "shape": list(f.velocity.shape[:4]),
