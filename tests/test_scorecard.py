@@ -82,3 +82,20 @@ def test_a_config_built_to_break_a_claim_fails_it(cards, claim):
     reference, broken = cards[0], cards[1 + list(BREAKERS).index(claim)]
     assert reference[claim]["verdict"] == "holds", reference[claim]["ours"]
     assert broken[claim]["verdict"] == "fails", broken[claim]["ours"]
+
+
+def test_batches_in_worker_processes_equal_their_runs_in_one(tmp_path):
+    """``run_batches`` with two worker processes (the CPU scorecard's way of using every core)
+    writes stores whose frames equal, bit for bit, those of the same batches run one after
+    another in this process: same seed, same device, same numbers, whichever process steps them."""
+    base = Config().replace(**{"run.device": "cpu", "light.tau_day": 10.0, "run.days": 1.0, "domain.lz": 200.0,
+                               "strategy.h": 40.0, "light.k_d": None, "run.dt": 0.004})
+    batches = runs.plan(base, TINY)
+    apart = runs.run_batches(batches, tmp_path / "apart", progress=False, workers=2)
+    together = runs.run_batches(batches, tmp_path / "together", progress=False, workers=1)
+    assert set(apart) == {b.name for b in batches}
+    for name in apart:
+        for a, b in zip(apart[name], together[name], strict=True):
+            assert len(a.time) == a.config.n_frames > 1  # complete stores
+            np.testing.assert_array_equal(a.c_h, b.c_h)
+            np.testing.assert_array_equal(a.track_position, b.track_position)

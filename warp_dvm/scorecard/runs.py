@@ -19,7 +19,7 @@ import numpy as np
 from ..analysis import summarize
 from ..config import Config
 from ..parameters import Replica
-from ..store import STORE_NAME, RunStore
+from ..store import STORE_NAME, RunStore, StoreError
 
 #: The four presets of the paper (Figs. 3-4): name, Pe, W.
 PRESETS = (("surface_accumulation", 100.0, 0.1), ("shallow_dvm", 0.1, 0.1), ("deep_dvm", 10.0, 0.8),
@@ -249,6 +249,24 @@ def stepping_seconds(batches: list[Batch], out_dir: Path) -> dict:
                           .get("stepping_seconds", math.nan)) for b in batches}
 
 
+#: Seconds between two looks at the stores of batches running in other processes.
+_POLL_SECONDS = 5.0
+_BAR = "{l_bar}{bar}| {n:.2f}/{total} simulations [{elapsed}<{remaining}{postfix}]"
+
+
+def _share_written(batch: Batch, out_dir: Path, done: bool) -> float:
+    """The share of ``batch``'s frames in its store so far (1 once its process returned). The
+    store's attributes are replaced in one atomic write, so a read never sees half of them; a
+    store not yet made reads as 0."""
+    if done:
+        return 1.0
+    try:
+        written = RunStore.open(out_dir / batch.name / STORE_NAME).frames_written
+    except (StoreError, OSError, ValueError):
+        return 0.0
+    return min(written / max(batch.config.n_frames, 1), 1.0)
+
+
 def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, workers: int = 1) -> dict:
     """Run every batch into ``out_dir/NAME`` (a complete store is reused, an unfinished one
     resumed from its last checkpoint), and read them back: {batch name: [ReplicaResult]}.
@@ -259,19 +277,26 @@ def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, work
 
     todo = [b for b in batches if not is_complete(b, out_dir)]
     with tqdm(total=len(batches), initial=len(batches) - len(todo), unit="simulation", disable=not progress,
-              desc="scorecard") as bar:
+              desc="scorecard", bar_format=_BAR if workers > 1 and len(todo) > 1 else None) as bar:
         if workers > 1 and len(todo) > 1:
             import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 
             # the largest first, so that the small ones fill in beside it
             todo.sort(key=lambda b: -len(b.replicas) * b.config.swarm.n)
-            bar.set_postfix_str(", ".join(f"{b.name}: {len(b.replicas)} x {b.config.swarm.n}" for b in todo))
             with ProcessPoolExecutor(min(workers, len(todo)), mp_context=multiprocessing.get_context("spawn")) as pool:
                 running = [pool.submit(_run_batch, b, Path(out_dir) / b.name, False) for b in todo]
-                for done in as_completed(running):
-                    done.result()
-                    bar.update()
+                while True:
+                    done, pending = wait(running, timeout=_POLL_SECONDS, return_when=FIRST_EXCEPTION)
+                    for f in done:
+                        f.result()  # a batch that raised stops the scorecard with its error
+                    # each running batch counts by the share of its frames in its store, so the
+                    # bar's rate and ETA move while the workers step
+                    shares = {b.name: _share_written(b, Path(out_dir), f.done()) for b, f in zip(todo, running)}
+                    bar.n = len(batches) - len(todo) + sum(shares.values())
+                    bar.set_postfix_str(", ".join(f"{name} {share:.0%}" for name, share in shares.items()))
+                    if not pending:
+                        break
         else:
             for b in todo:
                 bar.set_postfix_str(f"{b.name}: {len(b.replicas)} x {b.config.swarm.n} swimmers")
