@@ -57,6 +57,10 @@ SCALES = {
                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=32, frame_tau=10.0, single_frame_tau=1.0),
     "paper": Scale("paper", preset_n=10_000, grid_n=10_000, seeds=3, pe=PAPER_PE, w=PAPER_W, singles=64,
                    frame_tau=10.0, single_frame_tau=0.5),
+    # the paper's N and grid with one seed: a few candidates side by side at the paper's N, in
+    # about a third of the paper scale's time each (``search --scale paper_one_seed --chunk 1``)
+    "paper_one_seed": Scale("paper_one_seed", preset_n=10_000, grid_n=10_000, seeds=1, pe=PAPER_PE, w=PAPER_W,
+                            singles=64, frame_tau=10.0, single_frame_tau=0.5),
     # the calibration search: hundreds of candidate sets in one batch each (docs/calibration.md)
     "search": Scale("search", preset_n=200, grid_n=100, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
                     w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=2.0),
