@@ -12,6 +12,7 @@ scorecard's time; the full card (``python -m warp_dvm.reproduce``) is what decid
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -36,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="auto")
     parser.add_argument("--candidate", action="append", default=[], type=json.loads,
                         help="a JSON object of replica keys (repeatable; default: the shared set alone)")
+    parser.add_argument("--preset-n", type=int, default=None,
+                        help="the presets' N in place of the scale's (e.g. --scale small --preset-n 2000: "
+                             "a CPU look between the small and the paper scale)")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     from warp_dvm.warp_settings import configure_warp
@@ -47,7 +51,10 @@ def main(argv: list[str] | None = None) -> int:
 
     base = base_config(args.device, [])
     candidates = args.candidate or [{}]
-    presets = next(b for b in plan(base, SCALES[args.scale], candidates) if b.name == "presets")
+    scale = SCALES[args.scale]
+    if args.preset_n:
+        scale = dataclasses.replace(scale, preset_n=args.preset_n)
+    presets = next(b for b in plan(base, scale, candidates) if b.name == "presets")
     began = time.monotonic()
     results = run_in_memory([presets], progress=False)
     seconds = time.monotonic() - began
@@ -68,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{c}: {v.count('holds')} hold, {v.count('partly')} partly, {v.count('fails')} fail of {len(v)}")
     if args.out:
         args.out.write_text(json.dumps({"scale": args.scale, "seconds": seconds, "n": presets.config.swarm.n,
+                                        "device": base.run.device,
                                         "candidates": rows}, indent=1) + "\n")
     return 0
 
