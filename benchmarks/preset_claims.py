@@ -1,6 +1,7 @@
 """The scorecard's claims that rest on the presets alone, for several changes of the shared set,
 at one of the scorecard's scales: the presets batch of every candidate in one Simulation, without
-the phase diagram and the single swimmers (whose claims are left out, not failed).
+the phase diagram and the single swimmers (whose claims are left out, not failed), or with
+``--grid-n`` those too, at a grid N of its own.
 
     python benchmarks/preset_claims.py --scale paper --device cuda \\
         --candidate '{}' --candidate '{"swarm.phenotype_quantum": 0.02}' --out presets.json
@@ -40,6 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preset-n", type=int, default=None,
                         help="the presets' N in place of the scale's (e.g. --scale small --preset-n 2000: "
                              "a CPU look between the small and the paper scale)")
+    parser.add_argument("--grid-n", type=int, default=None,
+                        help="run the grid and the single swimmers too, the grid at this N, and measure every "
+                             "claim (e.g. --scale small --grid-n 120 --preset-n 20: the grid's claims at 3x "
+                             "the small scale's N)")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
     from warp_dvm.warp_settings import configure_warp
@@ -54,14 +59,19 @@ def main(argv: list[str] | None = None) -> int:
     scale = SCALES[args.scale]
     if args.preset_n:
         scale = dataclasses.replace(scale, preset_n=args.preset_n)
-    presets = next(b for b in plan(base, scale, candidates) if b.name == "presets")
+    if args.grid_n:
+        scale = dataclasses.replace(scale, grid_n=args.grid_n)
+    batches = plan(base, scale, candidates)
+    presets = next(b for b in batches if b.name == "presets")
     began = time.monotonic()
-    results = run_in_memory([presets], progress=False)
+    results = run_in_memory(batches if args.grid_n else [presets], progress=False)
     seconds = time.monotonic() - began
-    results.update(grid=[], singles=[])
+    if not args.grid_n:
+        results.update(grid=[], singles=[])
     rows = {}
     for cand, ctx in zip(candidates, contexts(results, [base.replace(**cand) for cand in candidates])):
-        ctx.grid = ctx.gyrotaxis = ctx.dark = ctx.light = NotRun()
+        if not args.grid_n:
+            ctx.grid = ctx.gyrotaxis = ctx.dark = ctx.light = NotRun()
         measured = [r for r in evaluate(ctx) if not r["ours"].startswith("not measured")]
         rows[json.dumps(cand, sort_keys=True)] = {r["id"]: {"verdict": r["verdict"], "ours": r["ours"]}
                                                   for r in measured}
@@ -75,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{c}: {v.count('holds')} hold, {v.count('partly')} partly, {v.count('fails')} fail of {len(v)}")
     if args.out:
         args.out.write_text(json.dumps({"scale": args.scale, "seconds": seconds, "n": presets.config.swarm.n,
-                                        "device": base.run.device,
+                                        "grid_n": args.grid_n, "device": base.run.device,
                                         "candidates": rows}, indent=1) + "\n")
     return 0
 
