@@ -1,7 +1,6 @@
 """The scorecard's claims that rest on the presets alone, for several changes of the shared set,
 at one of the scorecard's scales: the presets batch of every candidate in one Simulation, without
-the phase diagram and the single swimmers (whose claims are left out, not failed), or with
-``--grid-n`` those too, at a grid N of its own.
+the phase diagram and the single swimmers (whose claims are left out, not failed).
 
     python benchmarks/preset_claims.py --scale paper --device cuda \\
         --candidate '{}' --candidate '{"swarm.phenotype_quantum": 0.02}' --out presets.json
@@ -13,7 +12,6 @@ scorecard's time; the full card (``python -m warp_dvm.reproduce``) is what decid
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -33,45 +31,31 @@ class NotRun(list):
 
 
 def main(argv: list[str] | None = None) -> int:
+    from warp_dvm.scorecard.runs import add_scale_arguments, run_in_memory, scale_of
+
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scale", default="paper")
     parser.add_argument("--device", default="auto")
     parser.add_argument("--candidate", action="append", default=[], type=json.loads,
                         help="a JSON object of replica keys (repeatable; default: the shared set alone)")
-    parser.add_argument("--preset-n", type=int, default=None,
-                        help="the presets' N in place of the scale's (e.g. --scale small --preset-n 2000: "
-                             "a CPU look between the small and the paper scale)")
-    parser.add_argument("--grid-n", type=int, default=None,
-                        help="run the grid and the single swimmers too, the grid at this N, and measure every "
-                             "claim (e.g. --scale small --grid-n 120 --preset-n 20: the grid's claims at 3x "
-                             "the small scale's N)")
     parser.add_argument("--out", type=Path, default=None)
+    add_scale_arguments(parser, "paper")  # e.g. --scale small --preset-n 2000: between small and paper
     args = parser.parse_args(argv)
     from warp_dvm.warp_settings import configure_warp
 
     configure_warp()
     from warp_dvm.reproduce import base_config
-    from warp_dvm.scorecard import SCALES, contexts, evaluate, plan
-    from warp_dvm.scorecard.runs import run_in_memory
+    from warp_dvm.scorecard import contexts, evaluate, plan
 
     base = base_config(args.device, [])
     candidates = args.candidate or [{}]
-    scale = SCALES[args.scale]
-    if args.preset_n:
-        scale = dataclasses.replace(scale, preset_n=args.preset_n)
-    if args.grid_n:
-        scale = dataclasses.replace(scale, grid_n=args.grid_n)
-    batches = plan(base, scale, candidates)
-    presets = next(b for b in batches if b.name == "presets")
+    presets = next(b for b in plan(base, scale_of(args), candidates) if b.name == "presets")
     began = time.monotonic()
-    results = run_in_memory(batches if args.grid_n else [presets], progress=False)
+    results = run_in_memory([presets], progress=False)
     seconds = time.monotonic() - began
-    if not args.grid_n:
-        results.update(grid=[], singles=[])
+    results.update(grid=[], singles=[])
     rows = {}
     for cand, ctx in zip(candidates, contexts(results, [base.replace(**cand) for cand in candidates])):
-        if not args.grid_n:
-            ctx.grid = ctx.gyrotaxis = ctx.dark = ctx.light = NotRun()
+        ctx.grid = ctx.gyrotaxis = ctx.dark = ctx.light = NotRun()
         measured = [r for r in evaluate(ctx) if not r["ours"].startswith("not measured")]
         rows[json.dumps(cand, sort_keys=True)] = {r["id"]: {"verdict": r["verdict"], "ours": r["ours"]}
                                                   for r in measured}
@@ -85,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{c}: {v.count('holds')} hold, {v.count('partly')} partly, {v.count('fails')} fail of {len(v)}")
     if args.out:
         args.out.write_text(json.dumps({"scale": args.scale, "seconds": seconds, "n": presets.config.swarm.n,
-                                        "grid_n": args.grid_n, "device": base.run.device,
+                                        "device": base.run.device,
                                         "candidates": rows}, indent=1) + "\n")
     return 0
 

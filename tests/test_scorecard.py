@@ -99,3 +99,20 @@ def test_batches_in_worker_processes_equal_their_runs_in_one(tmp_path):
             assert len(a.time) == a.config.n_frames > 1  # complete stores
             np.testing.assert_array_equal(a.c_h, b.c_h)
             np.testing.assert_array_equal(a.track_position, b.track_position)
+
+
+def test_size_overrides_of_a_scale_change_only_what_they_name():
+    """``--scale paper --seeds 1`` (the search's and preset_claims.py's) is the paper scale with
+    one seed a grid point: the same N, Pe and W, a third of the grid points' replicas (the tau_G
+    column has one seed at every scale); no override gives the named scale itself."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    runs.add_scale_arguments(parser, "small")
+    assert runs.scale_of(parser.parse_args([])) == runs.SCALES["small"]
+    one = runs.scale_of(parser.parse_args(["--scale", "paper", "--seeds", "1"]))
+    paper = runs.SCALES["paper"]
+    assert (one.seeds, one.preset_n, one.grid_n, one.pe, one.w) == (1, paper.preset_n, paper.grid_n, paper.pe, paper.w)
+    points = [sum(r.kind == "grid" for r in next(b for b in runs.plan(Config(), s) if b.name == "grid").roles)
+              for s in (one, paper)]
+    assert 3 * points[0] == points[1] == 3 * len(paper.pe) * len(paper.w)

@@ -100,9 +100,9 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))
-    if params.flow is not None and params.flow.device_bytes(config):
-        # one copy of a gridded field on the device, shared by every replica
-        parts.append(Part("flow field", ("flow.params.path",), params.flow.device_bytes(config)))
+    field = params.flow.device_bytes(config) if params.flow is not None else 0
+    if field:  # one copy of a gridded field on the device, shared by every replica
+        parts.append(Part("flow field", ("flow.params.path",), field))
     return parts
 
 

@@ -10,6 +10,7 @@ hundreds of candidate parameter sets into one batch).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,10 +58,6 @@ SCALES = {
                    w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=32, frame_tau=10.0, single_frame_tau=1.0),
     "paper": Scale("paper", preset_n=10_000, grid_n=10_000, seeds=3, pe=PAPER_PE, w=PAPER_W, singles=64,
                    frame_tau=10.0, single_frame_tau=0.5),
-    # the paper's N and grid with one seed: a few candidates side by side at the paper's N, in
-    # about a third of the paper scale's time each (``search --scale paper_one_seed --chunk 1``)
-    "paper_one_seed": Scale("paper_one_seed", preset_n=10_000, grid_n=10_000, seeds=1, pe=PAPER_PE, w=PAPER_W,
-                            singles=64, frame_tau=10.0, single_frame_tau=0.5),
     # the calibration search: hundreds of candidate sets in one batch each (docs/calibration.md)
     "search": Scale("search", preset_n=200, grid_n=100, seeds=1, pe=(0.1, 1.0, 10.0, 100.0, 1000.0),
                     w=(0.1, 0.2, 0.35, 0.65, 0.9, 1.1, 1.35, 1.5), singles=8, frame_tau=20.0, single_frame_tau=2.0),
@@ -69,6 +66,25 @@ SCALES = {
                         w=(0.1, 0.35, 0.8, 1.1, 1.35), singles=4, frame_tau=20.0, single_frame_tau=2.0,
                         gyrotaxis_w=(0.8, 1.1, 1.35)),
 }
+
+
+#: The sizes of a scale a command line may change: ``--preset-n``, ``--grid-n``, ``--seeds``
+#: (e.g. the paper's N and grid with one seed, a third of its time: ``--scale paper --seeds 1``).
+SIZE_OVERRIDES = ("preset_n", "grid_n", "seeds")
+
+
+def add_scale_arguments(parser, default: str) -> None:
+    """``--scale NAME`` and the size overrides of :data:`SIZE_OVERRIDES`."""
+    parser.add_argument("--scale", default=default, choices=sorted(SCALES))
+    for name in SIZE_OVERRIDES:
+        parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, dest=name,
+                            help=f"the scale's {name} changed")
+
+
+def scale_of(args) -> Scale:
+    """The scale a command line names, with its size overrides."""
+    changes = {k: getattr(args, k) for k in SIZE_OVERRIDES if getattr(args, k) is not None}
+    return dataclasses.replace(SCALES[args.scale], **changes)
 
 
 @dataclass(frozen=True)
@@ -280,9 +296,10 @@ def run_batches(batches: list[Batch], out_dir: Path, progress: bool = True, work
     from tqdm import tqdm
 
     todo = [b for b in batches if not is_complete(b, out_dir)]
+    parallel = workers > 1 and len(todo) > 1
     with tqdm(total=len(batches), initial=len(batches) - len(todo), unit="simulation", disable=not progress,
-              desc="scorecard", bar_format=_BAR if workers > 1 and len(todo) > 1 else None) as bar:
-        if workers > 1 and len(todo) > 1:
+              desc="scorecard", bar_format=_BAR if parallel else None) as bar:
+        if parallel:
             import multiprocessing
             from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 

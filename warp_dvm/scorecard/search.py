@@ -2,6 +2,7 @@
 whole scorecard, hundreds at a time in one batch per kind of run.
 
     python -m warp_dvm.scorecard.search SPACE.json --out DIR [--device cuda] [--chunk 100]
+        [--scale search] [--preset-n N] [--grid-n N] [--seeds K]
 
 SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``, or a list of
 ``"candidates"`` in place of the axes. The fixed keys set the shared config (the time step, the
@@ -19,13 +20,14 @@ import json
 import math
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
 from ..simulation import NumericalFault
 from . import contexts, evaluate, score
-from .runs import SCALES, plan, run_in_memory
+from .runs import add_scale_arguments, plan, run_in_memory, scale_of
 
 #: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
 #: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
@@ -69,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("space", type=Path)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--device", default="auto")
-    parser.add_argument("--scale", default="search", choices=sorted(SCALES))
+    add_scale_arguments(parser, "search")
     parser.add_argument("--chunk", type=int, default=100, help="candidates per batch")
     parser.add_argument("--mix-days", action="store_true",
                         help="candidates of several day lengths in one batch (each analysed over its own days; "
@@ -80,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
 
     configure_warp()
     space = json.loads(args.space.read_text())
+    scale = scale_of(args)
     base = Config().replace(**{"run.device": args.device, **space.get("fixed", {})}).validate()
     todo = candidates(space)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -98,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     for chunk in chunks:
         began = time.monotonic()
         try:
-            results = run_in_memory(plan(base, SCALES[args.scale], chunk), progress=not args.no_progress)
+            results = run_in_memory(plan(base, scale, chunk), progress=not args.no_progress)
         except NumericalFault as fault:
             # one candidate's fault ends the batch: the chunk is recorded as faulted, not retried,
             # so that a resumed search goes on to the next chunk (rerun it with a smaller dt)
@@ -118,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
                 f.write(json.dumps(row) + "\n")
         print(f"{len(chunk)} candidates in {time.monotonic() - began:.0f} s", file=sys.stderr)
     ranking = sorted((r for r in done.values() if "score" in r), key=lambda r: -r["score"]["score"])
-    (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "ranking": ranking},
+    (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "scale": asdict(scale),
+                                                       "ranking": ranking},
                                                       indent=1) + "\n")
     for r in ranking[:10]:
         s = r["score"]
