@@ -12,7 +12,8 @@
 #                                          into $WORK/search_NAME
 #   benchmarks/gpu_calibration.sh winner   the paper-scale scorecard of that search's winner
 #   benchmarks/gpu_calibration.sh candidate  the paper-scale scorecard of the shared set changed by
-#                                          SETS="KEY=VALUE ...", into $WORK/paper_KEY_VALUE...
+#                                          SETS="KEY=VALUE ..." (and the single swimmer's W by
+#                                          SINGLE_W), into $WORK/paper_KEY_VALUE...
 #   benchmarks/gpu_calibration.sh tests    CUDA physics of the plug-in engine
 #
 # OLD=DIR: a copy of the engine before the split (warp_dvm, conf, benchmarks of that commit).
@@ -96,6 +97,7 @@ PY
 candidate() {
   local sets=${SETS:?SETS} args=()
   for item in $sets; do args+=(--set "$item"); done
+  [ -n "${SINGLE_W:-}" ] && args+=(--single-w "$SINGLE_W")
   scorecard "$WORK/paper_$(echo "$sets" | tr -c 'A-Za-z0-9\n' _)" "${args[@]}"
 }
 

@@ -147,8 +147,12 @@ def test_groups_of_any_length_change_no_bit(device):
     response of Eq. 3 stays off its plateaus) every swimmer below z_* feels each step's own day."""
 
     def config():
-        return Config.from_dict({"swarm": {"n": 400}, "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
-                                 "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4}, "strategy": {"h": 20.0},
+        # whole-u0 phenotypes and L = 0.0025 (not the calibrated defaults): divers fast enough
+        # that the list is rebuilt along the way
+        return Config.from_dict({"swarm": {"n": 400, "phenotype_quantum": 1.0},
+                                 "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
+                                 "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4},
+                                 "strategy": {"h": 20.0, "l": 0.0025},
                                  "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
 
     first = Simulation(config()).advance(300)
@@ -228,8 +232,11 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
     steps, a build every ~20 steps): at most 15 reads (10 spans, and a span whose plan fell
     short reads once more) and at most 15 % more launches than steps (one margin step a group).
     Without the plan (a read per group) there would be ~60 reads."""
-    cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125},
+    # whole-u0 phenotypes and L = 0.0025: fast divers that keep the list rebuilding, whatever
+    # the calibrated defaults
+    cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125, "phenotype_quantum": 1.0},
                             "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
+                            "strategy": {"l": 0.0025},
                             "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg).advance(300)
     counts, builds = advance_counted(sim, 1000, monkeypatch)

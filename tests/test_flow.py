@@ -31,7 +31,8 @@ def digest(sim) -> str:
     return h.hexdigest()[:16]
 
 
-STILL = {"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
+STILL = {"swarm": {"n": 400, "layer_width": 0.05, "phenotype_quantum": 1.0},
+         "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
          "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0, "l": 0.00125},
          "light": {"tau_day": 3.0, "i_star": 0.85},
          "output": {"every": 60, "tracks": 5}}

@@ -192,7 +192,8 @@ def test_forces_stay_exact_between_list_builds(device, graph_steps, cap, split):
     of 4 and a split of 2, the swimmers above 2 are fast (listed by the fast pass)."""
     n, lx = 600, 9.0
     cfg = Config.from_dict({
-        "swarm": {"n": n, "layer_width": 0.04}, "domain": {"lx": lx, "ly": lx, "lz": 400.0},
+        "swarm": {"n": n, "layer_width": 0.04, "phenotype_quantum": 1.0},  # whole-u0 classes: fast ones
+        "domain": {"lx": lx, "ly": lx, "lz": 400.0},
         "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
         "run": {"device": device, "dt": 0.002}, "output": {"every": 1000, "tracks": 0},
         "performance": {"graph_steps": graph_steps, "budget_cap": cap, "budget_split": split}})

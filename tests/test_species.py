@@ -48,8 +48,8 @@ def test_each_species_moves_by_its_own_parameters(device):
     of 1000 swimmers over ~8 independent frames, sd(up.p) <= 0.6: 0.027, plus the Euler bias
     dt / tau_G <= 4e-3: tolerance 0.03), the third, without gyrotaxis, spreads by the active
     Brownian MSD of its own u0 and D_R (relative sd sqrt(2/3) per swimmer over 1000: 2.6 %;
-    tolerance 4 of them, 10 %). Their phenotypes are Poisson multiples of their own u0 with their
-    own mean W w_up (4 standard errors of the mean)."""
+    tolerance 4 of them, 10 %). Their phenotypes are Poisson multiples of the quantum q times their
+    own u0 with their own mean W w_up (4 standard errors of the mean, the variance q u0 W w_up)."""
     species = [{"name": "aligned", "n": 1000, "motility": {"pe": 2.0, "tau_g": 1.0, "w": 0.4}},
                {"name": "sharp", "n": 1000, "motility": {"pe": 10.0, "tau_g": 0.5, "w": 1.3}},
                {"name": "free", "n": 1000, "motility": {"pe": 1.0, "tau_g": None, "u0": 0.5, "w": 0.8}}]
@@ -72,12 +72,13 @@ def test_each_species_moves_by_its_own_parameters(device):
     msd = ((sim.positions(unwrapped=True)[0][free] - start[free]) ** 2).sum(1).mean()
     assert msd == pytest.approx(ref.abp_msd(t, 0.5, 0.5 / 1.0), rel=0.10)
     w_down = sim.w_down()[0]
+    q = cfg.swarm.phenotype_quantum
     for k, sp in enumerate(species):
         mine = w_down[1000 * k:1000 * (k + 1)]
-        u0 = sp["motility"].get("u0", 1.0)
-        mean = sp["motility"]["w"] * 2 * u0  # W w_up, w_up = 2 u0
-        np.testing.assert_allclose(mine / u0, np.round(mine / u0), atol=1e-5)  # multiples of u0
-        assert mine.mean() == pytest.approx(mean, abs=4 * np.sqrt(mean * u0 / 1000))
+        unit = q * sp["motility"].get("u0", 1.0)
+        mean = sp["motility"]["w"] * 2 * sp["motility"].get("u0", 1.0)  # W w_up, w_up = 2 u0
+        np.testing.assert_allclose(mine / unit, np.round(mine / unit), atol=1e-5)  # multiples of q u0
+        assert mine.mean() == pytest.approx(mean, abs=4 * np.sqrt(mean * unit / 1000))
 
 
 def mixed_packing(sigma, lx, ly, depth, rng):

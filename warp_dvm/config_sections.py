@@ -58,8 +58,9 @@ class SwarmConfig:
     #: The quantum q of the Poisson phenotypes, in units of u0: w_down,i = q u0 k_i with
     #: k_i ~ Poisson(w_down / (q u0)). The paper's Methods give Lambda = w_down, read as q = 1
     #: (k_i counts whole u0); a finer q keeps the mean and narrows the spread (sd sqrt(q u0 w_down)),
-    #: so that fewer swimmers of a small W draw k = 0 and never dive.
-    phenotype_quantum: float = 1.0
+    #: so that fewer swimmers of a small W draw k = 0 and never dive (calibrated: 0.5 at the
+    #: paper scale holds more of the paper's claims than 1 or 0.02, docs/calibration.md).
+    phenotype_quantum: float = 0.5
     #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (docs/model.md);
     #: ``uniform`` = uniform over the column (used by the scaling benchmark).
     initial: str = "layer"
@@ -106,9 +107,9 @@ class LightConfig:
     #: Length of one day-night cycle [tau_G] (calibrated, docs/calibration.md).
     tau_day: float = 1500.0
     #: Isolume intensity I_* that the swimmers seek, as a fraction of ``i_star_relative_to``
-    #: (calibrated: at 0.65 the isolume lies below H = 400 for 12% of each day; at the paper's
-    #: 0.85 it never does, docs/calibration.md).
-    i_star: float = 0.65
+    #: (calibrated: at 0.5 the isolume lies below H = 400 for 20% of each day, down to z = 925 at
+    #: midday; at the paper's 0.85 it never does, docs/calibration.md).
+    i_star: float = 0.5
     #: ``i0``: I_* = i_star I0, a fixed intensity (the paper's "I_* = 0.85 I0"); ``surface_now``:
     #: I_* = i_star I0 tau(t), a fraction of the light at the surface at that moment (the isolume
     #: then lies at the fixed depth ln(1 / i_star) / k_d whenever the sun is up).
@@ -137,8 +138,9 @@ class StrategyConfig:
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
     #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: the
-    #: night-time bias k_d / L = 0.3 with k_d = ln(20) / 4000, docs/calibration.md).
-    l: float = 0.0025  # noqa: E741  (the paper's name)
+    #: night-time bias k_d / L = 0.15 with k_d = ln(20) / 4000, so L = k_d / 0.15,
+    #: docs/calibration.md).
+    l: float = 0.004992886666666667  # noqa: E741  (the paper's name)
     #: Rheobase R [1 / tau_G].
     r: float = 0.0
     #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:

@@ -56,11 +56,17 @@ def low_pe_insensitive(ctx):
                    "fewer than two Pe < 1 on the grid", verdict(share >= 0.75, share >= 0.5), share)
 
 
+def _sinking_from(w) -> str:
+    """The Sinking boundary of one Pe column in words (:meth:`Context.boundary` is NaN where no W of
+    the column starts a Sinking run to the top of the grid)."""
+    return f"Sinking from W = {_fmt(w)}" if np.isfinite(w) else "no Sinking up to the grid's largest W"
+
+
 def boundary_at_low_pe(ctx):
     b = ctx.boundary()
     pe = min(b)
     wb = b[pe]
-    return Outcome(f"Sinking from W = {_fmt(wb)} at Pe = {pe:g}", verdict(1.0 <= wb <= 1.35, 0.8 <= wb <= 1.5), wb)
+    return Outcome(f"{_sinking_from(wb)} at Pe = {pe:g}", verdict(1.0 <= wb <= 1.35, 0.8 <= wb <= 1.5), wb)
 
 
 def boundary_follows_floating_line(ctx):
@@ -121,5 +127,5 @@ def tau_g_shrinks_dvm(ctx):
     b1 = ctx.boundary(ref).get(GYROTAXIS_PE, math.nan)
     b10 = ctx.boundary(ctx.gyrotaxis).get(GYROTAXIS_PE, math.nan)
     ok = np.isfinite(b10) and (not np.isfinite(b1) or b10 < b1)
-    return Outcome(f"Sinking from W = {_fmt(b10)} at tau_G = 10, {_fmt(b1)} at tau_G = 1 (Pe = {GYROTAXIS_PE:g})",
+    return Outcome(f"{_sinking_from(b10)} at tau_G = 10, {_sinking_from(b1)} at tau_G = 1 (Pe = {GYROTAXIS_PE:g})",
                    verdict(ok, np.isfinite(b10) and b10 <= b1 if np.isfinite(b1) else False), b10)
