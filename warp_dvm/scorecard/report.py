@@ -403,18 +403,23 @@ def scale_section(data: dict, figure_dir: str) -> str:
 NOTES: dict = {
     "rheobase_20": "No reading tried meets it: with R = 20 far above S, Eq. 3 gives A1 = -A2, and "
                    "w = 1/2 w_up (1 + tanh A1) + 1/2 w_down (2 tanh A2 - 1) is at most about w_down / 2.",
-    "night_w_zero": "The swimmers at the niche hold still at night (their Eq. 3 term, about -0.75 u0, cancels "
-                    "their upward gyrotactic swimming); the swarm's mean is that of the Poisson phenotypes that "
-                    "sink through the night (w_down >= 3 u0, a fifth at W = 0.8) until they leave "
-                    "(deep_keeps_swimmers).",
-    "sa_peak_at_niche": "Partly under every reading tried: at W = 0.1 (a Poisson mean of 0.2) 82 % of the "
-                        "phenotypes draw k = 0 and never dive, so they gather at the surface and the peak at H is "
-                        "the smaller one.",
+    "night_w_zero": "The swimmers at the niche hold still at night (their Eq. 3 term, about -0.86 u0, cancels "
+                    "their upward gyrotactic swimming); the swarm's mean is that of the phenotypes that sink "
+                    "through the night until they leave (deep_keeps_swimmers).",
+    "sa_peak_at_niche": "Partly under every reading tried: at W = 0.1 (a Poisson mean of 0.4 classes of q u0 = "
+                        "0.5 u0) 67 % of the phenotypes draw k = 0 and never dive, so they gather at the surface and "
+                        "the peak at H is the smaller one.",
     "sa_surface_peak": "The surface peak is there, but the higher of the two (see sa_peak_at_niche).",
     "isolume_zone": "One k_d cannot give both this and the paper's 5 % of the light at the bottom (bottom_light), "
                     "which the shared set keeps.",
     "sinking_mu": "No reading tried meets it: descending at about 0.2 u0 for four days, the Sinking swarm reaches "
-                  "mu / Lz of about 0.25-0.28, not 0.5.",
+                  "mu / Lz of about 0.20-0.28, not 0.5.",
+    "sinking_broad": "No paper-scale card meets it: the phenotypes that hold at H keep a peak there while the "
+                     "others sink (alpha 1.4-4.3 on the four cards of docs/calibration.md).",
+    "deep_low_pe": "No paper-scale card meets it (19-38 %): at Pe <= 1 the rotational noise makes most of these "
+                   "points thin layers at H or, from W = 1, Sinking.",
+    "deep_regime": "The trade of the phenotype spread (docs/calibration.md): the narrow spread (q = 0.02) makes "
+                   "this preset a Deep DVM and fails four claims the shared set holds.",
     "dark_exploration": "At the edge of the order-of-magnitude band (10^1.5 = 31.6 sigma) under every reading "
                         "tried: with D_R = 10 (Pe = 0.1) and tau_G = 1 the swimmer in the dark explores about 30 sigma "
                         "in a day.",
