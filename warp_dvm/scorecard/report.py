@@ -419,7 +419,7 @@ NOTES: dict = {
     "deep_low_pe": "No paper-scale card meets it (19-38 %): at Pe <= 1 the rotational noise makes most of these "
                    "points thin layers at H or, from W = 1, Sinking.",
     "deep_regime": "The trade of the phenotype spread (docs/calibration.md): the narrow spread (q = 0.02) makes "
-                   "this preset a Deep DVM and fails four claims the shared set holds.",
+                   "this preset a Deep DVM and fails five claims the shared set meets at least partly.",
     "dark_exploration": "At the edge of the order-of-magnitude band (10^1.5 = 31.6 sigma) under every reading "
                         "tried: with D_R = 10 (Pe = 0.1) and tau_G = 1 the swimmer in the dark explores about 30 sigma "
                         "in a day.",
