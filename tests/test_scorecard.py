@@ -116,3 +116,15 @@ def test_size_overrides_of_a_scale_change_only_what_they_name():
     points = [sum(r.kind == "grid" for r in next(b for b in runs.plan(Config(), s) if b.name == "grid").roles)
               for s in (one, paper)]
     assert 3 * points[0] == points[1] == 3 * len(paper.pe) * len(paper.w)
+
+
+def test_the_single_swimmer_holds_its_niche_under_the_shared_set():
+    """conf/experiment/single_swimmer_dark.yaml's W is the one at which Eq. 3's night-time
+    strategy velocity vanishes below H for the default k_d and L (to the yaml's 7 digits), so a
+    change of L that forgets the swimmer fails here; and at that W the velocity is zero."""
+    cfg = Config()
+    c = cfg.k_d / cfg.strategy.l
+    w = runs.night_neutral_w(c)
+    assert runs.single_w(cfg) == pytest.approx(w, abs=1e-6)
+    w_up = 2.0 * cfg.motility.u0
+    assert 0.5 * w_up * (1 + np.tanh(-c)) + w * w_up * (np.tanh(-c) - 0.5) == pytest.approx(0.0, abs=1e-12)

@@ -14,7 +14,6 @@ shared set (e.g. ``--set strategy.l=0.002``), which is how a reading is tried.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
 import json
 import math
@@ -71,14 +70,15 @@ def parameter_text(config: Config) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m warp_dvm.reproduce", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scale", choices=("small", "paper"), default="small")
+    from .scorecard.runs import add_scale_arguments, scale_of
+
+    add_scale_arguments(parser, "small", choices=("small", "paper"))  # and --preset-n, --grid-n, --seeds
     parser.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:K")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/reproduction/SCALE")
     parser.add_argument("--docs", type=Path, default=None, help="also write DOCS/reproduction.md and its figures")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the shared set")
     parser.add_argument("--single-w", type=float, default=None,
                         help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per phase-diagram point (default: the scale's)")
     parser.add_argument("--workers", type=int, default=None,
                         help="simulations at once (default: one per core on a CPU, one on a GPU)")
     parser.add_argument("--no-progress", action="store_true")
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     from .warp_settings import configure_warp
 
     configure_warp()
-    from .scorecard import SCALES, contexts, evaluate, plan, run_batches, score
+    from .scorecard import contexts, evaluate, plan, run_batches, score
     from .scorecard.report import make_figures, table_text, write_json, write_markdown
     from .scorecard.runs import is_complete, stepping_seconds
 
@@ -97,10 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out or Path("outputs") / "reproduction" / args.scale
     out.mkdir(parents=True, exist_ok=True)
-    scale = SCALES[args.scale]
-    if args.seeds is not None:
-        scale = dataclasses.replace(scale, seeds=args.seeds)
-    batches = plan(config, scale, [{"single_w": args.single_w}] if args.single_w is not None else None)
+    batches = plan(config, scale_of(args), [{"single_w": args.single_w}] if args.single_w is not None else None)
     from .simulation import resolve_device
 
     device = resolve_device(config.run.device)

@@ -392,23 +392,35 @@ def scale_section(data: dict, figure_dir: str) -> str:
         lines += ["### The claims that do not hold", ""]
         for r in misses:
             note = NOTES.get(r["id"], "")
+            note = note(meta["config"]) if callable(note) else note
             lines.append(f"- **`{r['id']}`** ({r['verdict']}). The paper: \"{r['quote']}\" ({r['where']}). "
                          f"Measured: {r['ours']}; the tolerance is {r['tolerance']}." + (f" {note}" if note else ""))
         lines.append("")
     return "\n".join(lines)
 
 
+def _never_diving(config: dict) -> str:
+    """The share of the Surface Accumulation preset's Poisson phenotypes that draw k = 0, from the
+    run's config: P(k = 0) = exp(-w_down / (q u0)), w_down = W w_up."""
+    sw, mo = config["swarm"], config["motility"]
+    w = next(w for name, _, w in PRESETS if name == "surface_accumulation")
+    u0 = mo["u0"]
+    mean = w * (mo["w_up"] if mo["w_up"] is not None else 2.0 * u0) / (sw["phenotype_quantum"] * u0)
+    return (f"Partly under every reading tried: at W = {w:g} (a Poisson mean of {mean:.2g} classes of q u0 = "
+            f"{sw['phenotype_quantum'] * u0:g} u0) {100 * math.exp(-mean):.0f} % of the phenotypes draw k = 0 and "
+            "never dive, so they gather at the surface and the peak at H is the smaller one.")
+
+
 #: Why a claim fails under every reading tried, where the reason is the model's own or the
-#: scale's (from the search, docs/calibration.md).
+#: scale's (from the search, docs/calibration.md); a function of the run's config where the
+#: reason's numbers follow from it.
 NOTES: dict = {
     "rheobase_20": "No reading tried meets it: with R = 20 far above S, Eq. 3 gives A1 = -A2, and "
                    "w = 1/2 w_up (1 + tanh A1) + 1/2 w_down (2 tanh A2 - 1) is at most about w_down / 2.",
     "night_w_zero": "The swimmers at the niche hold still at night (their Eq. 3 term, about -0.86 u0, cancels "
                     "their upward gyrotactic swimming); the swarm's mean is that of the phenotypes that sink "
                     "through the night until they leave (deep_keeps_swimmers).",
-    "sa_peak_at_niche": "Partly under every reading tried: at W = 0.1 (a Poisson mean of 0.4 classes of q u0 = "
-                        "0.5 u0) 67 % of the phenotypes draw k = 0 and never dive, so they gather at the surface and "
-                        "the peak at H is the smaller one.",
+    "sa_peak_at_niche": _never_diving,
     "sa_surface_peak": "The surface peak is there, but the higher of the two (see sa_peak_at_niche).",
     "isolume_zone": "One k_d cannot give both this and the paper's 5 % of the light at the bottom (bottom_light), "
                     "which the shared set keeps.",

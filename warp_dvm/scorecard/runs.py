@@ -73,9 +73,10 @@ SCALES = {
 SIZE_OVERRIDES = ("preset_n", "grid_n", "seeds")
 
 
-def add_scale_arguments(parser, default: str) -> None:
-    """``--scale NAME`` and the size overrides of :data:`SIZE_OVERRIDES`."""
-    parser.add_argument("--scale", default=default, choices=sorted(SCALES))
+def add_scale_arguments(parser, default: str, choices=None) -> None:
+    """``--scale NAME`` (one of ``choices``, default every scale) and the size overrides of
+    :data:`SIZE_OVERRIDES`."""
+    parser.add_argument("--scale", default=default, choices=sorted(choices or SCALES))
     for name in SIZE_OVERRIDES:
         parser.add_argument("--" + name.replace("_", "-"), type=int, default=None, dest=name,
                             help=f"the scale's {name} changed")
@@ -162,6 +163,14 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
     for b in (presets, grid, singles):
         batches.append(b)
     return batches
+
+
+def night_neutral_w(night_bias: float) -> float:
+    """The W at which Eq. 3's night-time strategy velocity vanishes below H, for the night-time
+    bias c = k_d / L: 1/2 w_up (1 + T) + w_down (T - 1/2) = 0 at W = (1 + T) / (1 - 2 T),
+    T = tanh(-c) (the single swimmer of Fig. 2 holds its niche in the dark)."""
+    t = math.tanh(-night_bias)
+    return (1.0 + t) / (1.0 - 2.0 * t)
 
 
 def single_w(base: Config) -> float:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import math
 import sys
 import time
 from dataclasses import asdict
@@ -27,7 +26,7 @@ from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
 from ..simulation import NumericalFault
 from . import contexts, evaluate, score
-from .runs import add_scale_arguments, plan, run_in_memory, scale_of
+from .runs import add_scale_arguments, night_neutral_w, plan, run_in_memory, scale_of
 
 #: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
 #: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
@@ -54,8 +53,7 @@ def candidates(space: dict) -> list[dict]:
             if k_d is None:
                 raise ConfigError("night_bias", "needs light.k_d, on an axis or fixed")
             cand["strategy.l"] = float(k_d) / c
-            t = math.tanh(-c)
-            cand.setdefault("single_w", (1.0 + t) / (1.0 - 2.0 * t))
+            cand.setdefault("single_w", night_neutral_w(c))
         out.append(cand)
     # candidates of one day length run together: a batch runs as long as its longest day needs
     return sorted(out, key=lambda c: float(c.get("light.tau_day", 0.0)))
