@@ -47,11 +47,13 @@ def target_depth(t, tau_day, k_d, h, i_star=0.85, i0=1.0, rule="niche_floor", re
     return np.where(bright, np.maximum(h, iso), h)
 
 
-def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R, z_iso=None, branch="target", surface="clamp"):
+def strategy(z, z_star, dIdt, k_d, w_up, w_down, L, R, z_iso=None, branch="target", surface="clamp",
+             form="printed"):
     s = dIdt + k_d
     a1 = -(s + R) / L
     a2 = -(s - R) / L
-    below = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w_down * (2 * np.tanh(a2) - 1)
+    second = 2 * np.tanh(a2) - 1 if form == "printed" else np.tanh(a2) - 1
+    below = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w_down * second
     dive = (z <= z_iso) if branch == "light" else (z < z_star)
     w = np.where(dive, -w_down, below)
     return np.where((np.asarray(z) <= 0) & (surface == "dirichlet"), 0.0, w)

@@ -6,8 +6,8 @@ import pytest
 import reference as ref
 import warp as wp
 
-from warp_dvm import Simulation
-from warp_dvm.config import BRANCH_RULES, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
+from warp_dvm import Config, Simulation
+from warp_dvm.config import BRANCH_RULES, FORMS, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
 from warp_dvm.light import (
     day_cycle,
     day_cycle_rate,
@@ -41,10 +41,10 @@ def evaluate_light(steps: wp.array(dtype=int), z: wp.array(dtype=float), k_d: fl
 @wp.kernel
 def evaluate_strategy(z: wp.array(dtype=float), z_star: wp.array(dtype=float), z_iso: wp.array(dtype=float),
                       rate: wp.array(dtype=float), w_down: wp.array(dtype=float), k_d: float, w_up: float, L: float,
-                      R: float, branch: int, surface: int, out: wp.array(dtype=float)):
+                      R: float, branch: int, surface: int, form: int, out: wp.array(dtype=float)):
     i = wp.tid()
     dive = too_bright(z[i], z_star[i], z_iso[i], branch)
-    w = vertical_swimming_velocity(dive, rate[i], k_d, w_up, w_down[i], L, R)
+    w = vertical_swimming_velocity(dive, rate[i], k_d, w_up, w_down[i], L, R, form)
     out[i] = surface_condition(w, z[i], surface)
 
 
@@ -139,9 +139,10 @@ def test_target_depth_regimes(device):
     assert zs_deep.max() > 2 * H and zs_deep[t > 0.6 * TAU_DAY].max() == H
 
 
+@pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("branch", BRANCH_RULES)
 @pytest.mark.parametrize("surface", SURFACE_RULES)
-def test_strategy_matches_model(device, branch, surface):
+def test_strategy_matches_model(device, branch, surface, form):
     rng = np.random.default_rng(2)
     n = 5000
     z = rng.uniform(0, 1000, n).astype(np.float32)
@@ -154,9 +155,9 @@ def test_strategy_matches_model(device, branch, surface):
         out = wp.zeros(n, dtype=float, device=device)
         arrays = [wp.array(a, dtype=float, device=device) for a in (z, z_star, z_iso, rate, w_down)]
         wp.launch(evaluate_strategy, n, inputs=[*arrays, K_D, 2.0, L, R, BRANCH_RULES.index(branch),
-                                                SURFACE_RULES.index(surface), out], device=device)
+                                                SURFACE_RULES.index(surface), FORMS.index(form), out], device=device)
         want = ref.strategy(z.astype(np.float64), z_star, rate.astype(np.float64), K_D, 2.0, w_down, L, R,
-                            z_iso=z_iso, branch=branch, surface=surface)
+                            z_iso=z_iso, branch=branch, surface=surface, form=form)
         # float32 tanh of arguments up to ~3: absolute 1e-5 on speeds of O(1)
         np.testing.assert_allclose(out.numpy(), want, atol=1e-5 * (1 + w_down.max()))
         # the two branches differ on these samples, and the surface rule acts at z = 0
@@ -188,3 +189,59 @@ def test_output_frames_follow_the_configured_phase(ideal):
     want = ref.target_depth(t, 4.0, 0.01, 5.0, phase=phase)
     np.testing.assert_allclose(frames.z_star[0], want, rtol=2e-5)
     assert len(t) == 101 and np.ptp(want) > 10.0  # the day is in the frames
+
+
+def run_strategy(device, z, z_star, rate, w_down, L, R, form, k_d=K_D, w_up=2.0):
+    """The engine's Eq. 3 (its Warp function) at samples, the branch ``target``, the surface clamp."""
+    n = len(z)
+    out = wp.zeros(n, dtype=float, device=device)
+    arrays = [wp.array(np.asarray(a, np.float32), dtype=float, device=device)
+              for a in (z, z_star, np.full(n, -np.inf), rate, w_down)]
+    wp.launch(evaluate_strategy, n, inputs=[*arrays, k_d, w_up, L, R, BRANCH_RULES.index("target"),
+                                            SURFACE_RULES.index("clamp"), FORMS.index(form), out], device=device)
+    return out.numpy().astype(np.float64)
+
+
+def test_richards_form_limits(device):
+    """Richards' form of Eq. 3 as L -> 0 meets the limits the paper's text states (docs/model.md):
+    -w_down for S >> R (the morning dive), +w_up for S << -R (the afternoon ascent), 0 for |S| < R
+    (the dead band). At L = 1e-6 and S at least 10 L from +-R, every tanh is within 2e-9 of +-1, so
+    the limits hold to float32 rounding, 1e-6 on speeds of O(1). The printed form fails all three on
+    the same samples (its -1.5 w_down, w_up + w_down / 2 and -w_down / 2), so the check tells the
+    forms apart."""
+    rng = np.random.default_rng(5)
+    n, L, R, w_up = 3000, 1e-6, 1e-3, 2.0
+    w_down = rng.uniform(0.1, 4.0, n)
+    z = rng.uniform(500, 3000, n)
+    z_star = np.full(n, 400.0)  # every sample below the target: the tanh branch
+    cases = {"dive": (rng.uniform(R + 1e-5, 5e-3, n), -w_down), "ascent": (rng.uniform(-5e-3, -R - 1e-5, n),
+             np.full(n, w_up)), "dead band": (rng.uniform(-R + 1e-5, R - 1e-5, n), np.zeros(n))}
+    for name, (s, want) in cases.items():
+        rate = s - K_D  # S = dI/dt + k_d
+        got = run_strategy(device, z, z_star, rate, w_down, L, R, "richards")
+        np.testing.assert_allclose(got, want, atol=1e-6, err_msg=name)
+        printed = run_strategy(device, z, z_star, rate, w_down, L, R, "printed")
+        assert np.all(np.abs(printed - want) > 0.04), name
+
+
+def test_richards_form_silent_at_rheobase_20(device):
+    """The paper: "for R >= 20, the swimming response is strongly attenuated, resulting in near-zero
+    w". Richards' form at R = 20 and the default L, asked through a Simulation (the step's own
+    functions, the light of the run), over a whole day and the column below the target depth: |w| <=
+    0.05 w_up. |S| <= 4e-3 here, so S - R and S + R differ from -+R by 2e-4 relative: w is 0 to
+    float32 rounding, far inside the band; the printed form gives -w_down / 2 there, outside it."""
+    cfg = Config().replace(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0, "run.device": device,
+                              "run.steps": 0, "strategy.form": "richards", "strategy.r": 20.0,
+                              "swarm.phenotype": "none", "motility.w": 0.8})
+    sim = Simulation(cfg)
+    day = int(round(cfg.light.tau_day / cfg.run.dt))
+    steps = np.repeat(np.linspace(0, day - 1, 200).astype(np.int64), 40)
+    w_down = np.full(len(steps), cfg.w_down)
+    z_star = sim.sample_strategy(steps, np.zeros(len(steps)), w_down)["z_star"]
+    depth = np.tile(np.linspace(0.0, cfg.domain.lz, 40), 200)
+    out = sim.sample_strategy(steps, np.maximum(depth, z_star + 1.0), w_down)
+    assert np.max(np.abs(out["w"])) <= 0.05 * cfg.w_up
+    assert np.abs(out["rate"]).max() > 1e-3  # the day's light changes, so S moves through the samples
+    printed = Simulation(cfg.replace(**{"strategy.form": "printed"})).sample_strategy(
+        steps, np.maximum(depth, z_star + 1.0), w_down)
+    assert np.max(np.abs(printed["w"])) > 0.3 * cfg.w_up

@@ -178,9 +178,10 @@ def test_plugin_errors_are_one_line_naming_the_key(user_module):
         Config.from_dict({"interaction": {"kind": "lj"}}).validate()
 
 
-PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surface", "light.i_star_relative_to"), v))
+PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surface", "light.i_star_relative_to",
+                            "strategy.form"), v))
                   for v in itertools.product(("niche_floor", "isolume", "printed"), ("target", "light"),
-                                             ("clamp", "dirichlet"), ("i0", "surface_now"))]
+                                             ("clamp", "dirichlet"), ("i0", "surface_now"), ("printed", "richards"))]
 
 
 @pytest.mark.parametrize("kind", ["paper", "target_depth"])

@@ -39,6 +39,7 @@ from typing import Any
 
 from .config_sections import (  # noqa: F401 - re-exported: the package and its users import them from here
     BRANCH_RULES,
+    FORMS,
     I_STAR_REFERENCES,
     SURFACE_RULES,
     TARGET_RULES,

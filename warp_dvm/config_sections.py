@@ -20,6 +20,7 @@ from typing import Any, Dict, List, Optional
 TARGET_RULES = ("niche_floor", "isolume", "printed")
 BRANCH_RULES = ("target", "light")
 SURFACE_RULES = ("clamp", "dirichlet")
+FORMS = ("printed", "richards")
 I_STAR_REFERENCES = ("i0", "surface_now")
 
 
@@ -39,7 +40,7 @@ class SpeciesConfig:
     diameter: float = 1.0
     #: Its own motility keys (u0, pe, w, w_up, tau_g, shape_factor).
     motility: Dict[str, Any] = field(default_factory=dict)
-    #: Its own strategy keys (enabled, kind, params, h, l, r, target, branch, surface).
+    #: Its own strategy keys (enabled, kind, params, h, l, r, form, target, branch, surface).
     strategy: Dict[str, Any] = field(default_factory=dict)
     #: Its phenotype distribution (as ``swarm.phenotype``, ``swarm.phenotype_quantum``) and its
     #: initial layer's width (as ``swarm.layer_width``); null = the config's.
@@ -143,6 +144,13 @@ class StrategyConfig:
     l: float = 0.004992886666666667  # noqa: E741  (the paper's name)
     #: Rheobase R [1 / tau_G].
     r: float = 0.0
+    #: The form of Eq. 3's second term, below the target depth: ``printed``:
+    #: 1/2 w_down,i [2 tanh A2 - 1], as typeset (w spans [-1.5 w_down,i, w_up + w_down,i / 2] and is
+    #: never 0 for R >> |S|); ``richards``: 1/2 w_down,i [tanh A2 - 1], the photokinetic model of
+    #: Richards et al. (1996) that the paper's Methods say it follows: -w_down,i for S >> R (the
+    #: morning dive), +w_up for S << -R (the afternoon ascent) and 0 for |S| < R (a dead band: no
+    #: light-guided swimming at night when R > k_d, and w = 0 for R >= 20), docs/model.md.
+    form: str = "printed"
     #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:
     #: ``niche_floor``: max(H, z_iso) while the surface is brighter than I_*, else H (the niche is
     #: the shallowest target); ``isolume``: z_iso while the surface is brighter than I_*, else H

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from .config import MAX_DISPLACEMENT_STEP, MAX_ROTATIONAL_STEP, SIGMA, Config, ConfigError
-from .config_sections import BRANCH_RULES, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
+from .config_sections import BRANCH_RULES, FORMS, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
 
 
 def validate(config: Config) -> Config:
@@ -66,6 +66,7 @@ def validate(config: Config) -> Config:
         raise ConfigError("strategy.h", f"the niche H = {st.h} lies below the bottom lz = {d.lz}")
     _positive("strategy.l", st.l)
     _finite("strategy.r", st.r)
+    _choice("strategy.form", st.form, FORMS)
     _choice("strategy.target", st.target, TARGET_RULES)
     _choice("strategy.branch", st.branch, BRANCH_RULES)
     _choice("strategy.surface", st.surface, SURFACE_RULES)

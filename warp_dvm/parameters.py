@@ -31,7 +31,7 @@ from .strategies.composite import mixed_strategy
 REPLICA_KEYS = frozenset({
     "light.enabled", "light.tau_day", "light.i_star", "light.i_star_relative_to", "light.k_d", "light.phase",
     "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.l", "strategy.r",
-    "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
+    "strategy.form", "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
     "motility.w_up", "motility.shape_factor", "swarm.phenotype", "swarm.phenotype_quantum",
 })
 

@@ -21,7 +21,7 @@ from .config import SIGMA, Config, ConfigError
 
 #: The motility and strategy keys a species may set for itself; the rest of the config is shared.
 SPECIES_MOTILITY = ("u0", "pe", "w", "w_up", "tau_g", "shape_factor")
-SPECIES_STRATEGY = ("enabled", "kind", "params", "h", "l", "r", "target", "branch", "surface")
+SPECIES_STRATEGY = ("enabled", "kind", "params", "h", "l", "r", "form", "target", "branch", "surface")
 #: Its other keys, as the config's keys they set.
 SPECIES_SWARM = {"phenotype": "swarm.phenotype", "phenotype_quantum": "swarm.phenotype_quantum",
                  "layer_width": "swarm.layer_width"}

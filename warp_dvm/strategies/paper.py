@@ -3,13 +3,15 @@ branch and surface condition (docs/model.md)."""
 
 import warp as wp
 
-from ..config import BRANCH_RULES, SURFACE_RULES
+from ..config import BRANCH_RULES, FORMS, SURFACE_RULES
 from ..light import LocalLight
 from .base import Strategy
 
-#: Device codes of the branch and surface rules: their places in the config's lists.
+#: Device codes of the branch and surface rules and of Eq. 3's forms: their places in the
+#: config's lists.
 BRANCH_LIGHT = wp.constant(BRANCH_RULES.index("light"))
 SURFACE_DIRICHLET = wp.constant(SURFACE_RULES.index("dirichlet"))
+FORM_RICHARDS = wp.constant(FORMS.index("richards"))
 
 
 @wp.func
@@ -25,23 +27,28 @@ def too_bright(z: float, z_star: float, z_iso: float, branch: int) -> bool:
 @wp.func
 def vertical_swimming_velocity(
     dive: bool, light_rate: float, k_d: float,
-    w_up: float, w_down: float, sensitivity: float, rheobase: float,
+    w_up: float, w_down: float, sensitivity: float, rheobase: float, form: int,
 ) -> float:
     """Strategy velocity w(z, t), positive upward (paper Eq. 3).
 
     - too bright (``dive``): w = -w_down;
-    - else: w = 1/2 w_up [1 + tanh A1] + 1/2 w_down [2 tanh A2 - 1],
-      A1 = -(S + R) / L, A2 = -(S - R) / L, S = dI/dt + k_d.
+    - else, with A1 = -(S + R) / L, A2 = -(S - R) / L and S = dI/dt + k_d:
+      - ``printed``: w = 1/2 w_up [1 + tanh A1] + 1/2 w_down [2 tanh A2 - 1];
+      - ``richards``: w = 1/2 w_up [1 + tanh A1] + 1/2 w_down [tanh A2 - 1] (Richards et al. 1996:
+        -w_down for S >> R, +w_up for S << -R, 0 for |S| < R).
 
-    ``light_rate`` is dI/dt at the swimmer, ``sensitivity`` is L and ``rheobase`` is R. Every
-    value lies in [-1.5 w_down, w_up + w_down / 2] (``paper_top_speed``).
+    ``light_rate`` is dI/dt at the swimmer, ``sensitivity`` is L, ``rheobase`` is R and ``form``
+    the place of the form in ``config.FORMS``. ``paper_top_speed`` bounds |w|.
     """
     if dive:
         return -w_down
     s = light_rate + k_d
     a1 = -(s + rheobase) / sensitivity
     a2 = -(s - rheobase) / sensitivity
-    return 0.5 * w_up * (1.0 + wp.tanh(a1)) + 0.5 * w_down * (2.0 * wp.tanh(a2) - 1.0)
+    ascent = 0.5 * w_up * (1.0 + wp.tanh(a1))
+    if form == FORM_RICHARDS:
+        return ascent + 0.5 * w_down * (wp.tanh(a2) - 1.0)
+    return ascent + 0.5 * w_down * (2.0 * wp.tanh(a2) - 1.0)
 
 
 @wp.func
@@ -58,6 +65,7 @@ class PaperParams:
     w_up: float  # upward strategy speed [sigma / tau_G]
     sensitivity: float  # L
     rheobase: float  # R
+    form: int  # config.FORMS
     branch_rule: int  # config.BRANCH_RULES
     surface_rule: int  # config.SURFACE_RULES
 
@@ -67,21 +75,25 @@ def paper_velocity(z: float, w_down: float, light: LocalLight, params: PaperPara
     """Eq. 3 in the config's reading of its branch and of the surface condition."""
     dive = too_bright(z, light.z_star, light.z_iso, params.branch_rule)
     w = vertical_swimming_velocity(dive, light.rate, light.k_d, params.w_up, w_down, params.sensitivity,
-                                   params.rheobase)
+                                   params.rheobase, params.form)
     return surface_condition(w, z, params.surface_rule)
 
 
 @wp.func
 def paper_top_speed(w_down: float, params: PaperParams) -> float:
-    """max(1.5 w_down, w_up + w_down / 2): the morning dive of Eq. 3 (tanh -> -1) or its
-    afternoon rise (tanh -> 1); the dive above z_*, w_down, is slower than the first."""
+    """The largest |w| of Eq. 3: ``printed``: max(1.5 w_down, w_up + w_down / 2), its morning dive
+    (tanh -> -1) or its afternoon rise (tanh -> 1); ``richards``: max(w_down, w_up), each term
+    within [0, w_up] and [-w_down, 0]. The dive above z_*, w_down, is no faster than either."""
+    if params.form == FORM_RICHARDS:
+        return wp.max(w_down, params.w_up)
     return wp.max(1.5 * w_down, params.w_up + 0.5 * w_down)
 
 
 class Paper(Strategy):
     """Paper Eq. 3 (``strategy.kind=paper``, the default): dive at w_down,i above the target depth
     (or where I >= I_*), below it the tanh response to S = dI/dt + k_d of sensitivity L and
-    rheobase R (``strategy.l``, ``strategy.r``, ``strategy.branch``, ``strategy.surface``)."""
+    rheobase R in the printed form or Richards' (``strategy.l``, ``strategy.r``, ``strategy.form``,
+    ``strategy.branch``, ``strategy.surface``)."""
 
     key = "paper"
     Params = PaperParams
@@ -93,6 +105,7 @@ class Paper(Strategy):
         p = PaperParams()
         p.w_up = config.w_up
         p.sensitivity, p.rheobase = st.l, st.r
+        p.form = FORMS.index(st.form)
         p.branch_rule = BRANCH_RULES.index(st.branch)
         p.surface_rule = SURFACE_RULES.index(st.surface)
         return p
