@@ -195,6 +195,8 @@ class Config:
 RESULT_FREE_KEYS = frozenset({"run.resume", "run.overwrite", "run.device", "output.figures", "output.video",
                               "output.checkpoint_every", "output.checkpoint_minutes", "run.lock_stale_minutes",
                               "run.allow_version_change"})
+#: What a run writes beside its store and how its figures look: no result changes with them.
+RESULT_FREE_KEYS |= {"output.snapshots_every", "output.depth_axis"}
 RESULT_FREE_SECTIONS = frozenset({"performance"})
 
 

@@ -223,6 +223,10 @@ class RunConfig:
     allow_version_change: bool = False
 
 
+#: The choices of ``output.depth_axis``.
+DEPTH_AXES = ("swarm", "full", "log")
+
+
 @dataclass
 class OutputConfig:
     #: Steps between outputs (C_h, z_*, n_active, p_up_mean, tracks).
@@ -240,6 +244,15 @@ class OutputConfig:
     figures: bool = True
     #: Also make a side-view video of the swarm (tracked swimmers and C_h).
     video: bool = False
+    #: Steps between snapshots of the whole swarm (every swimmer's position, orientation, species
+    #: and phenotype w_down,i) in ``snapshots.gsd`` beside the store, a GSD file that OVITO opens
+    #: (docs/output.md) and ``python -m warp_dvm.render RUN`` draws; 0 = none. About 68 bytes a
+    #: swimmer a snapshot.
+    snapshots_every: int = 0
+    #: The depth axis of the figures: ``swarm``, zoomed to the depths the swarm reached (above
+    #: which 99.5 % of the swimmers in the column were at every output, H included, with a
+    #: margin); ``full``, the whole column [0, lz]; ``log``, the whole column on a log depth.
+    depth_axis: str = "swarm"
 
 
 @dataclass

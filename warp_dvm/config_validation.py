@@ -105,6 +105,10 @@ def validate(config: Config) -> Config:
     _non_negative("output.checkpoint_minutes", o.checkpoint_minutes)
     if o.checkpoint_every and o.checkpoint_every % o.every:
         raise ConfigError("output.checkpoint_every", f"must be a multiple of output.every = {o.every}")
+    _non_negative("output.snapshots_every", o.snapshots_every)
+    from .config_sections import DEPTH_AXES
+
+    _choice("output.depth_axis", o.depth_axis, DEPTH_AXES)
     for key, value in (("analysis.window_start", a.window_start), ("analysis.window_end", a.window_end)):
         if value is not None:
             _non_negative(key, value)

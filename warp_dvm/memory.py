@@ -1,11 +1,11 @@
 """What a run will need before it allocates anything: memory on its device and on the host,
-room on disk for its store, and Warp's limits on array sizes.
+room on disk for its store and its snapshots, and Warp's limits on array sizes.
 
 :func:`device_parts` is the bytes of every Warp array that ``Simulation`` allocates, derived
 from the config the way the engine's parts size them (a test holds it equal to the
 arrays a Simulation really holds, and to ``Simulation.memory_bytes()``); :func:`check_resources`
 refuses, with one line naming the keys that drive it, a run that cannot fit. The host side
-(frames on their way to the store, checkpoints) is an upper bound, not an exact count.
+(frames on their way to the store, checkpoints, a snapshot) is an upper bound, not an exact count.
 """
 
 from __future__ import annotations
@@ -100,6 +100,11 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     small = (by_class + sets + 2 * 4 * N_CONTROL + 4 * N_FLAGS + 8
              + group_max * params.n_sets * _struct_bytes(DayState))
     parts.append(Part("engine state", ("performance.graph_steps",), small, host=HOST_BYTES_PER_SWIMMER * n))
+    if o.snapshots_every:  # one snapshot at a time on its way to snapshots.gsd: the state and its frame
+        from .snapshots import snapshot_bytes
+
+        parts.append(Part("snapshot", ("output.snapshots_every", "swarm.n"), 0,
+                          host=snapshot_bytes(config, r) + HOST_BYTES_PER_SWIMMER * n))
     field = params.flow.device_bytes(config) if params.flow is not None else 0
     if field:  # one copy of a gridded field on the device, shared by every replica
         parts.append(Part("flow field", ("flow.params.path",), field))
@@ -118,6 +123,13 @@ def store_bytes(config: Config, n_replicas: int = 1) -> int:
     per_frame = 8 + 8 + 4 + r * (4 * o.bins + 4 + 4 + o.tracks * (12 + 12 + 4))
     checkpoints = 2 * config.swarm.n * r * (12 + 8 + 12 + 4 + 16)
     return config.n_frames * per_frame + checkpoints + 16 * (o.bins + 1)
+
+
+def snapshots_bytes(config: Config, n_replicas: int = 1) -> int:
+    """The size of ``snapshots.gsd`` at the end of the run: bytes per snapshot x snapshots."""
+    from .snapshots import n_snapshots, snapshot_bytes
+
+    return n_snapshots(config) * snapshot_bytes(config, n_replicas)
 
 
 # ---------------------------------------------------------------------- what there is
@@ -221,26 +233,37 @@ def check_memory(config: Config, device: str, n_replicas: int = 1) -> None:
 
 
 def check_disk(config: Config, run_dir: str | Path, n_replicas: int = 1) -> None:
-    """Refuse a run whose store may not fit in the free space of its folder's filesystem (a
-    store already there, resumed or replaced, counts as free)."""
+    """Refuse a run whose store and snapshots may not fit in the free space of its folder's
+    filesystem (a store or snapshot file already there, resumed or replaced, counts as free); the
+    key named is that of the larger of the two."""
     run_dir = Path(run_dir)
-    need = store_bytes(config, n_replicas)
+    store_need, snapshots_need = store_bytes(config, n_replicas), snapshots_bytes(config, n_replicas)
+    need = store_need + snapshots_need
     try:
         free = shutil.disk_usage(_existing(run_dir)).free
     except OSError:
         return
+    from .snapshots import SNAPSHOT_NAME, n_snapshots, snapshot_bytes
     from .store import CHUNK_BYTES, STORE_NAME
 
     if (run_dir / STORE_NAME).is_dir() and need > free:
         free += _folder_bytes(run_dir / STORE_NAME)
+    if (run_dir / SNAPSHOT_NAME).is_file() and need > free:
+        free += (run_dir / SNAPSHOT_NAME).stat().st_size
+    if need > free and snapshots_need > store_need:
+        raise ConfigError("output.snapshots_every", f"the snapshots may need up to {size_text(snapshots_need)} "
+                          f"({n_snapshots(config)} of {size_text(snapshot_bytes(config, n_replicas))}) and the "
+                          f"store {size_text(store_need)}, more than the {size_text(free)} free in "
+                          f"{_existing(run_dir)}; fewer snapshots (a larger output.snapshots_every, 0 for none)")
     if need > free:
-        frame = need // max(config.n_frames, 1)
+        frame = store_need // max(config.n_frames, 1)
         # the key of the larger factor: many frames, or large ones (their bins or their tracks)
         per_replica = {"output.bins": 4 * config.output.bins, "output.tracks": 28 * config.output.tracks}
         big = max(per_replica, key=per_replica.get)
         key = big if n_replicas * per_replica[big] >= CHUNK_BYTES else "output.every"
-        raise ConfigError(key, f"the store may need up to {size_text(need)} ({config.n_frames} frames of "
-                               f"{size_text(frame)}, uncompressed), more than the {size_text(free)} free in "
+        snapshots = f" and the snapshots {size_text(snapshots_need)}" if snapshots_need else ""
+        raise ConfigError(key, f"the store may need up to {size_text(store_need)} ({config.n_frames} frames of "
+                               f"{size_text(frame)}, uncompressed){snapshots}, more than the {size_text(free)} free in "
                                f"{_existing(run_dir)}; fewer frames (output.every, run.steps, run.days) or smaller "
                                f"ones (output.bins, output.tracks)")
 

@@ -131,6 +131,12 @@ def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progre
 
 def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: dict | None,
                 lock: RunLock) -> RunResult:
+    from .snapshots import SNAPSHOT_NAME
+
+    if (config.output.snapshots_every and (run_dir / SNAPSHOT_NAME).exists() and not (run_dir / STORE_NAME).exists()
+            and not config.run.overwrite):  # another run's snapshots, whose store is gone
+        raise StoreError(f"run.overwrite: {run_dir / SNAPSHOT_NAME} exists (with no store beside it); set "
+                         f"run.overwrite=true to replace it")
     try:
         store, state, written, complete = prepare_store(config, run_dir, replicas, attrs)
     except StoreWriteError as err:
@@ -153,11 +159,21 @@ def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: 
         days = config.n_steps * config.run.dt / config.light.tau_day
         log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
                  sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
+        snapshots = None
         try:
-            _advance_into(sim, store, config, progress, lock)
+            snapshots = _snapshot_writer(config, run_dir, sim, state)
+            _advance_into(sim, store, config, progress, lock, snapshots)
+            if snapshots is not None:
+                snapshots.close()
             store.set_attrs(status="complete")
         except StoreWriteError as err:
             raise _stopped_by_write(err, store, sim.step) from err
+        finally:
+            if snapshots is not None:
+                try:
+                    snapshots.close()
+                except StoreWriteError:  # the error that stopped the run is the one to tell
+                    pass
     try:
         summary = analyze_run(run_dir)
         for note in summary.get("notes", []):
@@ -173,6 +189,20 @@ def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: 
         raise RunWriteError(f"{what}: cannot write the analysis of the complete run ({reason}); once there is "
                             f"room, run.resume=true (or python -m warp_dvm.analyze {run_dir}) redoes it") from err
     return RunResult(store.path, summary, figures)
+
+
+def _snapshot_writer(config: Config, run_dir: Path, sim: Simulation, state):
+    """The writer of ``snapshots.gsd`` (None without ``output.snapshots_every``). A run from step 0
+    starts the file afresh (a replaced run's file goes with its store); a resumed one keeps the
+    snapshots up to its checkpoint."""
+    from .snapshots import SNAPSHOT_NAME, SnapshotWriter
+
+    if not config.output.snapshots_every:
+        if state is None and config.run.overwrite and (run_dir / SNAPSHOT_NAME).exists():
+            (run_dir / SNAPSHOT_NAME).unlink()  # the replaced run's: it would pass for this one's
+        return None
+    return SnapshotWriter.open(run_dir, config, sim.species_of(), sim.n_replicas,
+                               int(state["step"]) if state is not None else None)
 
 
 def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWriteError:
@@ -191,7 +221,7 @@ def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWr
 
 
 def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bool,
-                  lock: RunLock | None = None) -> None:
+                  lock: RunLock | None = None, snapshots=None) -> None:
     total = config.n_steps
     every = config.output.every
     ckpt = config.output.checkpoint_every
@@ -222,6 +252,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
     def checkpoint_due() -> bool:
         return bool(ckpt_seconds) and time.monotonic() - last_checkpoint > ckpt_seconds
 
+    if snapshots is not None and snapshots.due(sim.step):  # step 0, or a resumed run's own step
+        snapshots.write(sim.state())
     bar = _progress_bar(config, sim.step, progress)
     block = granule
     requeue = requeue_signal()
@@ -238,6 +270,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 steps = min(steps, (sim.step // ckpt + 1) * ckpt - sim.step)
             if checkpoint_due():  # stop at the next output, and checkpoint there
                 steps = min(steps, (sim.step // every + 1) * every - sim.step)
+            if snapshots is not None:  # stop at the next snapshot
+                steps = min(steps, snapshots.next_step(sim.step) - sim.step)
             began = time.perf_counter()
             try:
                 sim.advance(steps)
@@ -249,6 +283,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
             elapsed = time.perf_counter() - began
             clock.seconds += elapsed
             pending.append(sim.frames())
+            if snapshots is not None and snapshots.due(sim.step):  # before a checkpoint of the same step
+                snapshots.write(sim.state())
             # aim each block at BLOCK_SECONDS of work, in whole granules
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
             if sum(len(f) for f in pending) >= chunk_frames or time.monotonic() - last_flush > FLUSH_SECONDS:
@@ -264,6 +300,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                          sim.step * config.run.dt / config.light.tau_day, bar.total, sim.step, total,
                          _rate(sim.n_slots, done, seconds), bar.format_interval((total - sim.step) * seconds / done))
     checkpoint(sim.state())
+    if sim.recorder.organisms:
+        store.write_organisms(**sim.organism_depths())
     timed_steps = total - clock.from_step
     rate = _rate(sim.n_slots, timed_steps, clock.seconds)
     store.set_attrs(timing={"steps": timed_steps, "stepping_seconds": clock.seconds, "particle_steps_per_second": rate,
@@ -320,14 +358,41 @@ def store_notes(store: RunStore) -> list[str]:
     return notes
 
 
-def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
+class _ReadWith(RunStore):
+    """A store read with a config of its own: the run's, with keys that change only how it is
+    read (:func:`read_with`). Its replicas' and species' configs follow, as they derive from it."""
+
+    def __init__(self, store: RunStore, config: Config):
+        super().__init__(store.path, store.group, store.mode)
+        self._config = config
+
+    @property
+    def config(self) -> Config:
+        return self._config
+
+
+def read_with(store: RunStore, overrides: dict | None) -> RunStore:
+    """``store`` as the analysis and the figures read it with ``overrides`` (dotted keys of
+    ``analysis.*`` and the like, :data:`warp_dvm.command_line.READING_KEYS`); the store itself
+    and its ``config`` attribute stay as the run left them."""
+    if not overrides:
+        return store
+    return _ReadWith(store, store.config.replace(**overrides).validate())
+
+
+def analyze_run(run_dir: str | Path, write: bool = True, overrides: dict | None = None) -> dict:
     """Redo the analysis of a run: ``summary.json`` beside the store and, unless the run is
     still going (its writer owns the attributes), the store's ``analysis`` attribute. With
-    ``write`` off (a run is writing the store) nothing is written: the summary is returned."""
+    ``write`` off (a run is writing the store) nothing is written: the summary is returned.
+
+    ``overrides`` (dotted keys of ``analysis.*``, as ``python -m warp_dvm.analyze`` takes them)
+    change how the frames are analysed, not the record of what ran: the store's ``config`` stays
+    the run's, and the summary lists them as ``analysed_with``."""
     store = RunStore.open(run_dir)
     running = store.status == "running"
     if write and not running:
         store = RunStore.open(store.path, mode="r+")
+    store = read_with(store, overrides)
     config = store.config
     written = store.frames_written
     if store.species:
@@ -337,14 +402,20 @@ def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
     else:
         replicas = summarize(config, store.read("time")[:written], store.read("z"),
                              store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
-                             store.group["n_active"][..., :written], store.replica_configs())
+                             store.group["n_active"][..., :written], store.replica_configs(),
+                             organisms=store.read_organisms())
         replicas = [s.to_dict() for s in replicas]
     if store.batched:
         result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s} for pe, w, seed, s
                                in zip(store.read("pe"), store.read("w"), store.read("seed"), replicas)]}
     else:
         result = {"pe": config.motility.pe, "w": config.motility.w, **replicas[0]}
-    result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
+    # what ran, as .hydra/config.yaml and the store's config have it (the scale resolved)
+    result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale"),
+                   "n": config.swarm.n, "lx": config.domain.lx, "ly": config.domain.ly, "lz": config.domain.lz,
+                   "dt": config.run.dt, "steps": config.n_steps})
+    if overrides:
+        result["analysed_with"] = {key: value for key, value in overrides.items()}
     if "timing" in store.attrs:
         result["timing"] = store.attrs["timing"]
     kinds = store.device_kinds()
