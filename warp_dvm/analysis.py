@@ -4,6 +4,9 @@ Every function takes tensors with any leading batch shape (runs, replicas), so o
 analyses a whole phase diagram.
 
 - ``depth_profile``: n(z) = <C_h(z, t)> over the analysis window;
+- ``profile_of``: n(z) in the config's reading (``analysis.profile``: the time-averaged
+  concentration or the histogram of the organisms' time-averaged depths; ``analysis.exits``:
+  swimmers that left through the bottom removed or counted at Lz);
 - ``profile_moments``: n(z) read as a depth PDF on the bin centres: mean mu and excess
   kurtosis alpha = m4 / m2^2 - 3;
 - ``classify``: the paper's four regimes from (mu / Lz, alpha, mu - H).
@@ -37,6 +40,62 @@ def depth_profile(c_h: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     valid = ~torch.isnan(sel)
     total = torch.where(valid, sel, torch.zeros_like(sel)).sum(-2)
     return total / valid.sum(-2).clamp(min=1)
+
+
+def with_exits_at_bottom(c_h: torch.Tensor, n_active: torch.Tensor, n: int, lx: float, ly: float,
+                         dz: float) -> torch.Tensor:
+    """C_h (..., time, z) with the swimmers that left through the bottom, n - n_active (..., time),
+    counted in the deepest bin (``analysis.exits=at_bottom``)."""
+    gone = (n - n_active.to(c_h.dtype)).clamp(min=0.0) / (lx * ly * dz)
+    out = c_h.clone()
+    out[..., -1] = torch.nan_to_num(out[..., -1]) + gone
+    return out
+
+
+def organism_histogram(depth: torch.Tensor, in_column: torch.Tensor, config: Config) -> torch.Tensor:
+    """n(z) as the histogram of the organisms' own time-averaged depths (``analysis.profile=
+    organism_mean``), in C_h's units (organisms per bin / (lx ly dz)), on the run's bins:
+
+    - ``exits=removed``: each organism at its mean depth over the frames it spent in the column,
+      weighted by their share of the window (one that left halfway weighs 1/2, as it does in
+      <C_h>);
+    - ``exits=at_bottom``: each at its mean depth with the frames after it left counted at Lz,
+      weight 1.
+
+    ``depth`` and ``in_column`` (n,) are :meth:`Simulation.organism_depths`' (NaN depth for an
+    organism never in the column over the window)."""
+    d, bins = config.domain, config.output.bins
+    dz = d.lz / bins
+    depth = depth.to(torch.float64)
+    share = torch.nan_to_num(in_column.to(torch.float64))
+    if config.analysis.exits == "at_bottom":
+        depth = torch.nan_to_num(depth, nan=d.lz) * share + d.lz * (1.0 - share)
+        weight = torch.ones_like(depth)
+    else:
+        weight = torch.where(torch.isfinite(depth), share, torch.zeros_like(share))
+        depth = torch.nan_to_num(depth, nan=0.0)
+    index = torch.clamp((depth / dz).floor().long(), 0, bins - 1)  # as the observer bins C_h
+    counts = torch.zeros(bins, dtype=torch.float64).index_add_(0, index, weight)
+    return counts / (d.lx * d.ly * dz)
+
+
+def profile_of(config: Config, c_h: torch.Tensor, mask: torch.Tensor, n_active: torch.Tensor | None = None,
+               organisms: tuple | None = None) -> torch.Tensor:
+    """n(z) of one replica (C_h (time, z), its swimmers in the column (time,)) in the reading of
+    ``config.analysis``: the time average of C_h over the frames in ``mask``, with the exits
+    counted at Lz where ``exits=at_bottom``; or, under ``profile=organism_mean``, the histogram of
+    ``organisms`` = (depth, in_column), each (n,)."""
+    a, d = config.analysis, config.domain
+    if a.profile == "organism_mean":
+        if organisms is None:
+            raise ConfigError("analysis.profile", "organism_mean needs the organisms' time-averaged depths, "
+                                                  "which this run did not record (it ran with another reading)")
+        return organism_histogram(torch.as_tensor(organisms[0]), torch.as_tensor(organisms[1]), config)
+    if a.exits == "at_bottom":
+        if n_active is None:
+            raise ConfigError("analysis.exits", "at_bottom needs the swimmers in the column of each frame")
+        c_h = with_exits_at_bottom(c_h, torch.as_tensor(n_active), config.swarm.n, d.lx, d.ly, d.lz / c_h.shape[-1])
+    return depth_profile(c_h, mask)
 
 
 def profile_moments(n: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -102,18 +161,22 @@ class ProfileSummary:
     window_days: tuple
     mean_p_up: float
     final_active_fraction: float
+    profile: str = "concentration"  # the readings of n(z) (analysis.profile, analysis.exits)
+    exits: str = "removed"
 
     def to_dict(self) -> dict:
         return {"mu": self.mu, "mu_over_lz": self.mu_over_lz, "alpha": self.alpha, "regime": self.regime,
                 "window_days": list(self.window_days), "mean_p_up": self.mean_p_up,
-                "final_active_fraction": self.final_active_fraction}
+                "final_active_fraction": self.final_active_fraction, "profile": self.profile, "exits": self.exits}
 
 
 def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, p_up: np.ndarray,
-              n_active: np.ndarray, replica_configs: list | None = None) -> list[ProfileSummary]:
+              n_active: np.ndarray, replica_configs: list | None = None,
+              organisms: dict | None = None) -> list[ProfileSummary]:
     """Analyse C_h ([replica,] time, z) of a run: one summary per replica, each by its own config
-    (``replica_configs``; the run's by default), whose day length and niche H set its window and
-    its regime."""
+    (``replica_configs``; the run's by default), whose day length and niche H set its window, its
+    reading of n(z) (:func:`profile_of`) and its regime. ``organisms``: the organisms'
+    time-averaged depths, ``{"depth", "in_column"}`` each ([replica,] n), where the run kept them."""
     c = torch.as_tensor(np.asarray(c_h, np.float64))
     if c.ndim == 2:
         c = c[None]
@@ -128,7 +191,10 @@ def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, 
         sel = t[mask]
         if sel.numel() == 0:
             raise ConfigError("analysis.window_start", "the analysis window holds no output frame")
-        n = depth_profile(c[r:r + 1], mask)
+        own = None
+        if organisms is not None:
+            own = tuple(np.asarray(organisms[k]).reshape(c.shape[0], -1)[r] for k in ("depth", "in_column"))
+        n = profile_of(cfg, c[r], mask, torch.as_tensor(act[r]), own)[None]
         mu, alpha = profile_moments(n, torch.as_tensor(z))
         code = classify(mu, alpha, cfg.domain.lz, cfg.strategy.h, a)
         p = p_all[r][mask]
@@ -139,5 +205,5 @@ def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, 
             regime=REGIMES[int(code[0])],
             window_days=(float(sel.min()) / cfg.light.tau_day, float(sel.max()) / cfg.light.tau_day),
             mean_p_up=float(torch.nanmean(p)) if p.numel() else math.nan,
-            final_active_fraction=float(last) / cfg.swarm.n))
+            final_active_fraction=float(last) / cfg.swarm.n, profile=a.profile, exits=a.exits))
     return out

@@ -39,8 +39,10 @@ from typing import Any
 
 from .config_sections import (  # noqa: F401 - re-exported: the package and its users import them from here
     BRANCH_RULES,
+    EXITS,
     FORMS,
     I_STAR_REFERENCES,
+    PROFILES,
     SURFACE_RULES,
     TARGET_RULES,
     AnalysisConfig,
@@ -194,7 +196,7 @@ class Config:
 #: (a resume on another device continues the run, but not bit for bit).
 RESULT_FREE_KEYS = frozenset({"run.resume", "run.overwrite", "run.device", "output.figures", "output.video",
                               "output.checkpoint_every", "output.checkpoint_minutes", "run.lock_stale_minutes",
-                              "run.allow_version_change"})
+                              "run.allow_version_change", "output.sigma_m", "output.tau_g_s"})
 #: What a run writes beside its store and how its figures look: no result changes with them.
 RESULT_FREE_KEYS |= {"output.snapshots_every", "output.depth_axis"}
 RESULT_FREE_SECTIONS = frozenset({"performance"})

@@ -21,6 +21,8 @@ TARGET_RULES = ("niche_floor", "isolume", "printed")
 BRANCH_RULES = ("target", "light")
 SURFACE_RULES = ("clamp", "dirichlet")
 FORMS = ("printed", "richards")
+PROFILES = ("concentration", "organism_mean")
+EXITS = ("removed", "at_bottom")
 I_STAR_REFERENCES = ("i0", "surface_now")
 
 
@@ -253,6 +255,13 @@ class OutputConfig:
     #: which 99.5 % of the swimmers in the column were at every output, H included, with a
     #: margin); ``full``, the whole column [0, lz]; ``log``, the whole column on a log depth.
     depth_axis: str = "swarm"
+    #: The body size sigma of the organism modelled [m], its diameter: given with
+    #: ``output.tau_g_s``, the Dataset of ``warp_dvm.open_run`` and the files of
+    #: ``python -m warp_dvm.export`` are in metres and seconds (UDUNITS "m", "s", time in seconds
+    #: since the run's start); null = the model's own units, sigma and tau_G. The run is the same.
+    sigma_m: Optional[float] = None
+    #: The organism's gyrotactic reorientation time tau_G [s]; given with ``output.sigma_m``.
+    tau_g_s: Optional[float] = None
 
 
 @dataclass
@@ -262,6 +271,15 @@ class AnalysisConfig:
     #: Analysis window [start, end) in days; null = from the start / to the end of the run.
     window_start: Optional[float] = None
     window_end: Optional[float] = None
+    #: What n(z) is (the Methods: "a histogram from the time-averaged vertical position of the
+    #: organisms"): ``concentration``, the time-averaged concentration <C_h(z, t)> over the window;
+    #: ``organism_mean``, the histogram of each organism's own time-averaged depth over the window
+    #: (one value per swimmer, recorded on the device at every output frame of the window).
+    profile: str = "concentration"
+    #: Swimmers that left through the open bottom: ``removed``, left out of n(z) once they are
+    #: gone (an organism's time average then covers its frames in the column, and it weighs by
+    #: their share); ``at_bottom``, counted at z = Lz from then on (in the deepest bin).
+    exits: str = "removed"
     #: mu / Lz below this: Surface Accumulation.
     surface_mu: float = 0.1
     #: Deep DVM: surface_mu <= mu / Lz < deep_mu with alpha < thin_layer_alpha.

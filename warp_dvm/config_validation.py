@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 from .config import MAX_DISPLACEMENT_STEP, MAX_ROTATIONAL_STEP, SIGMA, Config, ConfigError
-from .config_sections import BRANCH_RULES, FORMS, I_STAR_REFERENCES, SURFACE_RULES, TARGET_RULES
+from .config_sections import BRANCH_RULES, EXITS, FORMS, I_STAR_REFERENCES, PROFILES, SURFACE_RULES, TARGET_RULES
 
 
 def validate(config: Config) -> Config:
@@ -109,9 +109,18 @@ def validate(config: Config) -> Config:
     from .config_sections import DEPTH_AXES
 
     _choice("output.depth_axis", o.depth_axis, DEPTH_AXES)
+    for key, value in (("output.sigma_m", o.sigma_m), ("output.tau_g_s", o.tau_g_s)):
+        if value is not None:
+            _positive(key, value)
+    if (o.sigma_m is None) != (o.tau_g_s is None):  # a Dataset in metres and tau_G is in no one's units
+        given, missing = ("output.sigma_m", "output.tau_g_s") if o.tau_g_s is None else ("output.tau_g_s",
+                                                                                         "output.sigma_m")
+        raise ConfigError(missing, f"must be given with {given}: lengths in metres go with times in seconds")
     for key, value in (("analysis.window_start", a.window_start), ("analysis.window_end", a.window_end)):
         if value is not None:
             _non_negative(key, value)
+    _choice("analysis.profile", a.profile, PROFILES)
+    _choice("analysis.exits", a.exits, EXITS)
     if a.window_start is not None and a.window_end is not None and a.window_end <= a.window_start:
         raise ConfigError("analysis.window_end", "must be later than analysis.window_start")
     run_days = config.n_steps * r.dt / li.tau_day

@@ -28,7 +28,7 @@ class DeviceSwarm:
         one_set = parameters.n_sets == 1
         flow = parameters.flow
         self.kernels = engine_kernels(self.strategy, self.force, one_set, None if flow is None else flow.flow,
-                                      several=parameters.n_species > 1, sized=parameters.sized)
+                                      several=parameters.per_class, sized=parameters.sized)
         self.model = parameters.model
         self.force_params = plugins.force_params
         self.flow_params = NoFlowParams() if flow is None else flow.device_params(config)

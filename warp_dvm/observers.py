@@ -20,6 +20,7 @@ from .light import DayState, Environment, day_state_at
 from .motion import UP
 from .parameters import ModelParams, Replicas
 from .slots import Swarm, replica_of, xyz
+from .species import class_of_swimmer
 from .warp_settings import KERNEL_OPTIONS
 
 wp.set_module_options(KERNEL_OPTIONS)
@@ -85,6 +86,23 @@ def gather_by_swimmer(swarm: Swarm, positions: wp.array(dtype=wp.vec4), lx: floa
     unwrapped[s] = wp.vec3(p[0] + float(img[0]) * lx, p[1] + float(img[1]) * ly, p[2])
     orientation[s] = swarm.orientation[i]
     w_down[s] = p_w[3]
+
+
+@wp.kernel
+def accumulate_depths(params: ModelParams, swarm: Swarm, replicas: Replicas, positions: wp.array(dtype=wp.vec4),
+                      in_window: wp.array(dtype=int), depth_sum: wp.array(dtype=wp.float64),
+                      frames_in_column: wp.array(dtype=int)):
+    """At an output frame, each swimmer of a class whose analysis window holds the frame
+    (``in_window``) adds its depth to its own sum, while it is in the column: what its
+    time-averaged depth (``analysis.profile=organism_mean``) is made of. By swimmer id, so that
+    the sums follow the swimmers through the re-sorts of the slots."""
+    i = wp.tid()
+    swimmer = swarm.swimmer[i]
+    c = class_of_swimmer(swimmer, params.n_per_replica, params.n_species, replicas.species_start)
+    z = positions[i][2]
+    if in_window[c] != 0 and z <= params.lz:
+        depth_sum[swimmer] = depth_sum[swimmer] + wp.float64(z)
+        frames_in_column[swimmer] = frames_in_column[swimmer] + 1
 
 
 _observers: dict = {}
@@ -192,6 +210,13 @@ def observe_kernel(kernels):
     return observe
 
 
+def _window_times(config) -> tuple[float, float]:
+    """The analysis window [start, end) of ``config`` in tau_G (``analysis.window_mask``'s)."""
+    a, tau_day = config.analysis, config.light.tau_day
+    return (-np.inf if a.window_start is None else a.window_start * tau_day,
+            np.inf if a.window_end is None else a.window_end * tau_day)
+
+
 class FrameRecorder:
     """The device buffers of the output frames, filled by the observer kernel and copied to the
     host in blocks (``performance.frames_on_device`` frames at a time)."""
@@ -212,6 +237,14 @@ class FrameRecorder:
         self.slot = 0
         self.parts: list[Frames] = []
         self.observe = observe_kernel(engine.kernels)
+        # each swimmer's summed depth over the window's frames, where a class reads n(z) as the
+        # histogram of the organisms' time-averaged depths (analysis.profile=organism_mean)
+        configs = engine.parameters.class_configs
+        self.windows = [_window_times(c) for c in configs]
+        self.dt = engine.config.run.dt
+        self.organisms = any(c.analysis.profile == "organism_mean" for c in configs)
+        self.depth_sum = wp.zeros(engine.n_slots, dtype=wp.float64) if self.organisms else None
+        self.frames_in_column = wp.zeros(engine.n_slots, dtype=int) if self.organisms else None
 
     def arrays(self) -> list:
         return [self.histogram, self.active, self.up_sum, self.track_position, self.track_orientation,
@@ -227,6 +260,13 @@ class FrameRecorder:
             self.inv_bin_width, self.n_tracks, per_thread, self.histogram, self.active, self.up_sum,
             self.track_position, self.track_orientation, self.track_w])
         wp.launch(record_targets, e.n_classes, inputs=[e.model, e.environments, e.replicas, step, slot, self.z_star])
+        if self.organisms:
+            t = step * self.dt
+            in_window = np.array([start <= t < end for start, end in self.windows], np.int32)
+            if in_window.any():
+                wp.launch(accumulate_depths, e.n_slots, inputs=[e.model, e.swarm, e.replicas, e.positions,
+                                                                wp.array(in_window, dtype=int), self.depth_sum,
+                                                                self.frames_in_column])
         self.slot += 1
         if self.slot == self.capacity:
             self.download()
@@ -263,6 +303,12 @@ class FrameRecorder:
         if not parts:
             return self.empty()
         return Frames.concatenate(parts)
+
+    def window_frames(self, step: int) -> np.ndarray:
+        """(class,) the output frames of each class's analysis window up to ``step``."""
+        every = self.engine.config.output.every
+        t = np.arange(0, step + 1, every) * self.dt
+        return np.array([int(((t >= start) & (t < end)).sum()) for start, end in self.windows])
 
     def empty(self) -> Frames:
         r, b, t = self.engine.n_classes, self.bins, self.n_tracks

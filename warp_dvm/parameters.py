@@ -27,12 +27,14 @@ from .species import diameters, species_configs, species_starts
 from .strategies.composite import mixed_strategy
 
 #: Config keys that a replica may set for itself (``Replica.overrides``): those of the light, the
-#: niche, the strategy and the gyrotaxis. Everything else (the box, N, dt, the force) is shared.
+#: niche, the strategy, the swimming speed and the gyrotaxis, and the readings of its analysis.
+#: Everything else (the box, N, dt, the force) is shared.
 REPLICA_KEYS = frozenset({
     "light.enabled", "light.tau_day", "light.i_star", "light.i_star_relative_to", "light.k_d", "light.phase",
     "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.l", "strategy.r",
     "strategy.form", "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
-    "motility.w_up", "motility.shape_factor", "swarm.phenotype", "swarm.phenotype_quantum",
+    "motility.w_up", "motility.shape_factor", "motility.u0", "swarm.phenotype", "swarm.phenotype_quantum",
+    "analysis.profile", "analysis.exits",
 })
 
 
@@ -50,8 +52,8 @@ class Replica:
         """The replica's own config: ``base`` with its Pe, W, seed and overrides."""
         unknown = sorted(set(self.overrides) - REPLICA_KEYS)
         if unknown:
-            raise ConfigError(unknown[0], "a replica may set only the light, the niche, the strategy and the "
-                                          "gyrotaxis (parameters.REPLICA_KEYS)")
+            raise ConfigError(unknown[0], "a replica may set only the light, the niche, the strategy, the speed, "
+                                          "the gyrotaxis and the analysis readings (parameters.REPLICA_KEYS)")
         return base.replace(**{"motility.pe": self.pe, "motility.w": self.w, "run.seed": self.seed, **self.overrides})
 
     def to_dict(self) -> dict:
@@ -165,6 +167,12 @@ class EngineParameters:
         return len(self.species_start) - 1
 
     @property
+    def per_class(self) -> bool:
+        """Whether the step must look up each swimmer's class: several species, or replicas of
+        several swimming speeds u0 (else the class is the replica and u0 the config's)."""
+        return self.n_species > 1 or bool((self.u0 != self.u0[0]).any())
+
+    @property
     def sized(self) -> bool:
         """Whether a species' diameter differs from sigma = 1 (the pair force then mixes them)."""
         return bool((self.diameter != 1.0).any())
@@ -266,7 +274,7 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.lx, p.ly, p.lz = config.domain.lx, config.domain.ly, config.domain.lz
     p.park_depth = park_depth
     p.dt = config.run.dt
-    p.u0 = config.motility.u0
+    p.u0 = config.motility.u0  # the step reads it where every class shares it (else each class's own)
     p.gamma_t = config.interaction.gamma_t
     p.translational_amplitude = math.sqrt(2.0 * config.motility.d_t * config.run.dt)
     p.interaction_on = int(interacting)

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 import zarr
 
-from .analysis import REGIMES, classify, depth_profile, profile_moments, window_mask
+from .analysis import REGIMES, classify, profile_moments, profile_of, window_mask
 from .config import Config, ConfigError, first_difference
 from .parameters import Replica
 from .phase_figures import (  # noqa: F401 - re-exported: the package and its users import them from here
@@ -239,19 +239,29 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
         mask = window_mask(time, cfg.light.tau_day, a.window_start, a.window_end)
         c = torch.as_tensor(np.asarray(store.group["C_h"][..., :written, :], np.float64))
         up = np.asarray(store.group["p_up_mean"][..., :written], np.float64)
+        active = np.asarray(store.group["n_active"][..., :written], np.float64)
         if store.species:  # the phase diagram of a mixed swarm is the whole column's: its species pooled
-            active = np.asarray(store.group["n_active"][..., :written], np.float64)
             c = c.sum(-3)
             up = (np.nan_to_num(up) * active).sum(-2) / np.maximum(active.sum(-2), 1)
+            active = active.sum(-2)
+        organisms = store.read_organisms()
+        # every point's n(z) in the reading of the diagram's config (analysis.profile, analysis.exits)
+        runs = c if store.batched else c[None]
+        actives = active if store.batched else active[None]
+        own = [None] * len(runs) if organisms is None else list(zip(
+            np.asarray(organisms["depth"]).reshape(len(runs), -1), np.asarray(organisms["in_column"]).reshape(
+                len(runs), -1)))
+        n_runs = torch.stack([profile_of(cfg, runs[k], mask, torch.as_tensor(actives[k]), own[k])
+                              for k in range(len(runs))])
         if store.batched:
-            profiles.append(depth_profile(c, mask))
+            profiles.append(n_runs)
             pes += list(store.read("pe"))
             ws += list(store.read("w"))
             seeds += list(store.read("seed"))
             p_up += list(np.nanmean(up[:, mask.numpy()], axis=1))
             sources += [f"{path}#{r}" for r in range(c.shape[0])]
         else:
-            profiles.append(depth_profile(c, mask)[None])
+            profiles.append(n_runs)
             pes.append(cfg.motility.pe)
             ws.append(cfg.motility.w)
             seeds.append(cfg.run.seed)

@@ -101,6 +101,9 @@ class Simulation:
                     self.neighbours.rebuild(d.current, step=self.step)
             if self.step % o.every == 0:
                 self.recorder.record(self.step)
+            if state is not None and self.recorder.organisms:
+                # after the frame of the resumed step: the state's sums already hold it
+                self._restore_organisms(self._loaded_organisms)
 
     @property
     def n_species(self) -> int:
@@ -189,14 +192,42 @@ class Simulation:
         """The full state by swimmer, enough to continue the run bit for bit."""
         s = self.device_state.swarm
         return self._state_by_swimmer(self.step, s.swimmer, {
-            "position": self.device_state.positions, "image": s.image, "orientation": s.orientation})
+            "position": self.device_state.positions, "image": s.image, "orientation": s.orientation},
+            self._organism_arrays())
 
     def last_good_state(self) -> SwarmState:
         """The state at the start of the last :meth:`advance` (needs ``keep_last_good``)."""
         if not self._keep_last_good:
             raise RuntimeError("Simulation was made without keep_last_good=True")
         saved = dict(self._last_good)
-        return self._state_by_swimmer(self._last_good_step, saved.pop("swimmer"), saved)
+        by_swimmer = {key: saved.pop(key) for key in ("depth_sum", "frames_in_column") if key in saved}
+        return self._state_by_swimmer(self._last_good_step, saved.pop("swimmer"), saved, by_swimmer)
+
+    def organism_depths(self) -> dict:
+        """Each organism's time-averaged depth over the output frames of its analysis window so
+        far (``depth``, (replica, n); NaN for one never in the column then) and the share of those
+        frames it spent in the column (``in_column``): what n(z) is the histogram of under
+        ``analysis.profile=organism_mean``. Raises ValueError where no class reads n(z) so (the
+        sums are then not kept)."""
+        if not self.recorder.organisms:
+            raise ValueError("no class has analysis.profile=organism_mean: the organisms' depths are not recorded")
+        with wp.ScopedDevice(self.device):
+            total = self.recorder.depth_sum.numpy()
+            frames = self.recorder.frames_in_column.numpy()
+        per_class = self.recorder.window_frames(self.step)
+        classes = (np.arange(self.n_replicas)[:, None] * self.n_species + self.species_of()[None, :]).reshape(-1)
+        window = per_class[classes]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            depth = np.where(frames > 0, total / np.maximum(frames, 1), np.nan)
+            share = np.where(window > 0, frames / np.maximum(window, 1), np.nan)
+        return {"depth": self._by_replica(depth), "in_column": self._by_replica(share)}
+
+    def _organism_arrays(self) -> dict:
+        """The organisms' depth sums (by swimmer id already), where they are kept."""
+        if not self.recorder.organisms:
+            return {}
+        with wp.ScopedDevice(self.device):
+            return {"depth_sum": self.recorder.depth_sum.numpy(), "frames_in_column": self.recorder.frames_in_column.numpy()}
 
     # ------------------------------------------------------------------ engine views
     @property
@@ -273,16 +304,31 @@ class Simulation:
         d.swarm.image.assign(state.image)
         d.swarm.orientation.assign(state.orientation)
         d.set_control(Control.STEP, state.step)
+        self._loaded_organisms = state
 
-    def _state_by_swimmer(self, step: int, swimmer: wp.array, arrays: dict) -> SwarmState:
-        """``arrays`` (by slot) copied to the host in swimmer order, with the step; the slots'
-        (x, y, z, w_down,i) become ``position`` and ``w_down``."""
+    def _restore_organisms(self, state: SwarmState) -> None:
+        """The organisms' depth sums of a state resumed from; a state without them (saved by a
+        run that kept none) can resume only before the analysis window opens."""
+        if state.depth_sum is None:
+            if self.recorder.window_frames(state.step - 1).any():
+                raise ValueError("the state holds no organisms' depth sums, and the analysis window "
+                                 "(analysis.profile=organism_mean) began before its step")
+            return
+        self.recorder.depth_sum.assign(state.depth_sum)
+        self.recorder.frames_in_column.assign(state.frames_in_column)
+
+    def _state_by_swimmer(self, step: int, swimmer: wp.array, arrays: dict, by_swimmer: dict | None = None
+                          ) -> SwarmState:
+        """``arrays`` (by slot) copied to the host in swimmer order, with the step, and
+        ``by_swimmer`` (already in swimmer order); the slots' (x, y, z, w_down,i) become
+        ``position`` and ``w_down``."""
         with wp.ScopedDevice(self.device):
             slots = np.empty(self.n_slots, np.int64)
             slots[swimmer.numpy()] = np.arange(self.n_slots)
-            by_swimmer = {key: a.numpy()[slots] for key, a in arrays.items()}
-        position = by_swimmer.pop("position")
-        return SwarmState(step=step, position=position[:, :3].copy(), w_down=position[:, 3].copy(), **by_swimmer)
+            ordered = {key: a.numpy()[slots] for key, a in arrays.items()}
+            ordered.update({key: a.numpy() if isinstance(a, wp.array) else a for key, a in (by_swimmer or {}).items()})
+        position = ordered.pop("position")
+        return SwarmState(step=step, position=position[:, :3].copy(), w_down=position[:, 3].copy(), **ordered)
 
     def _check_flags(self) -> None:
         d = self.device_state
@@ -300,10 +346,15 @@ class Simulation:
             n = self.n_slots
             self._last_good = {"position": wp.zeros(n, dtype=wp.vec4), "image": wp.zeros(n, dtype=wp.vec2i),
                                "orientation": wp.zeros(n, dtype=wp.vec3), "swimmer": wp.zeros(n, dtype=int)}
+            if self.recorder.organisms:
+                self._last_good.update(depth_sum=wp.zeros(n, dtype=wp.float64), frames_in_column=wp.zeros(n, dtype=int))
         s = d.swarm
         for key, src in (("position", d.positions), ("image", s.image), ("orientation", s.orientation),
                          ("swimmer", s.swimmer)):
             wp.copy(self._last_good[key], src)
+        if self.recorder.organisms:
+            wp.copy(self._last_good["depth_sum"], self.recorder.depth_sum)
+            wp.copy(self._last_good["frames_in_column"], self.recorder.frames_in_column)
         self._last_good_step = self.step
 
     def _by_swimmer(self) -> dict:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Optional
 
 import numpy as np
 
@@ -23,20 +24,28 @@ class SwarmState(Mapping):
     image: np.ndarray  # (swimmer, 2) int32
     orientation: np.ndarray  # (swimmer, 3) float32, unit p
     w_down: np.ndarray  # (swimmer,) float32, the phenotypes w_down,i
+    #: Where the analysis reads n(z) from each organism's time-averaged depth
+    #: (``analysis.profile=organism_mean``): each swimmer's summed depth over the output frames
+    #: of the window so far in which it was in the column, and how many those were; None otherwise.
+    depth_sum: Optional[np.ndarray] = None  # (swimmer,) float64
+    frames_in_column: Optional[np.ndarray] = None  # (swimmer,) int32
 
     @classmethod
     def from_mapping(cls, data: Mapping) -> "SwarmState":
         """A state from a mapping of its fields (a checkpoint read back), checked for shape."""
         if isinstance(data, cls):
             return data
-        missing = [f.name for f in fields(cls) if f.name not in data]
+        missing = [name for name in cls.REQUIRED if name not in data]
         if missing:
             raise ValueError(f"a state needs {', '.join(missing)}")
+        optional = {name: np.asarray(data[name], kind) for name, kind in (("depth_sum", np.float64),
+                                                                          ("frames_in_column", np.int32))
+                    if data.get(name) is not None}
         state = cls(step=int(data["step"]), position=np.asarray(data["position"], np.float32),
                     image=np.asarray(data["image"], np.int32), orientation=np.asarray(data["orientation"], np.float32),
-                    w_down=np.asarray(data["w_down"], np.float32))
+                    w_down=np.asarray(data["w_down"], np.float32), **optional)
         n = len(state.position)
-        for name in ("image", "orientation", "w_down"):
+        for name in state._names()[2:]:
             if len(getattr(state, name)) != n:
                 raise ValueError(f"state[{name!r}] holds {len(getattr(state, name))} swimmers, position {n}")
         return state
@@ -66,6 +75,8 @@ class SwarmState(Mapping):
     def __len__(self) -> int:
         return len(self._names())
 
-    @classmethod
-    def _names(cls) -> tuple:
-        return tuple(f.name for f in fields(cls))
+    #: The fields every state has (the others are present where recorded).
+    REQUIRED = ("step", "position", "image", "orientation", "w_down")
+
+    def _names(self) -> tuple:
+        return tuple(f.name for f in fields(self) if f.name in self.REQUIRED or getattr(self, f.name) is not None)

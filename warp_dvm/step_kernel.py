@@ -8,10 +8,10 @@ and the plug-ins; the kernels only wire them together.
 
 The flow is a compile-time choice: without one (``flow.kind=none``) every ``wp.static(flowing)``
 branch is left out of the generated code, so the step is the one of still water, statement for
-statement, in the module of the same name. So are several species (``several``: each swimmer's
-class, its u0, its parameter set, looked up from its id) and mixed diameters (``sized``: the pair
-force at sigma_ij = (sigma_i + sigma_j) / 2): a swarm of one species of diameter sigma compiles
-neither.
+statement, in the module of the same name. So are several species or replicas of several speeds
+(``several``: each swimmer's class, its u0, its parameter set, looked up from its id) and mixed
+diameters (``sized``: the pair force at sigma_ij = (sigma_i + sigma_j) / 2): a swarm of one species
+of diameter sigma at one u0 compiles neither.
 """
 
 
@@ -73,8 +73,8 @@ def engine_kernels(strategy, force, one_set: bool, flow=None, several: bool = Fa
                    sized: bool = False) -> SimpleNamespace:
     """The kernels that call ``strategy``, ``force`` and ``flow`` (a :class:`~warp_dvm.flows.Flow`,
     None in still water); ``one_set``: every class shares one parameter set, which the kernels
-    then take by value (no per-swimmer load of it); ``several``: several species per replica;
-    ``sized``: species of several diameters."""
+    then take by value (no per-swimmer load of it); ``several``: a class per swimmer to look up
+    (several species per replica, or several u0); ``sized``: species of several diameters."""
     key = (type(strategy), type(force), one_set, None if flow is None else type(flow), several, sized)
     if key not in _variants:
         _variants[key] = _build(strategy, force, one_set, flow, several, sized)

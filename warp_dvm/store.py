@@ -23,7 +23,14 @@ array                  dims                        meaning
                        xyz)
 ``tracks/w``           ([replica,] time, track)    their strategy velocity w, positive up
 ``pe``, ``w``, ``seed``  (replica)                 batched runs only: each replica's values
+``organism_depth``     ([replica,] swimmer)        each organism's time-averaged depth over
+                                                   the analysis window, in the column [sigma]
+``organism_in_column`` ([replica,] swimmer)        the share of the window's frames it spent
+                                                   in the column
 =====================  ==========================  =========================================
+
+The two ``organism_*`` arrays (``analysis.profile=organism_mean``: n(z) is their histogram) are
+written once the run is complete.
 
 Arrays start with no frames and grow as frames are written, a chunk of about 1 MB at a time.
 Every write is atomic (a file is written beside its place and renamed into it), and the root
@@ -108,6 +115,10 @@ CF_ATTRIBUTES = {
     "pe": {"long_name": "Peclet number Pe = u0 / (D_R sigma)", "units": "1"},
     "w": {"long_name": "asymmetry W = w_down / w_up", "units": "1"},
     "seed": {"long_name": "seed of the random streams", "units": "1"},
+    "organism_depth": {"long_name": "time-averaged depth of each organism over the analysis window, while in the "
+                                    "column", "units": "sigma", "positive": "down"},
+    "organism_in_column": {"long_name": "share of the analysis window's output frames the organism spent in the "
+                                        "column", "units": "1"},
     "species": {"long_name": "name of the species"},
     "species_n": {"long_name": "swimmers of the species", "units": "1"},
     "species_diameter": {"long_name": "diameter of the species' swimmers", "units": "sigma"},
@@ -414,6 +425,30 @@ class RunStore(CheckpointSlots, StoreVerification):
             except OSError as err:
                 raise StoreWriteError(name, doing, err) from err
         self._commit(frames_written=first + n)
+
+    def write_organisms(self, depth: np.ndarray, in_column: np.ndarray) -> None:
+        """The organisms' time-averaged depths and shares in the column ((replica, n), as
+        :meth:`Simulation.organism_depths` gives them), as ``organism_depth`` and
+        ``organism_in_column`` (a solo run's without the replica axis)."""
+        lead, dims = ((), []) if not self.batched else ((depth.shape[0],), ["replica"])
+        for name, value in (("organism_depth", depth), ("organism_in_column", in_column)):
+            value = np.asarray(value, np.float32).reshape(lead + (depth.shape[-1],))
+            try:
+                if name in self.group:
+                    del self.group[name]
+                arr = self.group.create_array(name, shape=value.shape, chunks=value.shape, dtype="float32",
+                                              fill_value=np.nan, dimension_names=dims + ["swimmer"])
+                arr[...] = value
+                arr.attrs.update(CF_ATTRIBUTES[name])
+            except OSError as err:
+                raise StoreWriteError(name, "the organisms' time-averaged depths", err) from err
+        self._commit()
+
+    def read_organisms(self) -> dict | None:
+        """``{"depth", "in_column"}`` ([replica,] n) where the run wrote them, else None."""
+        if "organism_depth" not in self.group:
+            return None
+        return {"depth": self.read("organism_depth"), "in_column": self.read("organism_in_column")}
 
     # ------------------------------------------------------------------ reading
     def read(self, name: str) -> np.ndarray:

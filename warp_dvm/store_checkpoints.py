@@ -16,6 +16,10 @@ import numpy as np
 
 from .store_files import CHUNK_BYTES, StoreError, StoreWriteError
 
+#: Parts of the state that a run keeps only where it needs them (the organisms' depth sums of
+#: ``analysis.profile=organism_mean``): checkpointed when present.
+OPTIONAL_STATE = ("depth_sum", "frames_in_column")
+
 
 class CheckpointSlots:
     """The checkpoint methods of :class:`~warp_dvm.store.RunStore`; they use its ``group``,
@@ -36,11 +40,12 @@ class CheckpointSlots:
             n = len(state["position"])
             unwrapped = state["position"][:, :2] + state["image"] * np.array(
                 [self.config.domain.lx, self.config.domain.ly], np.float64)
+            optional = [(key, ["swimmer"], state[key]) for key in OPTIONAL_STATE if state.get(key) is not None]
             for key, dims, value in (("position", ["swimmer", "xyz"], state["position"]),
                                      ("image", ["swimmer", "xy"], state["image"]),
                                      ("orientation", ["swimmer", "xyz"], state["orientation"]),
                                      ("w_down", ["swimmer"], state["w_down"]),
-                                     ("unwrapped_xy", ["swimmer", "xy"], unwrapped)):
+                                     ("unwrapped_xy", ["swimmer", "xy"], unwrapped), *optional):
                 name = f"checkpoint/{slot}/{key}"
                 value = np.asarray(value)
                 chunk = (max(1, min(n, CHUNK_BYTES // max(value[0].nbytes, 1))),) + value.shape[1:]
@@ -60,7 +65,8 @@ class CheckpointSlots:
         sg = self.group[f"checkpoint/{slot}"]
         if not sg.attrs.get("complete"):
             raise StoreError(f"{self.path}: checkpoint {slot} is incomplete")
-        state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down")}
+        state = {key: np.asarray(sg[key][...]) for key in ("position", "image", "orientation", "w_down",
+                                                           *OPTIONAL_STATE) if key in sg}
         state["step"] = int(sg.attrs["step"])
         return state, int(sg.attrs["frames_written"])
 

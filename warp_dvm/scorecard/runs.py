@@ -204,6 +204,7 @@ class ReplicaResult:
     alpha: float = math.nan
     regime: str = ""
     extra: dict = field(default_factory=dict)
+    organisms: tuple | None = None  # (depth, in_column) (n,): the organisms' time averages, where kept
 
     @property
     def pe(self) -> float:
@@ -225,15 +226,25 @@ class ReplicaResult:
         return (self.days >= start) & (self.days < end + 1e-9)
 
     def n_z(self) -> np.ndarray:
-        """n(z) over the analysis window."""
-        c = self.c_h[self.window()]
-        return np.nanmean(c, axis=0)
+        """n(z) over the analysis window, in the replica's reading (``analysis.profile``,
+        ``analysis.exits``): the n(z) its mu and alpha are of."""
+        import torch
+
+        from ..analysis import profile_of, window_mask
+
+        a = self.config.analysis
+        mask = window_mask(torch.as_tensor(self.time), self.config.light.tau_day, a.window_start, a.window_end)
+        n = profile_of(self.config, torch.as_tensor(self.c_h), mask, torch.as_tensor(self.n_active), self.organisms)
+        return n.numpy()
 
 
-def replica_results(roles, replicas, configs, base: Config, time, z, arrays: dict) -> list[ReplicaResult]:
+def replica_results(roles, replicas, configs, base: Config, time, z, arrays: dict,
+                    organisms: dict | None = None) -> list[ReplicaResult]:
     """ReplicaResults from a batch's frame arrays (``arrays``: C_h, z_star, n_active, p_up_mean and
-    the tracks, each leading with the replica axis), with each replica's analysis."""
-    summaries = summarize(base, time, z, arrays["C_h"], arrays["p_up_mean"], arrays["n_active"], configs)
+    the tracks, each leading with the replica axis), with each replica's analysis; ``organisms``:
+    the organisms' time-averaged depths ``{"depth", "in_column"}`` (replica, n), where kept."""
+    summaries = summarize(base, time, z, arrays["C_h"], arrays["p_up_mean"], arrays["n_active"], configs,
+                          organisms=organisms)
     return [ReplicaResult(role=role, replica=rep, config=own, time=time, z=z,
                           c_h=np.asarray(arrays["C_h"][r], np.float64),
                           z_star=np.asarray(arrays["z_star"][r], np.float64),
@@ -242,7 +253,9 @@ def replica_results(roles, replicas, configs, base: Config, time, z, arrays: dic
                           track_position=np.asarray(arrays["track_position"][r]),
                           track_orientation=np.asarray(arrays["track_orientation"][r]),
                           track_w=np.asarray(arrays["track_w"][r]), mu_over_lz=s.mu_over_lz, alpha=s.alpha,
-                          regime=s.regime)
+                          regime=s.regime, organisms=None if organisms is None else (
+                              np.asarray(organisms["depth"]).reshape(len(replicas), -1)[r],
+                              np.asarray(organisms["in_column"]).reshape(len(replicas), -1)[r]))
             for r, (role, rep, own, s) in enumerate(zip(roles, replicas, configs, summaries))]
 
 
@@ -254,7 +267,7 @@ def read_batch(store: RunStore, roles: list) -> list[ReplicaResult]:
         ("C_h", "C_h"), ("z_star", "z_star"), ("n_active", "n_active"), ("p_up_mean", "p_up_mean"),
         ("track_position", "tracks/position"), ("track_orientation", "tracks/orientation"), ("track_w", "tracks/w"))}
     return replica_results(roles, store.replicas, store.replica_configs(), store.config, store.read("time")[:written],
-                           store.read("z"), arrays)
+                           store.read("z"), arrays, store.read_organisms())
 
 
 def _run_batch(batch: Batch, run_dir: Path, progress: bool) -> None:
@@ -357,16 +370,18 @@ def run_in_memory(batches: list[Batch], progress: bool = True) -> dict:
         from ..observers import Frames
 
         frames = Frames.concatenate(parts)
-        results[b.name] = results_from_frames(b, sim.parameters.replica_configs, frames)
+        organisms = sim.organism_depths() if sim.recorder.organisms else None
+        results[b.name] = results_from_frames(b, sim.parameters.replica_configs, frames, organisms)
     return results
 
 
-def results_from_frames(batch: Batch, configs: list, frames) -> list[ReplicaResult]:
-    """ReplicaResults of a batch from its frames (as a store would hold them)."""
+def results_from_frames(batch: Batch, configs: list, frames, organisms: dict | None = None) -> list[ReplicaResult]:
+    """ReplicaResults of a batch from its frames (as a store would hold them), and the organisms'
+    time-averaged depths where kept."""
     cfg = batch.config
     edges = np.linspace(0.0, cfg.domain.lz, cfg.output.bins + 1)
     arrays = {"C_h": frames.c_h(cfg.domain.lx, cfg.domain.ly, cfg.domain.lz), "z_star": frames.z_star,
               "n_active": frames.n_active, "p_up_mean": frames.p_up_mean, "track_position": frames.track_position,
               "track_orientation": frames.track_orientation, "track_w": frames.track_w}
     return replica_results(batch.roles, batch.replicas, configs, cfg, frames.step * cfg.run.dt,
-                           0.5 * (edges[1:] + edges[:-1]), arrays)
+                           0.5 * (edges[1:] + edges[:-1]), arrays, organisms)
