@@ -300,6 +300,8 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                          sim.step * config.run.dt / config.light.tau_day, bar.total, sim.step, total,
                          _rate(sim.n_slots, done, seconds), bar.format_interval((total - sim.step) * seconds / done))
     checkpoint(sim.state())
+    if sim.recorder.organisms:
+        store.write_organisms(**sim.organism_depths())
     timed_steps = total - clock.from_step
     rate = _rate(sim.n_slots, timed_steps, clock.seconds)
     store.set_attrs(timing={"steps": timed_steps, "stepping_seconds": clock.seconds, "particle_steps_per_second": rate,
@@ -356,14 +358,41 @@ def store_notes(store: RunStore) -> list[str]:
     return notes
 
 
-def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
+class _ReadWith(RunStore):
+    """A store read with a config of its own: the run's, with keys that change only how it is
+    read (:func:`read_with`). Its replicas' and species' configs follow, as they derive from it."""
+
+    def __init__(self, store: RunStore, config: Config):
+        super().__init__(store.path, store.group, store.mode)
+        self._config = config
+
+    @property
+    def config(self) -> Config:
+        return self._config
+
+
+def read_with(store: RunStore, overrides: dict | None) -> RunStore:
+    """``store`` as the analysis and the figures read it with ``overrides`` (dotted keys of
+    ``analysis.*`` and the like, :data:`warp_dvm.analyze.ANALYSIS_KEYS`); the store itself and
+    its ``config`` attribute stay as the run left them."""
+    if not overrides:
+        return store
+    return _ReadWith(store, store.config.replace(**overrides).validate())
+
+
+def analyze_run(run_dir: str | Path, write: bool = True, overrides: dict | None = None) -> dict:
     """Redo the analysis of a run: ``summary.json`` beside the store and, unless the run is
     still going (its writer owns the attributes), the store's ``analysis`` attribute. With
-    ``write`` off (a run is writing the store) nothing is written: the summary is returned."""
+    ``write`` off (a run is writing the store) nothing is written: the summary is returned.
+
+    ``overrides`` (dotted keys of ``analysis.*``, as ``python -m warp_dvm.analyze`` takes them)
+    change how the frames are analysed, not the record of what ran: the store's ``config`` stays
+    the run's, and the summary lists them as ``analysed_with``."""
     store = RunStore.open(run_dir)
     running = store.status == "running"
     if write and not running:
         store = RunStore.open(store.path, mode="r+")
+    store = read_with(store, overrides)
     config = store.config
     written = store.frames_written
     if store.species:
@@ -373,14 +402,20 @@ def analyze_run(run_dir: str | Path, write: bool = True) -> dict:
     else:
         replicas = summarize(config, store.read("time")[:written], store.read("z"),
                              store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
-                             store.group["n_active"][..., :written], store.replica_configs())
+                             store.group["n_active"][..., :written], store.replica_configs(),
+                             organisms=store.read_organisms())
         replicas = [s.to_dict() for s in replicas]
     if store.batched:
         result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s} for pe, w, seed, s
                                in zip(store.read("pe"), store.read("w"), store.read("seed"), replicas)]}
     else:
         result = {"pe": config.motility.pe, "w": config.motility.w, **replicas[0]}
-    result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale")})
+    # what ran, as .hydra/config.yaml and the store's config have it (the scale resolved)
+    result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale"),
+                   "n": config.swarm.n, "lx": config.domain.lx, "ly": config.domain.ly, "lz": config.domain.lz,
+                   "dt": config.run.dt, "steps": config.n_steps})
+    if overrides:
+        result["analysed_with"] = {key: value for key, value in overrides.items()}
     if "timing" in store.attrs:
         result["timing"] = store.attrs["timing"]
     kinds = store.device_kinds()
