@@ -401,7 +401,7 @@ def test_stepping_seconds_count_each_kept_step_once_over_a_crash_and_resume(tmp_
         result = clock.run(tmp_path, resume=True)
     # 60 swimmers x 50 steps per 1-s call, and the last 50 steps left take 1 s
     progress = [r.getMessage() for r in caplog.records if "left" in r.getMessage()]
-    assert progress[-1] == "day 0.00393 of 0.004 (step 2950 of 3000), 3e+03 particle-steps/s, about 00:01 left"
+    assert progress[-1] == "day 0.00393 of 0.004, 98.3 % (step 2950 of 3000), 3e+03 particle-steps/s, about 00:01 left"
     assert caplog.records[-1].getMessage().startswith("3000 steps of 60 swimmers in")
     timing = result.summary["timing"]
     assert timing["steps"] == 3000

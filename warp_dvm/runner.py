@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import platform
 import signal
 import sys
@@ -35,8 +36,12 @@ log = logging.getLogger("warp_dvm")
 BLOCK_SECONDS = 0.5
 #: Seconds between two writes of buffered frames (also written when a chunk is full).
 FLUSH_SECONDS = 10.0
-#: Seconds between two progress lines in the log when there is no progress bar (batch jobs).
-LOG_SECONDS = 60.0
+#: Seconds between two progress lines in the log when there is no progress bar (batch jobs, a
+#: stream that is not a terminal, a terminal too narrow for a bar).
+LOG_SECONDS = 30.0
+#: Fewest columns a terminal needs for the bar; a narrower one (a pseudo-terminal of 0 columns,
+#: as some job runners give) gets the log lines instead of a bar squeezed to nothing.
+BAR_COLUMNS = 40
 
 
 class RunInterrupted(Exception):
@@ -91,13 +96,77 @@ def _stop_on_signals():
             signal.signal(sig, old)
 
 
-def _progress_bar(config: Config, initial_step: int, enabled: bool):
-    from tqdm import tqdm
+def terminal_columns(stream) -> int:
+    """The columns of the terminal ``stream`` writes to: 0 for a stream that is not a terminal;
+    a terminal that reports 0 (a pseudo-terminal whose size was never set) has ``COLUMNS``'s."""
+    try:
+        if not stream.isatty():
+            return 0
+        columns = os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, ValueError, OSError):
+        return 0
+    if columns <= 0:
+        try:
+            columns = int(os.environ.get("COLUMNS", "0"))
+        except ValueError:
+            columns = 0
+    return max(columns, 0)
 
-    days = config.n_steps * config.run.dt / config.light.tau_day
-    return tqdm(total=round(days, 6), initial=round(initial_step * config.run.dt / config.light.tau_day, 6),
-                unit="day", disable=not enabled, dynamic_ncols=True, file=sys.stderr,
-                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} days [{elapsed}<{remaining}{postfix}]")
+
+class _Progress:
+    """The run's progress in simulated days: a tqdm bar where ``enabled`` and the stream is a
+    terminal of at least :data:`BAR_COLUMNS` columns, otherwise a log line every
+    :data:`LOG_SECONDS` (the day, the share done, the rate and the time left)."""
+
+    FORMAT = "{l_bar}{bar}| {n:.3g}/{total:.3g} days [{elapsed}<{remaining}{postfix}]"
+    #: At the end: no time left to show (tqdm's would read <00:00, or <-00:00 once rounding
+    #: puts the count a hair past the total).
+    DONE = "{l_bar}{bar}| {n:.3g}/{total:.3g} days [{elapsed}{postfix}]"
+
+    def __init__(self, config: Config, initial_step: int, enabled: bool, swimmers: int, stream=None):
+        from tqdm import tqdm
+
+        stream = sys.stderr if stream is None else stream
+        self.swimmers = swimmers
+        self.total_steps, self.steps_per_day = config.n_steps, config.light.tau_day / config.run.dt
+        self.days = self.total_steps / self.steps_per_day
+        self.last_log = time.monotonic()
+        self.bar = None
+        if enabled and terminal_columns(stream) >= BAR_COLUMNS:
+            self.bar = tqdm(total=self.days, initial=initial_step / self.steps_per_day, unit="day", file=stream,
+                            dynamic_ncols=True, bar_format=self.FORMAT)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+
+    def show(self, step: int, block_rate: float, process_steps: int, process_seconds: float) -> None:
+        """After a block: the bar moved to ``step`` with the block's rate or, without a bar and
+        short of the end, a log line at most every LOG_SECONDS, its rate and time left from the
+        steps and stepping seconds of this process."""
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{block_rate:.3g} particle-steps/s", refresh=False)
+            self.bar.update(min(step / self.steps_per_day, self.bar.total) - self.bar.n)
+            return
+        if step >= self.total_steps or process_steps <= 0 or time.monotonic() - self.last_log < LOG_SECONDS:
+            return
+        from tqdm import tqdm
+
+        self.last_log = time.monotonic()
+        left = (self.total_steps - step) * process_seconds / process_steps
+        log.info("day %.3g of %.3g, %.1f %% (step %d of %d), %.3g particle-steps/s, about %s left",
+                 step / self.steps_per_day, self.days, 100 * step / self.total_steps, step, self.total_steps,
+                 self.swimmers * process_steps / max(process_seconds, 1e-9), tqdm.format_interval(left))
+
+    def finish(self, rate: float) -> None:
+        """The bar at its end, with the whole run's rate and no time left."""
+        if self.bar is not None:
+            self.bar.n = self.bar.total
+            self.bar.bar_format = self.DONE
+            self.bar.set_postfix_str(f"{rate:.3g} particle-steps/s", refresh=True)
 
 
 def device_kind(device: str) -> str:
@@ -241,7 +310,6 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
 
     last_checkpoint = time.monotonic()
     clock = _SteppingClock.from_store(store, sim.step)
-    last_log = time.monotonic()
 
     def checkpoint(state: dict):
         nonlocal last_checkpoint
@@ -254,7 +322,7 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
 
     if snapshots is not None and snapshots.due(sim.step):  # step 0, or a resumed run's own step
         snapshots.write(sim.state())
-    bar = _progress_bar(config, sim.step, progress)
+    bar = _Progress(config, sim.step, progress, sim.n_slots)
     block = granule
     requeue = requeue_signal()
     with _stop_on_signals() as signals, bar:
@@ -291,14 +359,9 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                 flush()
             if sim.step < total and ((ckpt and sim.step % ckpt == 0) or (checkpoint_due() and sim.step % every == 0)):
                 checkpoint(sim.state())
-            bar.set_postfix_str(f"{_rate(sim.n_slots, steps, elapsed):.3g} particle-steps/s", refresh=False)
-            bar.update(round(sim.step * config.run.dt / config.light.tau_day - bar.n, 6))
-            if bar.disable and sim.step < total and time.monotonic() - last_log >= LOG_SECONDS:
-                last_log = time.monotonic()
-                done, seconds = sim.step - clock.process_step, clock.seconds - clock.process_seconds
-                log.info("day %.3g of %.3g (step %d of %d), %.3g particle-steps/s, about %s left",
-                         sim.step * config.run.dt / config.light.tau_day, bar.total, sim.step, total,
-                         _rate(sim.n_slots, done, seconds), bar.format_interval((total - sim.step) * seconds / done))
+            bar.show(sim.step, _rate(sim.n_slots, steps, elapsed), sim.step - clock.process_step,
+                     clock.seconds - clock.process_seconds)
+        bar.finish(_rate(sim.n_slots, total - clock.from_step, clock.seconds))
     checkpoint(sim.state())
     if sim.recorder.organisms:
         store.write_organisms(**sim.organism_depths())
