@@ -89,6 +89,35 @@ def test_short_run_writes_store_and_figures(tmp_path, name):
     assert expected <= {p.name for p in run_dir.iterdir()}
 
 
+def test_the_record_of_a_run_on_a_cpu_is_what_ran(tmp_path):
+    """On a CPU, run.scale=auto picks the small scale after Hydra composed the paper's N and box:
+    .hydra/config.yaml, --cfg job, summary.json and the store's config all give the N, box, dt
+    and scale that ran, not those Hydra composed."""
+    yaml = pytest.importorskip("yaml")
+    run_dir = tmp_path / "run"
+    args = ["+experiment=deep_dvm", "run.device=cpu", "run.steps=20", "output.every=10", "output.figures=false"]
+    res = run_cli(run_dir, *args)
+    assert res.returncode == 0, res.stderr[-2000:]
+    factors, paper = app.scale_factors("small"), Config()
+    n, lx = round(paper.swarm.n * factors["swimmers"]), paper.domain.lx * factors["side"]
+    assert (n, lx) != (paper.swarm.n, paper.domain.lx)
+    record_text = (run_dir / ".hydra" / "config.yaml").read_text()
+    assert record_text.startswith("# warp_dvm: the config as the run uses it. run.scale=auto was resolved to small")
+    record = yaml.safe_load(record_text)
+    assert record["run"]["scale"] == "small" and record["swarm"]["n"] == n
+    assert record["domain"]["lx"] == record["domain"]["ly"] == lx and record["run"]["dt"] == paper.run.dt
+    store = RunStore.open(run_dir)
+    assert Config.from_dict(record) == store.config and store.attrs["scale"] == "small"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert (summary["scale"], summary["n"], summary["lx"], summary["ly"], summary["dt"]) == ("small", n, lx, lx,
+                                                                                           paper.run.dt)
+    shown = subprocess.run([sys.executable, "-m", "warp_dvm", "--cfg", "job", *args], capture_output=True, text=True,
+                           env={**os.environ, "PYTHONWARNINGS": "ignore"}, cwd=tmp_path, timeout=600)
+    assert shown.returncode == 0, shown.stderr
+    assert yaml.safe_load(shown.stdout) == record
+    assert not (tmp_path / "outputs").exists()  # showing the config runs nothing
+
+
 def test_analyze_redoes_the_analysis(tmp_path):
     run_dir = tmp_path / "run"
     assert run_cli(run_dir, "+experiment=sinking", *TINY).returncode == 0

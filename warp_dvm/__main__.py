@@ -42,12 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     configure_warp()  # before anything starts Warp: no banner, no driver warnings in the one-line errors
     if argv is not None:
         sys.argv = [sys.argv[0], *argv]
-    from .app import hydra_main, one_line
+    from .app import hydra_main, one_line, show_config
 
     # the stepping loop takes these over (checkpoint, then exit); before and after it, during
     # set-up or the final analysis, a signal still ends the run with one line and 128 + signal
     previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
+        shown = show_config(sys.argv[1:])  # --cfg job: the config as the run would use it
+        if shown is not None:
+            return shown
         hydra_main()
     except Exception as err:
         if type(err).__module__.startswith(("hydra", "omegaconf")):

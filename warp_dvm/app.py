@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import re
 import sys
+import textwrap
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -175,16 +176,38 @@ def _remove_hydra_leftovers(run_dir: Path, made: list[Path]) -> None:
         pass
 
 
-def _save_hydra_files(cfg: DictConfig, hc, run_dir: Path) -> None:
+def config_record(config: Config, cfg: DictConfig, again: str = "the same command runs it again") -> str:
+    """The config a job runs, as YAML: the validated :class:`Config` after :func:`resolve_scale`
+    (and, in a multirun, the job's own device), with the composition's ``sweep``. This, not
+    Hydra's composition, is what ``.hydra/config.yaml`` and ``--cfg job`` show, so that N, the
+    box and the scale they name are those of the run; the header says so, because a composed
+    ``run.scale=auto`` with N = 10^4 reads as the paper scale to anyone who has not read the app."""
+    data = config.to_dict()
+    sweep = OmegaConf.to_container(cfg.sweep, resolve=True) if "sweep" in cfg else {}
+    if sweep:
+        data["sweep"] = sweep
+    asked = OmegaConf.select(cfg, "run.scale", default=config.run.scale)
+    how = (f"run.scale={asked} was resolved to {config.run.scale} on this machine"
+           if asked != config.run.scale else f"run.scale={config.run.scale}")
+    head = textwrap.fill(f"warp_dvm: the config as the run uses it. {how}, and swarm.n, domain.lx and "
+                         f"domain.ly are scaled by it (a value set on the command line is kept as it is); "
+                         f"{again}.", width=94, initial_indent="# ", subsequent_indent="# ")
+    return head + "\n" + OmegaConf.to_yaml(OmegaConf.create(data))
+
+
+def _save_hydra_files(cfg: DictConfig, hc, run_dir: Path, config: Config) -> None:
     """What Hydra writes into ``.hydra/`` of a run folder, written here once the job holds the
     folder's lock (``hydra.output_subdir`` is null in conf/config.yaml): a run refused because
-    another writes into the folder leaves that run's record as it is."""
+    another writes into the folder leaves that run's record as it is. ``config.yaml`` is the
+    config the run uses (:func:`config_record`), as the store's ``config`` attribute is."""
     out = run_dir / ".hydra"
     try:
         out.mkdir(exist_ok=True)
-        for name, node in (("config.yaml", cfg), ("hydra.yaml", HydraConfig.instance().cfg),
-                           ("overrides.yaml", hc.overrides.task)):
-            write_file(out / name, OmegaConf.to_yaml(node).encode())
+        again = "overrides.yaml holds the command's overrides: the same command runs it again"
+        for name, text in (("config.yaml", config_record(config, cfg, again)),
+                           ("hydra.yaml", OmegaConf.to_yaml(HydraConfig.instance().cfg)),
+                           ("overrides.yaml", OmegaConf.to_yaml(hc.overrides.task))):
+            write_file(out / name, text.encode())
     except OSError as err:  # the store records the config too; a full disk stops the run at its first write
         log.warning("%s: cannot write Hydra's record (%s)", out, err.strerror or err)
 
@@ -267,7 +290,7 @@ def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool, lock: RunLock, 
         lock.release()
         _remove_hydra_leftovers(run_dir, made)
         raise
-    _save_hydra_files(cfg, hc, run_dir)
+    _save_hydra_files(cfg, hc, run_dir, config)
     progress = sys.stderr.isatty() and not multirun
     if batched:
         from .phase_diagram import run_batched_sweep
@@ -282,6 +305,52 @@ def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool, lock: RunLock, 
     s = result.summary
     log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"], result.store_path)
     return s
+
+
+#: Hydra's flags after which ``--cfg`` shows Hydra's own composition: another config, a
+#: multirun's sweep (one config per job), a package of the config, or no config at all.
+_HYDRA_OWN_FLAGS = ("-m", "--multirun", "-cp", "--config-path", "-cn", "--config-name", "-cd", "--config-dir",
+                    "-p", "--package", "-i", "--info", "-h", "--help", "--hydra-help", "--shell-completion", "-sc",
+                    "--experimental-rerun")
+
+
+def show_config(argv: list[str]) -> int | None:
+    """``--cfg job`` (or ``all``) of a single run: the config as :func:`config_record` gives it,
+    after the scale is resolved on this machine, rather than Hydra's composition before it (which
+    shows N = 10^4 and lx = 200 where a CPU runs N = 400 in 40 x 40). Returns the exit status, or
+    None where Hydra is to answer itself (``--cfg hydra``, the flags of :data:`_HYDRA_OWN_FLAGS`)."""
+    kind, overrides, k = None, [], 0
+    while k < len(argv):
+        word = argv[k]
+        if word in ("-c", "--cfg") and k + 1 < len(argv):
+            kind, k = argv[k + 1], k + 2
+            continue
+        if word.startswith("--cfg="):
+            kind = word.split("=", 1)[1]
+        elif word == "--resolve":
+            pass  # the record's values are resolved already
+        elif word.split("=", 1)[0] in _HYDRA_OWN_FLAGS or word.startswith("-"):
+            return None
+        else:
+            overrides.append(word)
+        k += 1
+    if kind not in ("job", "all"):
+        return None
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3", job_name="app"):
+        cfg = compose(config_name="config", overrides=overrides)
+        hydra_node = compose(config_name="config", overrides=overrides, return_hydra_config=True).hydra \
+            if kind == "all" else None
+    try:
+        config = config_from_hydra(cfg, overrides)
+    except ConfigError as err:
+        print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
+        return 2
+    if hydra_node is not None:  # Hydra's own settings, as Hydra shows them (unresolved)
+        sys.stdout.write(OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_node})))
+    sys.stdout.write(config_record(config, cfg))
+    return 0
 
 
 def one_line(err: BaseException) -> str:
