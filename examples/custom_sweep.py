@@ -43,13 +43,14 @@ subprocess.run([sys.executable, "-m", "warp_dvm", "-m", "+experiment=deep_dvm",
 
 # 2. The runs, one Dataset along H. Each job's folder is its number; the config says its H.
 runs = [warp_dvm.open_run(path.parent) for path in sorted(sweep_dir.glob("*/run.zarr"))]
-h = [ds.attrs["config"]["strategy"]["h"] for ds in runs]
+attrs = [warp_dvm.decoded_attrs(ds) for ds in runs]  # the config and analysis, JSON text in ds.attrs
+h = [a["config"]["strategy"]["h"] for a in attrs]
 sweep = xr.concat([ds[["C_h", "z_star"]] for ds in runs], dim=xr.DataArray(h, dims="H", name="H"))
 n_z = sweep.C_h.mean("time")  # n(z) of each H
 mu = (n_z * sweep.z).sum("z") / n_z.sum("z")  # mean depth of the swarm
-lz = runs[0].attrs["config"]["domain"]["lz"]
-for value, ds, m in zip(h, runs, mu.values):
-    print(f"H = {value:g}: mu/Lz = {m / lz:.3f} ({ds.attrs['analysis']['regime']})")
+lz = attrs[0]["config"]["domain"]["lz"]
+for value, a, m in zip(h, attrs, mu.values):
+    print(f"H = {value:g}: mu/Lz = {m / lz:.3f} ({a['analysis']['regime']})")
 
 # 3. The figure.
 fig, (ax, ax_mu) = plt.subplots(1, 2, figsize=(10, 4.4), constrained_layout=True)
@@ -68,7 +69,7 @@ ax_mu.set_xlabel("niche depth H [$\\sigma$]")
 ax_mu.set_ylabel("mean depth of the swarm $\\mu$ [$\\sigma$]")
 ax_mu.set_title("(b) where the swarm sits", fontsize=9)
 ax_mu.legend(fontsize=8)
-cfg = runs[0].attrs["config"]
+cfg = attrs[0]["config"]
 days = float(runs[0].time[-1]) / cfg["light"]["tau_day"]
 fig.suptitle(f"Sweep of strategy.h: deep_dvm, {runs[0].attrs['scale']} scale, N = {cfg['swarm']['n']}, "
              f"Pe = {cfg['motility']['pe']:g}, W = {cfg['motility']['w']:g}, {days_text(days)} per run", fontsize=9)

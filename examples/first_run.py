@@ -41,7 +41,8 @@ subprocess.run([sys.executable, "-m", "warp_dvm", "+experiment=deep_dvm", *size,
 # 2. The store as an xarray Dataset: C_h(time, z), the tracks, the config and the analysis.
 ds = warp_dvm.open_run(run_dir)
 print(ds)
-config, summary = ds.attrs["config"], ds.attrs["analysis"]
+attrs = warp_dvm.decoded_attrs(ds)  # the config and the analysis, JSON text in ds.attrs (netCDF-safe)
+config, summary = attrs["config"], attrs["analysis"]
 days = ds.time / config["light"]["tau_day"]
 print(f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: {summary['regime']}")
 

@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from warp_dvm import Replica, Simulation, open_run, trajectories
-from warp_dvm.store import RunStore
+from warp_dvm import Replica, Simulation, decoded_attrs, open_run, trajectories
+from warp_dvm.config import ConfigError
+from warp_dvm.store import RunStore, writer_record
 
 xr = pytest.importorskip("xarray")
 
@@ -68,7 +69,7 @@ def test_open_run_holds_the_frames_written_and_adds_the_tracks(tmp_path, small):
     np.testing.assert_array_equal(ds["z_bounds"].values[:, 0], store.read("z_edges")[:-1])
     np.testing.assert_array_equal(ds["z_bounds"].values[:, 1], store.read("z_edges")[1:])
     assert ds["track_position"].attrs["units"] == "sigma"
-    assert ds.attrs["config"]["output"]["tracks"] == 3
+    assert decoded_attrs(ds)["config"]["output"]["tracks"] == 3
     whole = open_run(tmp_path / "run.zarr", written_only=False, tracks=False)
     assert whole.sizes["time"] == 3  # the arrays grow with the frames written, none beyond them
     assert "track_position" not in whole
@@ -102,3 +103,64 @@ def test_trajectory_view_of_a_batch(tmp_path, small):
     traj.to_netcdf(tmp_path / "tracks.nc", engine="scipy")
     with xr.open_dataset(tmp_path / "tracks.nc", engine="scipy") as back:
         xr.testing.assert_identical(back.load(), traj)
+
+
+def test_open_run_writes_netcdf_and_its_attributes_come_back(tmp_path, small):
+    """The Dataset goes to netCDF as it is (the store's mappings and lists are JSON text there)
+    and decoded_attrs gives them back; every variable in sigma or tau_G says so in words."""
+    store = write_run(tmp_path / "run.zarr", small, frames=3)
+    store.add_writer(writer_record("cpu", "cpu (test)", 0, None))
+    ds = open_run(tmp_path)
+    ds.to_netcdf(tmp_path / "run.nc", engine="scipy")
+    with xr.open_dataset(tmp_path / "run.nc", engine="scipy") as back:
+        attrs = decoded_attrs(back)
+        assert attrs["config"] == store.attrs["config"] and attrs["writers"] == store.writers
+        assert attrs["batched"] is False and attrs["frames_written"] == 3
+        np.testing.assert_array_equal(back["C_h"].values, store.read("C_h")[:3])
+        for name, var in back.variables.items():
+            if any(u in var.attrs.get("units", "").split() for u in ("sigma", "tau_G", "sigma-3", "tau_G-1")):
+                assert "sigma" in var.attrs["description"] or "tau_G" in var.attrs["description"], name
+    assert "description" in ds["time"].attrs and "tau_G" in ds["time"].attrs["description"]
+
+
+def test_physical_units_on_request(tmp_path, small):
+    """With the organism's sigma in metres and tau_G in seconds (output.sigma_m, output.tau_g_s)
+    the Dataset and the trajectories are in UDUNITS metres and seconds, time since the run's
+    start; cf_xarray finds X, Y, Z and T, and pint (through cf_xarray) parses every unit."""
+    pytest.importorskip("cf_xarray")
+    units = pytest.importorskip("cf_xarray.units").units  # pint with the UDUNITS syntax
+    sigma_m, tau_g_s = 2e-4, 3.0
+    cfg = small.replace(**{"output.sigma_m": sigma_m, "output.tau_g_s": tau_g_s})
+    store = write_run(tmp_path / "run.zarr", cfg, frames=3)
+    store.add_writer(writer_record("cpu", "cpu (test)", 0, None))
+    start = np.datetime64(store.writers[0]["started"][:19])
+    ds = open_run(tmp_path)
+    traj = trajectories(ds)
+    assert ds.cf.axes == {"T": ["time"], "Z": ["z"]}
+    assert traj.cf.axes == {"T": ["time"], "X": ["x"], "Y": ["y"], "Z": ["z"]}
+    assert traj["x"].attrs["standard_name"] == "projection_x_coordinate"
+    assert traj["y"].attrs["standard_name"] == "projection_y_coordinate"
+    assert ds["z"].attrs["units"] == "m" and ds["C_h"].attrs["units"] == "m-3"
+    assert ds["track_w"].attrs["units"] == "m s-1" and ds["time"].attrs["units"].startswith("seconds since ")
+    physical = {"time": "s", "z": "m", "z_edges": "m", "z_bounds": "m", "z_star": "m", "C_h": "m-3",
+                "track_position": "m", "track_w": "m s-1", "x": "m", "y": "m", "w": "m s-1"}
+    for data in (ds, traj):
+        for name, var in data.variables.items():
+            if "units" in var.attrs:
+                unit = units(var.attrs["units"].split(" since ")[0])
+                expected = physical.get(name, "1")  # the counts and ratios stay "1"
+                assert unit.dimensionality == units(expected).dimensionality, (name, var.attrs["units"])
+    np.testing.assert_allclose(ds["z"].values, store.read("z") * sigma_m)
+    np.testing.assert_allclose(ds["time"].values, store.read("time")[:3] * tau_g_s)
+    np.testing.assert_allclose(ds["C_h"].values, store.read("C_h")[:3] / sigma_m ** 3, rtol=1e-6)
+    np.testing.assert_allclose(ds["track_w"].values, store.read("tracks/w")[:3] * sigma_m / tau_g_s, rtol=1e-6)
+    np.testing.assert_allclose(traj["x"].values[1], store.read("tracks/position")[:3, 1, 0] * sigma_m, rtol=1e-6)
+    traj.to_netcdf(tmp_path / "tracks.nc", engine="scipy")
+    with xr.open_dataset(tmp_path / "tracks.nc", engine="scipy") as back:  # decoded: dates from the start
+        seconds = (back["time"].values[0] - start) / np.timedelta64(1, "s")
+        np.testing.assert_allclose(seconds, store.read("time")[:3] * tau_g_s)
+    model = trajectories(write_run(tmp_path / "model" / "run.zarr", small, frames=2).path)  # the model's units
+    assert model["x"].attrs["axis"] == "X" and "standard_name" not in model["x"].attrs  # no CF name for sigma
+    assert model["x"].attrs["units"] == "sigma" and "sigma" in model["x"].attrs["description"]
+    with pytest.raises(ConfigError, match="output.tau_g_s"):
+        open_run(tmp_path, sigma_m=1e-3)

@@ -18,12 +18,12 @@ from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
 
 __all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation",
-           "Strategy", "SwarmState", "__version__", "open_run", "trajectories"]
+           "Strategy", "SwarmState", "__version__", "decoded_attrs", "open_run", "trajectories"]
 
 
 def __getattr__(name):
     # xarray (and pandas under it) load only for the readers of stores, not for every run
-    if name in ("open_run", "trajectories"):
+    if name in ("open_run", "trajectories", "decoded_attrs"):
         from . import dataset
 
         return getattr(dataset, name)

@@ -4,6 +4,8 @@
     ds = warp_dvm.open_run("outputs/2026-12-13/12-00-00")   # the run folder or its run.zarr
     ds.C_h.sel(time=slice(1500, None)).mean("time").plot()
     ds.track_position.sel(xyz="z").plot.line(x="time")
+    warp_dvm.decoded_attrs(ds)["config"]["motility"]["pe"]  # the attributes held as JSON text
+    ds.to_netcdf("run.nc")
     traj = warp_dvm.trajectories(ds)                        # dims (trajectory, obs)
     traj.to_netcdf("tracks.nc")                             # what Parcels and OpenDrift write
 
@@ -14,16 +16,28 @@ discrete sampling geometries for trajectories (CF-1.10, chapter 9, the multidime
 representation), the one the Lagrangian ocean tools write: a ``trajectory`` dimension (one per
 tracked swimmer, and per replica of a batch), an ``obs`` dimension (the output frames) and
 time as a variable ``time(trajectory, obs)``.
+
+Both are netCDF-ready as they are: netCDF attributes hold text and numbers only, so the store's
+mappings and lists (``config``, ``analysis``, ``writers``, ...) are JSON text there, named by
+the attribute ``warp_dvm_json_attributes``, and :func:`decoded_attrs` gives them back.
+
+Units: the model's own (sigma, tau_G), each variable saying so in words in its
+``description``; or, given the organism's body size sigma in metres and its tau_G in seconds
+(``output.sigma_m`` and ``output.tau_g_s``, in the run's config or as arguments), metres and
+seconds in UDUNITS form, time in seconds since the run's start.
 """
 
 from __future__ import annotations
 
 import json
+import math
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from .config import ConfigError
 from .store import CF_ATTRIBUTES, CF_CONVENTIONS, RunStore
 
 #: The store's per-track arrays and their names in :func:`open_run`'s Dataset (the prefix keeps
@@ -31,7 +45,28 @@ from .store import CF_ATTRIBUTES, CF_CONVENTIONS, RunStore
 TRACK_NAMES = {"position": "track_position", "orientation": "track_orientation", "w": "track_w"}
 
 #: Global attributes copied into the trajectory view.
-GLOBAL_KEYS = ("title", "source", "references", "warp_dvm_version", "status", "scale", "frames_written")
+GLOBAL_KEYS = ("title", "source", "references", "warp_dvm_version", "status", "scale", "frames_written",
+               "sigma_m", "tau_G_s", "comment")
+
+#: The global attribute that names the attributes held as JSON text.
+JSON_ATTRIBUTES = "warp_dvm_json_attributes"
+
+#: What each variable's quantity is made of, in lengths (sigma) and times (tau_G): the powers
+#: by which metres and seconds replace them.
+DIMENSIONS = {"time": (0, 1), "z": (1, 0), "z_edges": (1, 0), "z_bounds": (1, 0), "z_star": (1, 0),
+              "C_h": (-3, 0), "track_position": (1, 0), "track_w": (1, -1), "species_diameter": (1, 0)}
+
+#: The model's units in words, by the units' text: what a reader of a file without the model's
+#: paper needs to make sense of "sigma" and "tau_G" (neither is a UDUNITS unit: UDUNITS reads
+#: "sigma" as the Stefan-Boltzmann constant).
+_MODEL_WORDS = {
+    "sigma": "in swimmer diameters sigma, the model's unit of length",
+    "tau_G": "in gyrotactic reorientation times tau_G, the model's unit of time",
+    "sigma-3": "swimmers per sigma^3, sigma the swimmer diameter (the model's unit of length)",
+    "sigma tau_G-1": "in sigma per tau_G: swimmer diameters per gyrotactic reorientation time, the model's "
+                     "units of length and time",
+}
+_MODEL_HINT = "; output.sigma_m and output.tau_g_s (the organism's sigma in m and tau_G in s) give metres and seconds"
 
 
 def _open_group(path: Path, group: str | None = None) -> xr.Dataset:
@@ -52,7 +87,107 @@ def _with_cf(ds: xr.Dataset, prefix: str = "", rename: dict | None = None) -> No
                 ds[local].attrs.setdefault(key, value)
 
 
-def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True) -> xr.Dataset:
+def _units_of(store: RunStore, sigma_m, tau_g_s) -> tuple[float | None, float | None]:
+    """The organism's sigma [m] and tau_G [s]: the arguments where given, else the run's
+    ``output.sigma_m`` and ``output.tau_g_s``; both or neither."""
+    if sigma_m is None and tau_g_s is None:
+        output = store.attrs.get("config", {}).get("output", {})
+        sigma_m, tau_g_s = output.get("sigma_m"), output.get("tau_g_s")
+    for key, value in (("output.sigma_m", sigma_m), ("output.tau_g_s", tau_g_s)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                  or not math.isfinite(value) or value <= 0):
+            raise ConfigError(key, f"must be a number > 0, got {value!r}")
+    if (sigma_m is None) != (tau_g_s is None):
+        missing = "output.tau_g_s" if tau_g_s is None else "output.sigma_m"
+        raise ConfigError(missing, "must be given with the other: lengths in metres go with times in seconds")
+    return (None, None) if sigma_m is None else (float(sigma_m), float(tau_g_s))
+
+
+def run_start(store: RunStore) -> str | None:
+    """When the run began, in UTC as CF writes a reference time (``2026-12-13 12:00:00``): the
+    start of the store's first writer; None for a store with no writer record."""
+    writers = store.writers
+    started = writers[0].get("started") if writers else None
+    if not started:
+        return None
+    when = datetime.fromisoformat(started)
+    if when.tzinfo is not None:
+        when = when.astimezone(timezone.utc).replace(tzinfo=None)
+    return when.isoformat(sep=" ", timespec="seconds")
+
+
+def _in_words(ds: xr.Dataset) -> None:
+    """A ``description`` for each variable in the model's units, naming sigma and tau_G."""
+    for var in ds.variables.values():
+        words = _MODEL_WORDS.get(var.attrs.get("units"))
+        if words:
+            var.attrs.setdefault("description", words + _MODEL_HINT)
+
+
+def _to_physical(ds: xr.Dataset, sigma_m: float, tau_g_s: float, start: str | None) -> xr.Dataset:
+    """``ds`` in metres and seconds: each variable of :data:`DIMENSIONS` scaled by
+    sigma_m^a tau_g_s^b, with UDUNITS units; time in seconds since the run's start."""
+    units = {(0, 1): "s", (1, 0): "m", (-3, 0): "m-3", (1, -1): "m s-1"}
+    words = {(0, 1): "seconds", (1, 0): "metres", (-3, 0): "swimmers per cubic metre", (1, -1): "metres per second"}
+    out = ds.copy()
+    for name, (a, b) in DIMENSIONS.items():
+        if name not in out.variables:
+            continue
+        var = out.variables[name]
+        factor = sigma_m ** a * tau_g_s ** b
+        attrs = dict(var.attrs)
+        attrs["units"] = units[(a, b)]
+        attrs["description"] = (f"in {words[(a, b)]}: the model's value scaled by the organism's sigma = "
+                                f"{sigma_m:g} m and tau_G = {tau_g_s:g} s")
+        if name == "time":
+            if start:
+                attrs["units"] = f"seconds since {start}"
+                attrs["description"] += f"; seconds since the run's start, {start} UTC"
+        scaled = var.copy(data=var.data * factor)
+        scaled.attrs = attrs
+        out = out.assign_coords({name: scaled}) if name in out.coords else out.assign({name: scaled})
+    out.attrs.update({"sigma_m": sigma_m, "tau_G_s": tau_g_s,
+                      "comment": f"lengths in metres and times in seconds: the model's sigma = {sigma_m:g} m "
+                                 f"(the organism's body size) and tau_G = {tau_g_s:g} s"})
+    return out
+
+
+def netcdf_attrs(attrs: dict) -> dict:
+    """``attrs`` as netCDF holds them: text and numbers as they are, anything else (a mapping, a
+    list, true or false, null) as JSON text, named in ``warp_dvm_json_attributes``."""
+    out, encoded = {}, []
+    for key, value in attrs.items():
+        if key == JSON_ATTRIBUTES:
+            continue
+        if isinstance(value, (str, np.number)) or (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            out[key] = value
+        else:
+            out[key] = json.dumps(value, default=_plain)
+            encoded.append(key)
+    if encoded:
+        out[JSON_ATTRIBUTES] = " ".join(encoded)
+    return out
+
+
+def decoded_attrs(ds: xr.Dataset) -> dict:
+    """The attributes of a Dataset of :func:`open_run` or :func:`trajectories` (or of a netCDF file
+    written from one), those held as JSON text decoded: ``decoded_attrs(ds)["config"]`` is the
+    run's config as a mapping again."""
+    attrs = dict(ds.attrs)
+    for key in str(attrs.pop(JSON_ATTRIBUTES, "")).split():
+        if isinstance(attrs.get(key), str):
+            attrs[key] = json.loads(attrs[key])
+    return attrs
+
+
+def _plain(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON")
+
+
+def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True, sigma_m: float | None = None,
+             tau_g_s: float | None = None) -> xr.Dataset:
     """The run at ``path`` (a run folder or its ``run.zarr``) as an xarray Dataset.
 
     Args:
@@ -62,13 +197,22 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
         written_only: keep the frames written so far (``frames_written``); False gives the arrays
             as they are (the same in a store of growing arrays; a format-1 store was made at its
             full length, NaN-filled beyond them).
+        sigma_m: the organism's body size sigma [m], given with ``tau_g_s``; by default the
+            run's ``output.sigma_m``. Given, the lengths are in metres (``m``), C_h in ``m-3``, w
+            in ``m s-1`` and time in seconds since the run's start; not given, in the model's
+            sigma and tau_G.
+        tau_g_s: the organism's gyrotactic reorientation time tau_G [s], given with
+            ``sigma_m``; by default the run's ``output.tau_g_s``.
 
     Coordinates: ``time`` [tau_G], ``z`` [sigma, positive down] with CF bounds ``z_bounds``,
     ``xyz`` (the labels x, y, z), ``track`` and, for a batch, ``replica`` with each replica's
     ``pe``, ``w`` and ``seed``. Attributes: the store's (``Conventions``, ``config``, ``status``,
-    ``analysis``, ...). The arrays are lazy (dask where it is installed).
+    ``analysis``, ...), those that are mappings or lists as JSON text, so that
+    ``ds.to_netcdf`` writes them (:func:`decoded_attrs` gives them back). The arrays are lazy
+    (dask where it is installed).
     """
     store = RunStore.open(path)
+    sigma_m, tau_g_s = _units_of(store, sigma_m, tau_g_s)
     ds = _open_group(store.path)
     edges = ds["z_edges"].values
     ds = ds.assign_coords(z_bounds=(("z", "nv"), np.stack([edges[:-1], edges[1:]], axis=1)))
@@ -83,28 +227,44 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
         tg = tg.rename({k: v for k, v in TRACK_NAMES.items() if k in tg.variables})
         _with_cf(tg, "tracks/", TRACK_NAMES)
         tg = tg.assign_coords(xyz=["x", "y", "z"], track=np.arange(tg.sizes.get("track", 0)))
+        tg["xyz"].attrs["long_name"] = "component: x and y across the column, z depth (positive down)"
+        tg["track"].attrs.update({"long_name": "index of the tracked swimmer", "units": "1"})
         ds = ds.merge(tg, combine_attrs="override")
     _with_cf(ds)
     ds["z"].attrs["bounds"] = "z_bounds"
     ds.attrs.setdefault("Conventions", CF_CONVENTIONS)
     if written_only:
         ds = ds.isel(time=slice(0, store.frames_written))
+    if sigma_m is not None:
+        ds = _to_physical(ds, sigma_m, tau_g_s, run_start(store))
+    else:
+        _in_words(ds)
+    ds.attrs = netcdf_attrs(ds.attrs)
     return ds
 
 
-def trajectories(source) -> xr.Dataset:
+def trajectories(source, *, sigma_m: float | None = None, tau_g_s: float | None = None) -> xr.Dataset:
     """The tracks of a run in the CF trajectory layout: dims (``trajectory``, ``obs``).
 
-    ``source`` is a run folder, a store, or a Dataset from :func:`open_run`. Variables, each
-    (trajectory, obs): ``time`` [tau_G], ``x`` and ``y`` [sigma] (unwrapped: a swimmer that
-    crosses the periodic side keeps going), ``z`` [sigma, depth, positive down], ``p_x``,
-    ``p_y``, ``p_z`` (the swimming direction) and ``w`` [sigma / tau_G, positive up]; NaN from
-    the frame a swimmer has left the column through the bottom. Per trajectory:
-    ``trajectory`` (its id, ``cf_role: trajectory_id``), ``track`` and, for a batch,
-    ``replica``, ``pe``, ``W`` and ``seed``. The run's config is the attribute ``config``, as
-    JSON text, so that the view can be written to netCDF as it is.
+    ``source`` is a run folder, a store, or a Dataset from :func:`open_run` (whose units it
+    keeps; ``sigma_m`` and ``tau_g_s`` are for a folder or a store, as in :func:`open_run`).
+    Variables, each (trajectory, obs): ``time`` [tau_G], ``x`` and ``y`` [sigma] (unwrapped: a
+    swimmer that crosses the periodic side keeps going; ``axis`` X and Y), ``z`` [sigma, depth,
+    positive down], ``p_x``, ``p_y``, ``p_z`` (the swimming direction) and ``w`` [sigma / tau_G,
+    positive up]; NaN from the frame a swimmer has left the column through the bottom. In metres
+    and seconds, x and y also carry the standard names ``projection_x_coordinate`` and
+    ``projection_y_coordinate``. Per trajectory: ``trajectory`` (its id, ``cf_role:
+    trajectory_id``), ``track`` and, for a batch, ``replica``, ``pe``, ``W`` and ``seed``. The
+    run's config is the attribute ``config``, as JSON text, so that the view can be written to
+    netCDF as it is.
     """
-    ds = source if isinstance(source, xr.Dataset) else open_run(source)
+    if isinstance(source, xr.Dataset):
+        if sigma_m is not None or tau_g_s is not None:
+            raise ValueError("trajectories: a Dataset keeps the units open_run gave it; pass sigma_m and tau_g_s "
+                             "to open_run, or a run folder here")
+        ds = source
+    else:
+        ds = open_run(source, sigma_m=sigma_m, tau_g_s=tau_g_s)
     if "track_position" not in ds:
         raise ValueError("trajectories: the Dataset holds no tracks (open_run(..., tracks=True))")
     batched = "replica" in ds["track_position"].dims
@@ -119,22 +279,32 @@ def trajectories(source) -> xr.Dataset:
     pos, ori, w = pos.reshape(n_traj, n_obs, 3), ori.reshape(n_traj, n_obs, 3), w.reshape(n_traj, n_obs)
     time = np.broadcast_to(ds["time"].values, (n_traj, n_obs)).copy()
     dims = ("trajectory", "obs")
+    length = {k: v for k, v in ds["track_position"].attrs.items() if k in ("units", "description")}
+    physical = length.get("units") == "m"
+
+    def horizontal(axis: str) -> dict:
+        attrs = {"long_name": f"{axis} position, unwrapped across the periodic side", "axis": axis.upper(), **length}
+        if physical:  # the CF standard name wants a length in metres
+            attrs["standard_name"] = f"projection_{axis}_coordinate"
+        return attrs
+
     out = xr.Dataset(
         {
             "p_x": (dims, ori[..., 0], {"long_name": "x component of the swimming direction p", "units": "1"}),
             "p_y": (dims, ori[..., 1], {"long_name": "y component of the swimming direction p", "units": "1"}),
             "p_z": (dims, ori[..., 2], {"long_name": "z component of the swimming direction p (positive down)",
                                         "units": "1"}),
-            "w": (dims, w, dict(CF_ATTRIBUTES["tracks/w"], long_name="strategy velocity w, positive up")),
+            "w": (dims, w, {**CF_ATTRIBUTES["tracks/w"], **_kept(ds["track_w"]),
+                            "long_name": "strategy velocity w, positive up"}),
         },
         coords={
             "trajectory": ("trajectory", np.arange(n_traj, dtype=np.int32),
                            {"cf_role": "trajectory_id", "long_name": "tracked swimmer"}),
-            "time": (dims, time, dict(CF_ATTRIBUTES["time"])),
-            "x": (dims, pos[..., 0], {"long_name": "x position, unwrapped across the periodic side", "units": "sigma"}),
-            "y": (dims, pos[..., 1], {"long_name": "y position, unwrapped across the periodic side", "units": "sigma"}),
+            "time": (dims, time, {**CF_ATTRIBUTES["time"], **_kept(ds["time"])}),
+            "x": (dims, pos[..., 0], horizontal("x")),
+            "y": (dims, pos[..., 1], horizontal("y")),
             "z": (dims, pos[..., 2], {"standard_name": "depth", "long_name": "depth", "units": "sigma",
-                                      "positive": "down", "axis": "Z"}),
+                                      "positive": "down", "axis": "Z", **length}),
             "track": ("trajectory", np.tile(np.arange(n_track, dtype=np.int32), n_rep),
                       {"long_name": "index of the track in its replica", "units": "1"}),
         },
@@ -146,8 +316,15 @@ def trajectories(source) -> xr.Dataset:
             pe=("trajectory", ds["pe"].values[rep], dict(CF_ATTRIBUTES["pe"])),
             W=("trajectory", ds["w"].values[rep], dict(CF_ATTRIBUTES["w"])),
             seed=("trajectory", ds["seed"].values[rep].astype(np.int32), dict(CF_ATTRIBUTES["seed"])))
-    out.attrs.update({key: ds.attrs[key] for key in GLOBAL_KEYS if key in ds.attrs})
+    attrs = decoded_attrs(ds)
+    out.attrs.update({key: attrs[key] for key in GLOBAL_KEYS if key in attrs})
     out.attrs.update({"Conventions": CF_CONVENTIONS, "featureType": "trajectory"})
-    if "config" in ds.attrs:
-        out.attrs["config"] = json.dumps(ds.attrs["config"])
+    if "config" in attrs:
+        out.attrs["config"] = attrs["config"]
+    out.attrs = netcdf_attrs(out.attrs)
     return out
+
+
+def _kept(var: xr.DataArray) -> dict:
+    """The units of ``var`` and their words, which a derived variable keeps."""
+    return {k: v for k, v in var.attrs.items() if k in ("units", "description")}

@@ -1,0 +1,51 @@
+"""What the commands beside the Hydra app share: ``key=value`` overrides in Hydra's own syntax,
+and help text without reStructuredText markup.
+
+``python -m warp_dvm.analyze``, ``warp_dvm.export`` and ``warp_dvm.reproduce`` are argparse
+commands (a run folder is their argument, not a config to compose), yet a user who has written
+``strategy.l=0.002`` after ``python -m warp_dvm`` writes it after them too: the values are
+parsed by Hydra's override grammar, so ``null``, ``true``, ``0.5`` and ``[1,2]`` mean there what
+they mean on the app's command line.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any, Iterable
+
+from .config import ConfigError
+
+
+def parse_overrides(items: Iterable[str], allowed: tuple[str, ...] | None = None,
+                    what: str = "this command") -> dict[str, Any]:
+    """``["strategy.l=0.002", ...]`` as ``{"strategy.l": 0.002}``, the values typed by Hydra's
+    grammar. ``allowed`` (key prefixes) limits the keys; a key outside them, a sweep (``a=1,2``),
+    an addition (``+key=``) or a deletion (``~key``) is a :class:`ConfigError` naming the key."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import OverrideType
+    from hydra.errors import HydraException
+
+    parser = OverridesParser.create()
+    changes: dict[str, Any] = {}
+    for item in items:
+        key = item.lstrip("+~").split("=", 1)[0] or item
+        try:
+            override = parser.parse_override(item)
+        except HydraException as err:
+            raise ConfigError(key, f"not a key=value override ({str(err).splitlines()[0]})") from None
+        if override.type != OverrideType.CHANGE:
+            raise ConfigError(key, f"{what} takes key=value; +key=value and ~key compose a config, which {what} "
+                                   f"does not")
+        if override.is_sweep_override():
+            raise ConfigError(key, f"{what} takes one value per key, not a sweep")
+        if allowed is not None and not any(key == a or (a.endswith(".") and key.startswith(a)) for a in allowed):
+            raise ConfigError(key, f"{what} takes only {', '.join(allowed)}: keys of how a run is read, "
+                                   f"not of what it ran with")
+        changes[key] = override.value()
+    return changes
+
+
+def plain_text(doc: str) -> str:
+    """A docstring as a command's help shows it: ``code`` and :role:`name` as plain words."""
+    doc = re.sub(r":\w+:`~?([^`]+)`", r"\1", doc)
+    return doc.replace("``", "")
