@@ -112,3 +112,73 @@ def test_phase_figures_name_their_sweep_and_units(tmp_path, ideal, drawn):
     for ax in fig.axes[:1] + fig.axes[2:3]:
         assert not legend.overlaps(ax.get_window_extent(renderer))
     assert np.isfinite(legend.x0)
+
+
+def synthetic_store(path, cfg, depths_of_frame, frames=40):
+    """A store whose C_h is made from given depths per frame (no stepping): the figures' depth
+    axis and floor are judged on a swarm whose extent is known."""
+    store = RunStore.create(path, cfg, attrs={"scale": "paper", "experiment": "synthetic"})
+    edges = store.read("z_edges")
+    g = store.group
+    for name in ("time", "step", "z_star", "C_h", "n_active", "p_up_mean"):
+        shape = list(g[name].shape)
+        shape[list(g[name].metadata.dimension_names).index("time")] = frames
+        g[name].resize(tuple(shape))
+    counts = np.stack([np.histogram(depths_of_frame(k), edges)[0] for k in range(frames)])
+    dz = edges[1] - edges[0]
+    g["C_h"][:] = (counts / (cfg.domain.lx * cfg.domain.ly * dz)).astype(np.float32)
+    g["time"][:] = np.arange(frames) * cfg.output.every * cfg.run.dt
+    g["step"][:] = np.arange(frames) * cfg.output.every
+    g["z_star"][:] = cfg.strategy.h
+    store.set_attrs(frames_written=frames, status="complete")
+    return store
+
+
+def test_the_depth_axis_shows_where_the_swarm_was(tmp_path, ideal, drawn):
+    """A swarm that never goes below 2.5 H in a column of 10 H: C_h(z, t) and n(z) zoom to it
+    (the depth above which 99.5 % were at every frame, with the margin), not to the empty 90 %
+    below; output.depth_axis=full gives the column back, log a log depth; n(z) is drawn down to a
+    few decades below its peak (not to the emptiest bin's 1e-6 of it)."""
+    cfg = ideal(**{"swarm.n": 10_000, "domain.lx": 200.0, "domain.ly": 200.0, "domain.lz": 4000.0,
+                   "strategy.h": 400.0, "output.bins": 400, "output.every": 1000})
+    rng = np.random.default_rng(1)
+
+    def depths(k):  # a layer at H, a migrating class down to 2.5 H, and 0.2 % deeper still
+        dive = 400.0 + 600.0 * np.sin(np.pi * k / 39)
+        return np.concatenate([rng.normal(400.0, 10.0, 7000), rng.normal(dive, 20.0, 2980),
+                               rng.uniform(1200.0, 3900.0, 20)])
+
+    store = synthetic_store(tmp_path / "run.zarr", cfg, depths)
+    figures.concentration_map(store, tmp_path)
+    figures.depth_profile_figure(store, tmp_path)
+    figures.concentration_map(store, tmp_path, depth_axis="full")
+    figures.concentration_map(store, tmp_path, depth_axis="log")
+    zoomed, profile, full, log = (fig.axes[0] for fig in drawn)
+    bottom = zoomed.get_ylim()[0] * 400.0  # the axes are in units of H
+    assert 1000.0 < bottom / (1 + figures.ZOOM_MARGIN) < 1100.0, bottom  # the dive's deepest edge, less the margin
+    assert profile.get_ylim()[0] == zoomed.get_ylim()[0]
+    assert full.get_ylim() == (10.0, 0.0) and log.get_yscale() == "symlog"
+    assert "depth zoomed to the swarm" in drawn[0]._supxlabel.get_text()
+    peak = profile.get_xlim()[1] / 3
+    assert profile.get_xlim()[0] >= peak * 10.0 ** -(figures.PDF_DECADES + 0.01)
+    for fig in drawn:
+        assert fig.axes[0].title.get_fontsize() >= 9
+
+
+def test_a_run_shorter_than_a_day_is_too_short_to_classify(tmp_path, ideal, drawn):
+    """The regime of a run of less than a day is named nowhere: the titles of both figures (and
+    the run's last log line, warp_dvm.runner.regime_text) say "too short to classify"."""
+    from warp_dvm.runner import analyze_run, regime_text
+
+    cfg = ideal(**{"swarm.n": 50, "output.tracks": 0, "output.every": 20, "run.steps": 100, "domain.lz": 200.0,
+                   "strategy.h": 100.0, "output.bins": 40})
+    written_store(tmp_path / "run.zarr", cfg).set_attrs(status="complete")
+    analyze_run(tmp_path)
+    store = RunStore.open(tmp_path / "run.zarr")
+    figures.concentration_map(store, tmp_path)
+    figures.depth_profile_figure(store, tmp_path)
+    for fig in drawn:
+        title = fig.axes[0].get_title()
+        assert "too short to classify" in title and not any(t in title for t in figures.REGIME_TITLES.values())
+    assert regime_text("deep_dvm", 0.5).startswith("too short to classify (0.5 of the 1 day")
+    assert regime_text("deep_dvm", 1.0) == "deep_dvm"

@@ -303,7 +303,14 @@ def _run_job(cfg: DictConfig, hc, run_dir: Path, multirun: bool, lock: RunLock, 
     attrs = {"experiment": experiment} if experiment else None
     result = run_experiment(config, run_dir, progress=progress, lock=lock, attrs=attrs)
     s = result.summary
-    log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"], result.store_path)
+    from .runner import regime_text
+
+    # the last line of the run: what it found, and where its store and figures went
+    days = config.n_steps * config.run.dt / config.light.tau_day
+    figures = (f"figures {', '.join(p.name for p in result.figures)} in {run_dir}" if result.figures
+               else "no figures (output.figures=false)")
+    log.info("mu/Lz = %.4f, alpha = %.3f: %s; store %s; %s", s["mu_over_lz"], s["alpha"],
+             regime_text(s["regime"], days), result.store_path, figures)
     return s
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +17,17 @@ from .store import RunStore  # noqa: E402
 
 REGIME_TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": "Shallow DVM",
                  "deep_dvm": "Deep DVM", "sinking": "Sinking", "transitional": "transitional"}
+#: Share of the swimmers in the column that the zoomed depth axis keeps above its bottom, at
+#: every output frame: the few deepest divers of a frame do not stretch the axis to the column's
+#: 4000 sigma, where the swarm fills a tenth of it.
+ZOOM_SHARE = 0.995
+#: The zoomed axis reaches this much further down than the swarm (and H), and two bins more.
+ZOOM_MARGIN = 0.15
+#: Decades of the depth PDF drawn below its peak: the tail that sets alpha lies 2-3 below it,
+#: and the bins below a floor this deep are noise of one swimmer in one frame.
+PDF_DECADES = 4
+#: Points of a figure's title: readable on a slide.
+TITLE_SIZE = 10
 
 
 def save_figure(fig, path: Path) -> Path:
@@ -46,14 +58,80 @@ def run_label(config, store: RunStore | None = None, replica: int | None = None)
     return (", ".join(head) + ": " if head else "") + body
 
 
+def stored_days(store: RunStore) -> float:
+    """The days the store's written frames span."""
+    written = store.frames_written
+    return float(store.read("time")[written - 1]) / store.config.light.tau_day if written else 0.0
+
+
+def regime_title(regime: str, days: float) -> str:
+    """The regime as a title names it, or "too short to classify" for a run shorter than
+    :data:`~warp_dvm.runner.CLASSIFY_DAYS` (the analysis still names one, from too little)."""
+    from .runner import regime_text
+
+    text = regime_text(regime, days)
+    return REGIME_TITLES.get(text, text)
+
+
 def _title(config, summary=None, store: RunStore | None = None, replica: int | None = None) -> str:
+    """Two or three lines: the run (wrapped, so that a narrow figure keeps it whole), then Pe, W
+    and the analysis."""
     pe = summary["pe"] if summary and "pe" in summary else config.motility.pe  # a replica's own
     w = summary["w"] if summary and "w" in summary else config.motility.w
-    head = f"{run_label(config, store, replica)}\nPe = {pe:g}, W = {w:g}"
+    head = "\n".join(textwrap.wrap(run_label(config, store, replica), 64)) + f"\nPe = {pe:g}, W = {w:g}"
     if summary:
+        days = stored_days(store) if store is not None else config.n_steps * config.run.dt / config.light.tau_day
         head += (f"; mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
-                 f"{REGIME_TITLES.get(summary['regime'], summary['regime'])}")
+                 f"{regime_title(summary['regime'], days)}")
     return head
+
+
+def depth_extent(c: np.ndarray, edges: np.ndarray, h: float, lz: float, share: float = ZOOM_SHARE) -> float:
+    """The bottom of the zoomed depth axis [sigma]: the deepest edge above which ``share`` of the
+    swimmers in the column lay, over every frame of ``c`` (frames, bins, any counts), at least H,
+    with :data:`ZOOM_MARGIN` and two bins below; lz where the swarm reaches that far (or is empty)."""
+    c = np.nan_to_num(np.asarray(c, np.float64)).reshape(-1, c.shape[-1])
+    totals = c.sum(axis=1)
+    c = c[totals > 0]
+    if not len(c):
+        return float(lz)
+    below = np.cumsum(c, axis=1) >= share * c.sum(axis=1, keepdims=True) * (1 - 1e-12)
+    deepest = edges[1:][below.argmax(axis=1)].max()
+    dz = edges[1] - edges[0]
+    return float(min(lz, max(deepest, h) * (1 + ZOOM_MARGIN) + 2 * dz))
+
+
+def set_depth_axis(ax, axis: str, bottom: float, lz: float, dz: float, scale: float = 1.0) -> str:
+    """Depth downward on ``ax`` (in units of ``scale``): to ``bottom`` for ``swarm``, the whole
+    column for ``full``, a log depth below the top bin for ``log``. Returns the note that says
+    which, for the figure's foot."""
+    if axis == "log":
+        # linear over the top bin (the surface layer, z = 0, has no logarithm), log below it
+        ax.set_yscale("symlog", linthresh=dz / scale, linscale=0.15)
+        ax.set_ylim(lz / scale, 0)
+        decades = 10.0 ** np.arange(np.ceil(np.log10(dz / scale)), np.floor(np.log10(lz / scale)) + 1)
+        ax.set_yticks(np.concatenate([[0.0], decades]))
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        return f"log depth (linear over the top bin, 0-{dz:g} $\\sigma$; output.depth_axis=full for a linear one)"
+    if axis == "full" or bottom >= lz:
+        ax.set_ylim(lz / scale, 0)
+        return "the whole column" + (", where the swarm reached" if axis == "swarm" else "")
+    ax.set_ylim(bottom / scale, 0)
+    return (f"depth zoomed to the swarm: {100 * ZOOM_SHARE:g} % of it above z = {bottom:.0f} $\\sigma$ at "
+            f"every output (of Lz = {lz:g}; output.depth_axis=full for the whole column)")
+
+
+def _time_edges(t: np.ndarray) -> np.ndarray:
+    """Edges between the frames' times (mid-points), half a step beyond the first and the last."""
+    if len(t) == 1:
+        return np.array([t[0] - 0.5, t[0] + 0.5])
+    mid = 0.5 * (t[1:] + t[:-1])
+    return np.concatenate([[t[0] - (mid[0] - t[0])], mid, [t[-1] + (t[-1] - mid[-1])]])
+
+
+def _note(fig, text: str) -> None:
+    """A grey line at the figure's foot (a supxlabel: the layout makes room for it)."""
+    fig.supxlabel(text, x=0.01, ha="left", fontsize=7, color="#555555")
 
 
 def _config(store: RunStore, replica: int | None):
@@ -61,35 +139,48 @@ def _config(store: RunStore, replica: int | None):
     return store.config if replica is None else store.replica_configs()[replica]
 
 
-def concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
-    """C_h(z, t) over the whole run with z_*(t)/H dashed (paper Fig. 3)."""
+def _depth_axis(store: RunStore, depth_axis: str | None) -> str:
+    return depth_axis or getattr(store.config.output, "depth_axis", "swarm")
+
+
+def concentration_map(store: RunStore, out: Path, replica: int | None = None, depth_axis: str | None = None) -> Path:
+    """C_h(z, t) over the whole run with z_*(t)/H dashed (paper Fig. 3), its depth axis zoomed to
+    where the swarm was (``depth_axis``, by default ``output.depth_axis``: ``swarm``, ``full``, ``log``)."""
     cfg = _config(store, replica)
     written = store.frames_written
     t_days = store.read("time")[:written] / cfg.light.tau_day
     c = store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written]
     h = cfg.strategy.h
-    fig, ax = plt.subplots(figsize=(8, 4.2), constrained_layout=True)
+    edges = store.read("z_edges")
+    fig, ax = plt.subplots(figsize=(8, 4.6), constrained_layout=True)
     c = np.asarray(c, np.float64)
     positive = c[c > 0]
     vmin = positive.min() if positive.size else 1e-9
     viridis = matplotlib.colormaps["viridis"]
     cmap = viridis.with_extremes(bad=viridis(0.0))  # empty bins (zero on the log scale) in the darkest colour
-    mesh = ax.pcolormesh(t_days, store.read("z") / h, c.T, shading="nearest", cmap=cmap,
+    mesh = ax.pcolormesh(_time_edges(t_days), edges / h, c.T, shading="flat", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
     z_star = store.group["z_star"][replica, :written] if replica is not None else store.read("z_star")[:written]
     ax.plot(t_days, z_star / h, "w--", lw=1.2, label="z$_*$(t)/H")
-    ax.set_ylim(cfg.domain.lz / h, 0)
+    ax.axhline(1.0, color="#e0b000", ls=":", lw=1.0, label="H")
+    if written > 1:
+        ax.set_xlim(t_days[0], t_days[-1])
+    note = set_depth_axis(ax, _depth_axis(store, depth_axis), depth_extent(c, edges, h, cfg.domain.lz),
+                          cfg.domain.lz, edges[1] - edges[0], h)
     ax.set_xlabel("time t / $\\tau_{day}$ [days]")
     ax.set_ylabel(f"depth z / H [H = {h:g} $\\sigma$]")
     fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]")
     ax.legend(loc="lower right", fontsize=8)
-    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=9)
+    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=TITLE_SIZE)
+    _note(fig, note)
     path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
     return save_figure(fig, path)
 
 
-def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
-    """n(z) as a histogram with its smoothed PDF, H marked (paper Fig. 4)."""
+def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None,
+                         depth_axis: str | None = None) -> Path:
+    """n(z) as a histogram with its smoothed PDF, H marked (paper Fig. 4), on the depth axis of
+    :func:`concentration_map`, drawn down to :data:`PDF_DECADES` below its peak."""
     cfg = _config(store, replica)
     written = store.frames_written
     c = torch.as_tensor(np.asarray(store.group["C_h"][replica, :written] if replica is not None
@@ -102,9 +193,11 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None)
     pdf = (n / (n.sum() * dz)).numpy()
     smooth = smoothed_profile(torch.as_tensor(pdf), dz, bandwidth=max(2 * dz, 0.01 * cfg.domain.lz)).numpy()
     h = cfg.strategy.h
-    fig, ax = plt.subplots(figsize=(4.4, 5.4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(5.6, 6.2), constrained_layout=True)
     positive = pdf[pdf > 0]
-    floor = max(positive.min() / 3 if positive.size else 1e-8, 1e-9)
+    peak = positive.max() if positive.size else 1e-8
+    # a few decades below the peak, or just below the rarest bin where that lies higher
+    floor = max(peak * 10.0**-PDF_DECADES, positive.min() / 3 if positive.size else 0.0)
     # a log scale: the peaks at H and at the surface are 10^2-10^3 above the tail that makes alpha
     ax.stairs(np.maximum(pdf, floor), store.read("z_edges") / h, orientation="horizontal", baseline=floor,
               fill=True, color="#8e6bbf", alpha=0.75, label="n(z), histogram")
@@ -112,11 +205,16 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None)
     ax.axhline(1.0, color="#e0b000", ls="--", lw=1.2, label="H")
     ax.set_xscale("log")
     ax.set_xlim(floor, max(pdf.max(), floor) * 3)
-    ax.set_ylim(cfg.domain.lz / h, 0)
+    edges = store.read("z_edges")
+    c_all = np.asarray(store.group["C_h"][replica, :written] if replica is not None
+                       else store.group["C_h"][:written], np.float64)
+    note = set_depth_axis(ax, _depth_axis(store, depth_axis), depth_extent(c_all, edges, h, cfg.domain.lz),
+                          cfg.domain.lz, dz, h)
     ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
     ax.set_ylabel(f"depth z / H [H = {h:g} $\\sigma$]")
     ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=7)
+    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=TITLE_SIZE - 1)
+    _note(fig, "\n".join(textwrap.wrap(note, 80)))
     path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
     return save_figure(fig, path)
 
@@ -214,7 +312,8 @@ def _species_c_h(store: RunStore, replica: int | None, species: int) -> np.ndarr
     return np.asarray(c, np.float64)
 
 
-def species_concentration_map(store: RunStore, out: Path, replica: int | None = None) -> Path:
+def species_concentration_map(store: RunStore, out: Path, replica: int | None = None,
+                              depth_axis: str | None = None) -> Path:
     """A mixed swarm's C_h(z, t), one panel per species side by side on one colour scale, each
     with its own z_*(t) dashed and its niche H dotted (paper Fig. 3, per species)."""
     names = store.species
@@ -238,22 +337,27 @@ def species_concentration_map(store: RunStore, out: Path, replica: int | None = 
                   else store.group["z_star"][k, :written])
         ax.plot(t_days, z_star, "w--", lw=1.1, label="z$_*$(t)")
         ax.axhline(own.strategy.h, color="#e0b000", ls=":", lw=1.0, label="H")
-        ax.set_ylim(cfg.domain.lz, 0)
-        ax.set_xlabel("t / $\\tau_{day}$")
+        ax.set_xlabel("t / $\\tau_{day}$ [days]")
         head = f"{name}: Pe = {own.motility.pe:g}, W = {own.motility.w:g}, N = {own.swarm.n}"
         if summary and "species" in summary:
             sp = summary["species"][k]
-            head += (f"\nmu/Lz = {sp['mu_over_lz']:.3f}, alpha = {sp['alpha']:.2f}: "
-                     f"{REGIME_TITLES.get(sp['regime'], sp['regime'])}")
+            head += "\n" + "\n".join(textwrap.wrap(f"mu/Lz = {sp['mu_over_lz']:.3f}, alpha = {sp['alpha']:.2f}: "
+                                                   f"{regime_title(sp['regime'], stored_days(store))}", 48))
         ax.set_title(head, fontsize=8, color=SPECIES_COLOURS[k % len(SPECIES_COLOURS)])
         ax.legend(loc="lower right", fontsize=7)
+    edges = store.read("z_edges")
+    bottom = depth_extent(sum(maps), edges, max(configs[base + k].strategy.h for k in range(len(names))),
+                          cfg.domain.lz)
+    note = set_depth_axis(axes[0][0], _depth_axis(store, depth_axis), bottom, cfg.domain.lz, edges[1] - edges[0])
     axes[0][0].set_ylabel("z [$\\sigma$] (depth)")
     fig.colorbar(mesh, ax=axes[0].tolist(), label="C$_h$(z, t) [$\\sigma^{-3}$]")
+    _note(fig, note)
     path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
     return save_figure(fig, path)
 
 
-def species_depth_profiles(store: RunStore, out: Path, replica: int | None = None) -> Path:
+def species_depth_profiles(store: RunStore, out: Path, replica: int | None = None,
+                           depth_axis: str | None = None) -> Path:
     """A mixed swarm's n(z), each species' depth PDF in its own colour with its niche H, and the
     whole column's in grey (paper Fig. 4, per species)."""
     names = store.species
@@ -276,8 +380,8 @@ def species_depth_profiles(store: RunStore, out: Path, replica: int | None = Non
         pdf = n / (n.sum() * dz)
         pdfs.append(pdf)
         if (pdf > 0).any():
-            floor = min(floor, pdf[pdf > 0].min() / 3)
-    floor = max(floor if np.isfinite(floor) else 1e-8, 1e-9)
+            floor = min(floor, max(pdf.max() * 10.0**-PDF_DECADES, pdf[pdf > 0].min() / 3))
+    floor = floor if np.isfinite(floor) else 1e-8
     cfg = configs[base]
     dz = cfg.domain.lz / cfg.output.bins
     whole = total / (total.sum() * dz)
@@ -295,11 +399,13 @@ def species_depth_profiles(store: RunStore, out: Path, replica: int | None = Non
         ax.axhline(configs[base + k].strategy.h, color=colour, ls="--", lw=0.9)
     ax.set_xscale("log")
     ax.set_xlim(floor, max(max(p.max() for p in pdfs), floor) * 3)
-    ax.set_ylim(cfg.domain.lz, 0)
+    maps = sum(_species_c_h(store, replica, k) for k in range(len(names)))
+    set_depth_axis(ax, _depth_axis(store, depth_axis), depth_extent(maps, edges, max(
+        configs[base + k].strategy.h for k in range(len(names))), cfg.domain.lz), cfg.domain.lz, edges[1] - edges[0])
     ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
     ax.set_ylabel("z [$\\sigma$] (depth); dashed: each species' H")
     ax.legend(fontsize=7, loc="lower right")
-    ax.set_title(f"{len(names)} species, N = {store.config.swarm.n}", fontsize=9)
+    ax.set_title(f"{len(names)} species, N = {store.config.swarm.n}", fontsize=TITLE_SIZE)
     path = out / (f"depth_profile_r{replica}.png" if replica is not None else "depth_profile.png")
     return save_figure(fig, path)
 
@@ -369,9 +475,10 @@ def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
     return save_figure(fig, path)
 
 
-def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
+def make_run_figures(store: RunStore, out: str | Path, depth_axis: str | None = None) -> list[Path]:
     """Every figure a run makes: Figs. 3 and 4 (per replica in a batch), Fig. 2 for single
-    swimmers, the video when ``output.video`` is set."""
+    swimmers, the video when ``output.video`` is set; ``depth_axis`` (``swarm``, ``full``,
+    ``log``) in place of the run's ``output.depth_axis``."""
     out = Path(out)
     cfg = store.config
     paths = []
@@ -379,11 +486,11 @@ def make_run_figures(store: RunStore, out: str | Path) -> list[Path]:
     mixed = bool(store.species)
     for r in replicas:
         if mixed:
-            paths.append(species_concentration_map(store, out, r))
-            paths.append(species_depth_profiles(store, out, r))
+            paths.append(species_concentration_map(store, out, r, depth_axis))
+            paths.append(species_depth_profiles(store, out, r, depth_axis))
         else:
-            paths.append(concentration_map(store, out, r))
-            paths.append(depth_profile_figure(store, out, r))
+            paths.append(concentration_map(store, out, r, depth_axis))
+            paths.append(depth_profile_figure(store, out, r, depth_axis))
         if cfg.flow.kind != "none":
             paths.append(flow_figure(store, out, r))
     if cfg.swarm.n == 1 and cfg.output.tracks >= 1 and not store.batched:

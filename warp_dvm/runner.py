@@ -44,6 +44,19 @@ LOG_SECONDS = 30.0
 BAR_COLUMNS = 40
 
 
+#: Days a run must span before its regime means anything: the regimes are patterns of the daily
+#: migration, and a run shorter than one day and night has not shown one (the analysis still
+#: computes mu, alpha and a class from what there is; the figures and the log say this instead).
+CLASSIFY_DAYS = 1.0
+
+
+def regime_text(regime: str, days: float) -> str:
+    """``regime``, or "too short to classify" for a run of fewer than :data:`CLASSIFY_DAYS` days."""
+    if days < CLASSIFY_DAYS * (1 - 1e-9):
+        return f"too short to classify ({days:.3g} of the {CLASSIFY_DAYS:g} day a regime needs)"
+    return regime
+
+
 class RunInterrupted(Exception):
     """SIGINT, SIGTERM or a cluster's requeue signal stopped the run after a checkpoint; exit
     with 128 + signal, or (``requeue``) hand the signal to the cluster job's own handler."""

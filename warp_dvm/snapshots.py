@@ -44,6 +44,9 @@ from .config import Config
 from .store_files import PARTIAL_SUFFIX, StoreError, StoreWriteError
 
 log = logging.getLogger("warp_dvm")
+# gsd logs each open of a file at INFO ("opening HOOMDTrajectory", "found 0 frames"), lines that a
+# run's log has no use for
+logging.getLogger("gsd").setLevel(logging.WARNING)
 
 SNAPSHOT_NAME = "snapshots.gsd"
 #: Bytes per swimmer of a frame: position 12, orientation 16, image 12, typeid 4, diameter 4,
