@@ -83,20 +83,20 @@ get = lambda key: functools.reduce(getattr, key.split("."), shared)
 if all(abs(get(k) - v) <= 0.01 * abs(v) if isinstance(v, float) else get(k) == v
        for k, v in best.items() if k != "single_w") and abs(best.get("single_w", single_w(shared)) - single_w(shared)) <= 0.01 * single_w(shared):
     sys.exit(3)  # the shared set (to its rounding), whose paper scale the stage paper ran
-args = [f"--set {k}={json.dumps(v)}" for k, v in best.items() if k != "single_w"]
+args = [f"{k}={json.dumps(v)}" for k, v in best.items() if k != "single_w"]
 if "single_w" in best:
     args.append(f"--single-w {best['single_w']}")
 print(" ".join(args))
 PY
   [ $? = 3 ] && { echo "the winner is the shared set"; return 0; }
   cat "$found.winner"
-  # shellcheck disable=SC2046  # the winner's --set arguments, one word each
+  # shellcheck disable=SC2046  # the winner's key=value arguments, one word each
   scorecard "$found.paper" $(cat "$found.winner")
 }
 
 candidate() {
   local sets=${SETS:?SETS} args=()
-  for item in $sets; do args+=(--set "$item"); done
+  for item in $sets; do args+=("$item"); done
   [ -n "${SINGLE_W:-}" ] && args+=(--single-w "$SINGLE_W")
   scorecard "$WORK/paper_$(echo "$sets" | tr -c 'A-Za-z0-9\n' _)" "${args[@]}"
 }

@@ -3,6 +3,7 @@
 defaults:
   - warp_dvm_schema
   - flow: none   # the background flow: none, uniform, linear_shear, shear_layer, taylor_green, gridded
+  - override hydra/help: warp_dvm   # python -m warp_dvm --help (conf/hydra/help/warp_dvm.yaml)
   - _self_
 
 hydra:

@@ -132,6 +132,65 @@ def test_analyze_redoes_the_analysis(tmp_path):
     assert res.returncode == 0, res.stderr
     assert json.loads((run_dir / "summary.json").read_text()) == before
     assert (run_dir / "concentration.png").exists()
+    # the main command's key=value: how the run is analysed, not the record of what ran
+    config = RunStore.open(run_dir).attrs["config"]
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir), "analysis.surface_mu=0.99",
+                          "analysis.thin_layer_alpha=1e9", "output.figures=false"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    after = json.loads((run_dir / "summary.json").read_text())
+    assert after["analysed_with"] == {"analysis.surface_mu": 0.99, "analysis.thin_layer_alpha": 1e9,
+                                      "output.figures": False}
+    assert before["regime"] != "surface_accumulation" and after["regime"] == "surface_accumulation"
+    assert after["mu"] == before["mu"]  # the thresholds moved, not n(z)
+    assert RunStore.open(run_dir).attrs["config"] == config
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.analyze", str(run_dir), "swarm.n=3"], capture_output=True,
+                         text=True)
+    assert res.returncode == 2 and res.stderr.strip().splitlines() == [
+        "warp_dvm: error: swarm.n: analyze takes only analysis.*, output.figures, output.video, output.depth_axis: "
+        "keys of how a run is read, not of what it ran with"]
+
+
+def test_help_says_what_the_app_does():
+    """--help is the app's own page: what it does, every experiment of conf/experiment/, the
+    groups and examples, not Hydra's stock "powered by Hydra"."""
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "--help"], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    text = res.stdout
+    assert text.startswith("warp_dvm: a GPU agent-based simulator of diel vertical migration")
+    assert "powered by Hydra" not in text
+    experiments = sorted(p.stem for p in (app.Path(app.CONFIG_DIR) / "experiment").glob("*.yaml"))
+    assert experiments and all(f"  {name} " in text for name in experiments), experiments
+    for group in ("flow=KIND", "+sweep=phase_diagram", "hydra/launcher=slurm_gpu"):
+        assert group in text, group
+    examples = text.split("== Examples ==")[1].split("\n\n")[0]
+    assert len([line for line in examples.splitlines() if line.strip().startswith("python -m warp_dvm")]) == 3
+
+
+@pytest.mark.parametrize("module", ["warp_dvm.analyze", "warp_dvm.export", "warp_dvm.reproduce"])
+def test_the_other_commands_help_is_plain_text(module, capsys):
+    import importlib
+
+    with pytest.raises(SystemExit) as stop:
+        importlib.import_module(module).main(["--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    assert "key=value" in text and "``" not in text and ":func:" not in text and ":class:" not in text
+
+
+def test_reproduce_takes_the_main_commands_overrides(capsys):
+    """reproduce changes the shared set with key=value (Hydra's syntax: null, lists, numbers);
+    --set KEY=VALUE still works, with a one-line warning; a bad key is one line, exit 2, before
+    any simulation."""
+    from warp_dvm import reproduce
+
+    config = reproduce.base_config("cpu", ["strategy.l=0.002", "motility.w_up=null", "swarm.phenotype=none"])
+    assert (config.strategy.l, config.motility.w_up, config.swarm.phenotype) == (0.002, None, "none")
+    assert reproduce.main(["--scale", "small", "--device", "cpu", "swarm.nn=1"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == ["warp_dvm: error: swarm.nn: unknown key"]
+    assert reproduce.main(["--set", "swarm.n=0", "--device", "cpu"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and err[0].startswith("warp_dvm: warning: --set is deprecated: write swarm.n=0")
+    assert err[1].startswith("warp_dvm: error: swarm.n: must be > 0")
 
 
 BAD = [

@@ -39,8 +39,8 @@ def parse_overrides(items: Iterable[str], allowed: tuple[str, ...] | None = None
         if override.is_sweep_override():
             raise ConfigError(key, f"{what} takes one value per key, not a sweep")
         if allowed is not None and not any(key == a or (a.endswith(".") and key.startswith(a)) for a in allowed):
-            raise ConfigError(key, f"{what} takes only {', '.join(allowed)}: keys of how a run is read, "
-                                   f"not of what it ran with")
+            names = ", ".join(a + "*" if a.endswith(".") else a for a in allowed)
+            raise ConfigError(key, f"{what} takes only {names}: keys of how a run is read, not of what it ran with")
         changes[key] = override.value()
     return changes
 

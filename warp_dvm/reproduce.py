@@ -1,21 +1,23 @@
-"""``python -m warp_dvm.reproduce``: the paper's claims, one by one, on the shared parameter set.
+"""``python -m warp_dvm.reproduce [key=value ...]``: the paper's claims, one by one, on the shared
+parameter set.
 
     python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 20 minutes
     python -m warp_dvm.reproduce --scale paper --device cuda   # one GPU, under 30 minutes
     python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
+    python -m warp_dvm.reproduce strategy.l=0.002              # a reading of the shared set tried
 
 runs the simulations the claims rest on (three batched Simulations: the presets, the phase
 diagram with 1 or 3 seeds per point, and single swimmers) into ``--out`` (resumable: an unfinished
 run continues from its checkpoint), measures every claim, prints the table, and writes
-``reproduction.json``, the figures and ``reproduction.md`` there. ``--set KEY=VALUE`` changes the
-shared set (e.g. ``--set strategy.l=0.002``), which is how a reading is tried.
+``reproduction.json``, the figures and ``reproduction.md`` there. ``key=value`` changes the
+shared set in the syntax of the main command (``strategy.l=0.002``, ``motility.w_up=null``),
+which is how a reading is tried; ``--set KEY=VALUE``, the older spelling, still works and warns.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import math
 import os
 import shutil
@@ -24,26 +26,14 @@ import sys
 import time
 from pathlib import Path
 
+from .command_line import parse_overrides, plain_text
 from .config import Config, ConfigError
 
 
-def parse_value(text: str):
-    """A --set value: JSON where it parses (numbers, true, null, lists), else the string."""
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
-
-
 def base_config(device: str, settings: list[str]) -> Config:
-    """The shared parameter set (the config's defaults, docs/calibration.md) with ``settings``."""
-    changes = {"run.device": device}
-    for item in settings:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ConfigError(item, "--set takes KEY=VALUE")
-        changes[key] = parse_value(value)
-    return Config().replace(**changes).validate()
+    """The shared parameter set (the config's defaults, docs/calibration.md) with ``settings``,
+    ``key=value`` overrides in Hydra's syntax, as the main command takes them."""
+    return Config().replace(**{"run.device": device, **parse_overrides(settings, what="reproduce")}).validate()
 
 
 def commit() -> str:
@@ -68,7 +58,7 @@ def parameter_text(config: Config) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m warp_dvm.reproduce", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m warp_dvm.reproduce", description=plain_text(__doc__),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     from .scorecard.runs import add_scale_arguments, scale_of
 
@@ -76,13 +66,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:K")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/reproduction/SCALE")
     parser.add_argument("--docs", type=Path, default=None, help="also write DOCS/reproduction.md and its figures")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the shared set")
+    parser.add_argument("overrides", nargs="*", metavar="key=value", help="change the shared set (strategy.l=0.002)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="deprecated: write key=value, as after python -m warp_dvm")
     parser.add_argument("--single-w", type=float, default=None,
                         help="W of Fig. 2's single swimmer (default: conf/experiment/single_swimmer_dark.yaml's)")
     parser.add_argument("--workers", type=int, default=None,
                         help="simulations at once (default: one per core on a CPU, one on a GPU)")
     parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
+    if args.set:  # one line, not a warning's traceback-like two: the command goes on as asked
+        print(f"warp_dvm: warning: --set is deprecated: write {' '.join(args.set)} (key=value, as after "
+              f"python -m warp_dvm)", file=sys.stderr)
     from .warp_settings import configure_warp
 
     configure_warp()
@@ -91,9 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     from .scorecard.runs import is_complete, stepping_seconds
 
     try:
-        config = base_config(args.device, args.set)
+        config = base_config(args.device, [*args.set, *args.overrides])
     except ConfigError as err:
-        print(f"warp_dvm: error: {err}", file=sys.stderr)
+        print(f"warp_dvm: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
     out = args.out or Path("outputs") / "reproduction" / args.scale
     out.mkdir(parents=True, exist_ok=True)
