@@ -164,3 +164,20 @@ def test_physical_units_on_request(tmp_path, small):
     assert model["x"].attrs["units"] == "sigma" and "sigma" in model["x"].attrs["description"]
     with pytest.raises(ConfigError, match="output.tau_g_s"):
         open_run(tmp_path, sigma_m=1e-3)
+
+
+def test_a_swarm_of_species_goes_to_netcdf(tmp_path, small):
+    """Two species of three tracks each: six trajectories, species by species, each named by its
+    species; the Dataset (its species names Zarr's variable-width strings) and the view both
+    written to netCDF."""
+    cfg = small.replace(**{"swarm.species": [{"name": "a", "n": 30}, {"name": "b", "n": 30, "diameter": 1.5}]})
+    store = write_run(tmp_path / "run.zarr", cfg, frames=2)
+    traj = trajectories(tmp_path)
+    assert dict(traj.sizes) == {"trajectory": 6, "obs": 2}
+    assert list(traj["species"].values) == ["a"] * 3 + ["b"] * 3 and list(traj["track"].values) == [0, 1, 2] * 2
+    np.testing.assert_array_equal(traj["z"].values[4], store.read("tracks/position")[1, :2, 1, 2])
+    open_run(tmp_path).to_netcdf(tmp_path / "run.nc", engine="scipy")
+    traj.to_netcdf(tmp_path / "tracks.nc", engine="scipy")
+    with xr.open_dataset(tmp_path / "run.nc", engine="scipy") as back:
+        assert list(back["species"].values) == ["a", "b"]
+        np.testing.assert_array_equal(back["C_h"].values, store.read("C_h")[:, :2])

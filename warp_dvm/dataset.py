@@ -231,6 +231,11 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
         tg["track"].attrs.update({"long_name": "index of the tracked swimmer", "units": "1"})
         ds = ds.merge(tg, combine_attrs="override")
     _with_cf(ds)
+    for name, var in list(ds.variables.items()):  # Zarr's variable-width strings: netCDF takes fixed ones
+        if var.dtype.kind == "T":
+            fixed = np.array([str(v) for v in var.values.ravel()]).reshape(var.shape)
+            ds = ds.assign_coords({name: var.copy(data=fixed)}) if name in ds.coords else ds.assign(
+                {name: var.copy(data=fixed)})
     ds["z"].attrs["bounds"] = "z_bounds"
     ds.attrs.setdefault("Conventions", CF_CONVENTIONS)
     if written_only:
@@ -254,9 +259,10 @@ def trajectories(source, *, sigma_m: float | None = None, tau_g_s: float | None 
     positive up]; NaN from the frame a swimmer has left the column through the bottom. In metres
     and seconds, x and y also carry the standard names ``projection_x_coordinate`` and
     ``projection_y_coordinate``. Per trajectory: ``trajectory`` (its id, ``cf_role:
-    trajectory_id``), ``track`` and, for a batch, ``replica``, ``pe``, ``W`` and ``seed``. The
-    run's config is the attribute ``config``, as JSON text, so that the view can be written to
-    netCDF as it is.
+    trajectory_id``), ``track``, for a batch ``replica``, ``pe``, ``W`` and ``seed``, and for a
+    swarm of several species ``species`` (its name); trajectories run replica by replica, then
+    species by species. The run's config is the attribute ``config``, as JSON text, so that the
+    view can be written to netCDF as it is.
     """
     if isinstance(source, xr.Dataset):
         if sigma_m is not None or tau_g_s is not None:
@@ -267,15 +273,16 @@ def trajectories(source, *, sigma_m: float | None = None, tau_g_s: float | None 
         ds = open_run(source, sigma_m=sigma_m, tau_g_s=tau_g_s)
     if "track_position" not in ds:
         raise ValueError("trajectories: the Dataset holds no tracks (open_run(..., tracks=True))")
-    batched = "replica" in ds["track_position"].dims
-    order = (["replica"] if batched else []) + ["track", "time"]
+    # one trajectory per (replica, species, track), in that order, of the dims the run has
+    lead = [d for d in ("replica", "species") if d in ds["track_position"].dims]
+    order = lead + ["track", "time"]
     pos = ds["track_position"].transpose(*order, "xyz").values
     ori = ds["track_orientation"].transpose(*order, "xyz").values
     w = ds["track_w"].transpose(*order).values
     n_obs = ds.sizes["time"]
     n_track = ds.sizes["track"]
-    n_rep = ds.sizes["replica"] if batched else 1
-    n_traj = n_rep * n_track
+    index = np.indices([ds.sizes[d] for d in lead] + [n_track]).reshape(len(lead) + 1, -1).astype(np.int32)
+    n_traj = index.shape[1]
     pos, ori, w = pos.reshape(n_traj, n_obs, 3), ori.reshape(n_traj, n_obs, 3), w.reshape(n_traj, n_obs)
     time = np.broadcast_to(ds["time"].values, (n_traj, n_obs)).copy()
     dims = ("trajectory", "obs")
@@ -305,17 +312,21 @@ def trajectories(source, *, sigma_m: float | None = None, tau_g_s: float | None 
             "y": (dims, pos[..., 1], horizontal("y")),
             "z": (dims, pos[..., 2], {"standard_name": "depth", "long_name": "depth", "units": "sigma",
                                       "positive": "down", "axis": "Z", **length}),
-            "track": ("trajectory", np.tile(np.arange(n_track, dtype=np.int32), n_rep),
-                      {"long_name": "index of the track in its replica", "units": "1"}),
+            "track": ("trajectory", index[-1],
+                      {"long_name": "index of the track in its replica (and species)", "units": "1"}),
         },
     )
-    if batched:
-        rep = np.repeat(np.arange(n_rep, dtype=np.int32), n_track)
+    if "replica" in lead:
+        rep = index[lead.index("replica")]
         out = out.assign_coords(
             replica=("trajectory", rep, {"long_name": "replica of the batch", "units": "1"}),
             pe=("trajectory", ds["pe"].values[rep], dict(CF_ATTRIBUTES["pe"])),
             W=("trajectory", ds["w"].values[rep], dict(CF_ATTRIBUTES["w"])),
             seed=("trajectory", ds["seed"].values[rep].astype(np.int32), dict(CF_ATTRIBUTES["seed"])))
+    if "species" in lead:
+        sp = index[lead.index("species")]
+        names = np.array([str(name) for name in ds["species"].values])
+        out = out.assign_coords(species=("trajectory", names[sp], dict(CF_ATTRIBUTES["species"])))
     attrs = decoded_attrs(ds)
     out.attrs.update({key: attrs[key] for key in GLOBAL_KEYS if key in attrs})
     out.attrs.update({"Conventions": CF_CONVENTIONS, "featureType": "trajectory"})
