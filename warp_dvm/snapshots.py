@@ -231,6 +231,7 @@ def read_snapshot(path: str | Path, index: int = -1) -> dict:
     Raises StoreError for a run with no snapshots or an index out of range."""
     import gsd.hoomd
 
+    index = int(index)  # gsd takes Python ints only
     path = Path(path)
     if path.is_dir():
         path = path / SNAPSHOT_NAME
