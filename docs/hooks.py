@@ -14,9 +14,33 @@ places that this hook bridges before the page is converted.
 The docstrings name code with Sphinx's roles (:class:`~warp_dvm.light.LocalLight`), which read
 well in the source and in ``help()``; on the API pages the role is dropped and a ``~`` name
 shortened to its last part, as Sphinx shows it.
+
+Two things the pages do not type but take from the code, so that they cannot go stale:
+
+- ``{{ default.run.dt }}``, ``{{ small.swarm.n }}``, ``{{ paper.domain.lx }}``: a value of the
+  config's defaults (the shared set), of the small scale or of the paper scale, as conf/scale
+  resolves them; ``{{ small.areal_density }}`` (swimmers per sigma^2), ``{{ small.days }}``; and
+  ``{{ card.small.minutes }}`` (or ``card.paper.holds``, ``.partly``, ``.fails``, ``.device``),
+  from docs/reproduction_SCALE.json, the scorecard's last card. An unknown name fails the build.
+- ``<!-- example: NAME -->`` on an example's page runs ``examples/NAME.py --quick`` while the
+  site builds and puts there what that run printed and its figure, with the size it ran at. A
+  small hook rather than mkdocs-gallery or mkdocs-jupyter: the examples are command-line scripts
+  (argparse, the Hydra app in a subprocess) that those run in-process or as notebooks, and this
+  needs no further package. Each runs once a build, into a temporary folder
+  (``WARP_DVM_EXAMPLES_OUT`` keeps it, for the tests); one that fails fails the build with its
+  last lines.
 """
 
+import functools
+import json
+import os
 import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
 #: Tags and autolinks left as they are: ``<br>``, ``<sup>``, ``<https://...>``, ...
 TAGS = ("a", "img", "br", "sup", "sub", "div", "span", "details", "summary", "table", "tr", "td", "th", "code",
@@ -72,7 +96,141 @@ def fix_lists(markdown: str) -> str:
     return "\n".join(out)
 
 
+ROOT = Path(__file__).resolve().parent.parent
+VALUE = re.compile(r"\{\{\s*([\w.]+)\s*\}\}")
+EXAMPLE = re.compile(r"^<!-- example: (\w+) -->$", re.M)
+#: Where a built example's figure goes in the site (beside the pages' committed figures).
+BUILT = "examples/figures/built"
+#: The runs of this build: name -> what the page shows.
+RUNS = {}
+
+
+@functools.lru_cache(maxsize=None)
+def _config(scale: str):
+    """The shared set (the config's defaults) as it is (``default``) or at ``scale``, resolved as
+    the app resolves it."""
+    from warp_dvm import Config
+
+    if scale == "default":
+        return Config()
+    from warp_dvm.app import resolve_scale
+
+    return resolve_scale(Config().replace(**{"run.scale": scale}), set())
+
+
+def _number(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def config_value(name: str) -> str:
+    """The text of ``{{ name }}`` (see the module's docstring)."""
+    head, _, rest = name.partition(".")
+    if head == "card":
+        scale, _, key = rest.partition(".")
+        meta = json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]
+        if key == "minutes":
+            return f"{meta['seconds'] / 60:.0f}"
+        if key in ("holds", "partly", "fails", "total"):
+            return str(meta["score"][key])
+        return str(meta[key])
+    if head not in ("default", "small", "paper"):
+        raise KeyError(name)
+    config = _config(head)
+    if rest == "areal_density":
+        return f"{config.swarm.n / (config.domain.lx * config.domain.ly):g}"
+    if rest == "days":
+        return f"{config.n_steps * config.run.dt / config.light.tau_day:g}"
+    value = config
+    for part in rest.split("."):
+        value = getattr(value, part)
+    return _number(value)
+
+
+def fill_values(markdown: str, where: str) -> str:
+    def value(match):
+        try:
+            return config_value(match.group(1))
+        except (KeyError, AttributeError, FileNotFoundError) as err:
+            raise _error(f"{where}: {{{{ {match.group(1)} }}}} names no value of the config or a card ({err})") from err
+
+    return VALUE.sub(value, markdown)
+
+
+def _error(message: str):
+    from mkdocs.exceptions import PluginError
+
+    return PluginError(message)
+
+
+def example_names(docs_dir) -> list:
+    """The examples named by the pages' markers, in the order of the pages."""
+    names = []
+    for page in sorted(Path(docs_dir).glob("examples/*.md")):
+        names += [n for n in EXAMPLE.findall(page.read_text()) if n not in names]
+    return names
+
+
+def run_example(name: str, out: Path) -> dict:
+    """``examples/NAME.py --quick --out OUT/NAME``, run from OUT: what it printed (its log lines'
+    stamps and the folder's path taken out), its sizes (its ``size:`` lines), its figure and time."""
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "PYTHONUNBUFFERED": "1"}
+    began = time.monotonic()
+    res = subprocess.run([sys.executable, str(ROOT / "examples" / f"{name}.py"), "--quick", "--out", name],
+                         cwd=out, capture_output=True, text=True, env=env, timeout=900)
+    seconds = time.monotonic() - began
+    if res.returncode != 0:
+        tail = " | ".join((res.stdout + res.stderr).strip().splitlines()[-6:])
+        raise _error(f"examples/{name}.py --quick failed (exit {res.returncode}): {tail}")
+    text = res.stdout.replace(str(out) + os.sep, "")
+    text = re.sub(r"^\[[\d\- :,]+\]\[(\w+)\]\[\w+\] - ", r"\1: ", text, flags=re.M)
+    figures = [line.split(": ", 1)[1] for line in text.splitlines() if line.startswith("figure: ")]
+    if not figures:
+        raise _error(f"examples/{name}.py --quick printed no 'figure: PATH' line")
+    sizes = [line.split(": ", 1)[1] for line in text.splitlines() if line.startswith("size: ")]
+    return {"output": text.rstrip(), "figure": out / figures[-1], "sizes": sizes, "seconds": seconds}
+
+
+def on_files(files, config):
+    """Run every example a page names, once a build, and add its figure to the site."""
+    from mkdocs.structure.files import File
+
+    names = example_names(config["docs_dir"])
+    if not names:
+        return files
+    keep = os.environ.get("WARP_DVM_EXAMPLES_OUT")
+    out = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="examples-"))
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        for name in names:
+            run = run_example(name, out)
+            uri = f"{BUILT}/{name}.png"
+            files.append(File.generated(config, uri, content=run["figure"].read_bytes()))
+            RUNS[name] = {**run, "uri": uri}
+    finally:
+        if not keep:
+            shutil.rmtree(out, ignore_errors=True)
+    return files
+
+
+def example_block(name: str, page_uri: str) -> str:
+    """What a page's marker becomes: the run's size, its figure and what it printed."""
+    run = RUNS.get(name)
+    if run is None:
+        raise _error(f"{page_uri}: <!-- example: {name} --> names no example of examples/")
+    figure = os.path.relpath(run["uri"], os.path.dirname(page_uri))
+    sizes = "; ".join(run["sizes"]) or "the script's --quick size"
+    fence = "```"
+    return (f"!!! note \"Run when this site was built\"\n"
+            f"    The figure and the output below are those of `python examples/{name}.py --quick`, run as this "
+            f"page was built ({run['seconds']:.0f} s): {sizes}. That is a tiny size, so that the build stays "
+            f"quick; the script's default size is what its docstring and the text here describe.\n\n"
+            f"![examples/{name}.py --quick, as built]({figure})\n\n"
+            f"{fence}text\n{run['output']}\n{fence}\n")
+
+
 def on_page_markdown(markdown, page, config, files):
+    uri = page.file.src_uri
+    markdown = EXAMPLE.sub(lambda m: example_block(m.group(1), uri), fill_values(markdown, uri))
     return fix_lists(escape_text(markdown))
 
 

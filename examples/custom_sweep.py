@@ -24,7 +24,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import xarray as xr  # noqa: E402
 
 import warp_dvm  # noqa: E402
-from warp_dvm.figures import days_text  # noqa: E402
+from warp_dvm.figures import days_text, run_size  # noqa: E402
+from warp_dvm.runner import regime_text  # noqa: E402
+from warp_dvm.store import RunStore  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/custom_sweep"))
@@ -49,8 +51,11 @@ sweep = xr.concat([ds[["C_h", "z_star"]] for ds in runs], dim=xr.DataArray(h, di
 n_z = sweep.C_h.mean("time")  # n(z) of each H
 mu = (n_z * sweep.z).sum("z") / n_z.sum("z")  # mean depth of the swarm
 lz = attrs[0]["config"]["domain"]["lz"]
-for value, a, m in zip(h, attrs, mu.values):
-    print(f"H = {value:g}: mu/Lz = {m / lz:.3f} ({a['analysis']['regime']})")
+print(f"size: {len(runs)} runs (H = {', '.join(f'{v:g}' for v in h)}) of "
+      f"{run_size(RunStore.open(sorted(sweep_dir.glob('*/run.zarr'))[0]).config)}")
+days = float(runs[0].time[-1]) / attrs[0]["config"]["light"]["tau_day"]
+for value, a, m in zip(h, attrs, mu.values):  # a run of less than a day has no regime yet
+    print(f"H = {value:g}: mu/Lz = {m / lz:.3f}; {regime_text(a['analysis']['regime'], days)}")
 
 # 3. The figure.
 fig, (ax, ax_mu) = plt.subplots(1, 2, figsize=(10, 4.4), constrained_layout=True)

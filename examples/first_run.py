@@ -24,7 +24,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 
 import warp_dvm  # noqa: E402
-from warp_dvm.figures import days_text  # noqa: E402
+from warp_dvm.figures import days_text, run_size  # noqa: E402
+from warp_dvm.runner import regime_text  # noqa: E402
+from warp_dvm.store import RunStore  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/first_run"))
@@ -44,7 +46,9 @@ print(ds)
 attrs = warp_dvm.decoded_attrs(ds)  # the config and the analysis, JSON text in ds.attrs (netCDF-safe)
 config, summary = attrs["config"], attrs["analysis"]
 days = ds.time / config["light"]["tau_day"]
-print(f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: {summary['regime']}")
+print(f"size: {run_size(RunStore.open(run_dir).config)}")
+regime = regime_text(summary["regime"], float(days[-1]))  # "too short to classify" under a day
+print(f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: {regime}")
 
 # 3. The figure, from the Dataset alone.
 fig, axes = plt.subplots(1, 3, figsize=(13, 4.4), constrained_layout=True, gridspec_kw={"width_ratios": [2.2, 1, 1.6]})
@@ -77,7 +81,7 @@ axes[2].set_title(f"(c) the {ds.sizes['track']} tracked swimmers", fontsize=9)
 
 fig.suptitle(f"First run: deep_dvm, {ds.attrs['scale']} scale, N = {config['swarm']['n']}, "
              f"Pe = {config['motility']['pe']:g}, W = {config['motility']['w']:g}, {days_text(float(days[-1]))}; "
-             f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f} ({summary['regime']})", fontsize=9)
+             f"mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: {regime}", fontsize=9)
 path = args.out / "first_run.png"
 fig.savefig(path, dpi=110)
 print(f"figure: {path}")

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from warp_dvm import Config, Replica, Simulation  # noqa: E402
+from warp_dvm.figures import run_size  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/library_plugin"))
@@ -52,6 +53,7 @@ while sim.step < steps:
     sim.advance(every)
     depths.append(sim.positions()[..., 2])
 frames = sim.frames()  # the recorded frames since the start: C_h counts, n_active, <up.p>, ...
+print(f"size: {sim.n_replicas} replicas of {run_size(config)}")
 print(f"{sim.step} steps of {sim.n_replicas} x {sim.n} swimmers on {sim.device}")
 
 t = frames.step * config.run.dt

@@ -28,7 +28,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from warp_dvm.figures import run_size  # noqa: E402
 from warp_dvm.phase_diagram import aggregate, make_phase_figures, phase_label, write_phase  # noqa: E402
+from warp_dvm.runner import regime_text  # noqa: E402
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--out", type=Path, default=Path("outputs/examples/phase_diagram"))
@@ -51,6 +53,8 @@ make_phase_figures(phase, sweep_dir)  # phase_diagram.png, phase_theory.png
 grid = xr.open_zarr(sweep_dir / "phase.zarr", group="grid")
 runs = xr.open_zarr(sweep_dir / "phase.zarr")
 regimes = runs.attrs["regimes"]
+days = phase.config.n_steps * phase.config.run.dt / phase.config.light.tau_day
+print(f"size: {grid.sizes['pe']} x {grid.sizes['w']} (Pe, W) points of {run_size(phase.config)}")
 print(grid.mu_over_lz.to_pandas())
 
 # 3. The figure: the grid from phase.zarr, and the profiles behind it.
@@ -60,7 +64,8 @@ mesh = ax.pcolormesh(np.log10(grid.pe), grid.w, grid.mu_over_lz.T, cmap="coolwar
 fig.colorbar(mesh, ax=ax, label="$\\mu / L_z$ [dimensionless]")
 for i, pe in enumerate(grid.pe.values):
     for j, w in enumerate(grid.w.values):
-        name = regimes[int(grid.regime[i, j])].replace("_", " ")
+        # a run of less than a day has no regime yet: "too short to classify"
+        name = regime_text(regimes[int(grid.regime[i, j])], days).split(" (")[0].replace("_", " ")
         ax.text(np.log10(pe), w, f"{name}\n{float(grid.mu_over_lz[i, j]):.2f}", ha="center", va="center", fontsize=7)
 ax.set_xlabel("log$_{10}$ Pe [dimensionless]")
 ax.set_ylabel("W = w$_{down}$ / w$_{up}$ [dimensionless]")

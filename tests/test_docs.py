@@ -12,11 +12,17 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_site_builds_in_strict_mode(tmp_path):
-    site = tmp_path / "site"
-    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
+    """The build runs every example at --quick (docs/hooks.py) and puts its figure and output on
+    its page; the examples' folders are kept and checked as tests/test_examples.py checks them."""
+    from test_examples import CASES, check_example
+
+    site, examples = tmp_path / "site", tmp_path / "examples"
+    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1", "WARP_DVM_EXAMPLES_OUT": str(examples)}
     res = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(ROOT / "mkdocs.yml"),
-                          "-d", str(site)], cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)
+                          "-d", str(site)], cwd=ROOT, capture_output=True, text=True, env=env, timeout=900)
     assert res.returncode == 0, res.stderr[-4000:]
+    for name in CASES:
+        check_example(examples / name, name)
     api = (site / "api" / "index.html").read_text()
     for name in ("warp_dvm.dataset.open_run", "warp_dvm.simulation.Simulation", "warp_dvm.strategies.base.Strategy"):
         assert f'id="{name}"' in api, name
@@ -36,5 +42,38 @@ def test_site_builds_in_strict_mode(tmp_path):
             assert name in html, (page, name)
         assert "--8&lt;--" not in html and "--8<--" not in html  # every snippet resolved
         assert f"figures/{page}.png" in html, page
+        # the run of the build: its figure, its size and what it printed
+        script = "phase_diagram_from_stores" if page == "phase_diagram" else page
+        assert f"figures/built/{script}.png" in html and "Run when this site was built" in html, page
+        assert f"python examples/{script}.py --quick" in html and " sigma^3, " in html and "figure: " in html, page
+        assert (site / "examples" / "figures" / "built" / f"{script}.png").exists(), script
     for png in ("first_run", "custom_sweep", "phase_diagram", "library_plugin"):
         assert (site / "examples" / "figures" / f"{png}.png").exists(), png
+    # numbers of the config and the cards filled in by the build, not typed
+    from warp_dvm import Config
+
+    for html in site.rglob("*.html"):
+        assert "{{" not in html.read_text(), html
+    def text(page):  # the page's words, one space between each
+        return " ".join((site / page / "index.html").read_text().split())
+
+    assert "the small scale: N = 400 in 40 x 40 x 4000 sigma^3" in text("examples/first_run")
+    shared = Config()
+    density = f"{shared.swarm.n / (shared.domain.lx * shared.domain.ly):g} swimmers per sigma^2"
+    assert f"dt = {shared.run.dt:g} with {density}" in text("phase_diagram")
+
+
+def test_the_reproduction_times_quoted_are_the_cards():
+    """reproduce's help and the README give the small scale's time as the card of docs/ has it
+    (docs/reproduction_small.json, made by the last run of the scorecard)."""
+    import json
+    import re
+
+    from warp_dvm import reproduce
+
+    for scale, where in (("small", "two CPU cores"), ("paper", "one H100")):
+        minutes = round(json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]["seconds"] / 60)
+        quoted = re.search(rf"--scale {scale}.*# {where}, about (\d+) minutes", reproduce.__doc__)
+        assert quoted and int(quoted.group(1)) == minutes, (scale, minutes)
+    minutes = round(json.loads((ROOT / "docs" / "reproduction_small.json").read_text())["meta"]["seconds"] / 60)
+    assert f"at the small scale ({minutes}\nminutes on two CPU cores)" in (ROOT / "README.md").read_text()

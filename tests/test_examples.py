@@ -1,16 +1,16 @@
 """The worked examples under examples/ run as a user runs them (``--quick``: the tests' tiny
 scale) and each ends in its figure, so that the pages that show them cannot show code that no
-longer runs."""
+longer runs. They run once, in the documentation site's build (docs/hooks.py, which puts each
+run's figure and printed output on its page): tests/test_docs.py builds the site, keeps the
+examples' folders and checks them with :func:`check_example` below."""
 
-import os
-import subprocess
-import sys
+import importlib.util
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
 #: Each example and what it leaves beside its figure.
 CASES = {
     "first_run": ["run/run.zarr"],
@@ -22,23 +22,29 @@ CASES = {
 FIGURES = {"phase_diagram_from_stores": "phase_diagram.png"}
 
 
-def test_every_example_is_tested():
-    assert {p.stem for p in EXAMPLES.glob("*.py")} - {"glide"} == set(CASES)  # glide.py: a plug-in module
+def docs_hooks():
+    spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_example_runs_and_draws_its_figure(tmp_path, name):
+def check_example(out: Path, name: str) -> None:
+    """What ``examples/NAME.py --quick --out OUT`` left: its figure, whole and not blank, and
+    the stores and files it makes."""
     import matplotlib.image
 
-    out = tmp_path / name
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
-    res = subprocess.run([sys.executable, str(EXAMPLES / f"{name}.py"), "--quick", "--out", str(out)],
-                         capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     figure = out / FIGURES.get(name, f"{name}.png")
-    assert f"figure: {figure}" in res.stdout
     image = matplotlib.image.imread(figure)
-    assert image.shape[0] > 300 and image.shape[1] > 600
-    assert np.ptp(image[..., :3]) > 0.5  # not blank
+    assert image.shape[0] > 300 and image.shape[1] > 600, (name, image.shape)
+    assert np.ptp(image[..., :3]) > 0.5, name  # not blank
     for left in CASES[name]:
-        assert (out / left).exists(), left
+        assert (out / left).exists(), (name, left)
+
+
+def test_every_example_is_tested_and_on_a_page():
+    """Every script is an example (glide.py is a plug-in module), and each has a page that runs
+    it at the site's build."""
+    scripts = {p.stem for p in EXAMPLES.glob("*.py")} - {"glide"}
+    assert scripts == set(CASES)
+    assert set(docs_hooks().example_names(ROOT / "docs")) == scripts

@@ -1,8 +1,8 @@
 """``python -m warp_dvm.reproduce [key=value ...]``: the paper's claims, one by one, on the shared
 parameter set.
 
-    python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 20 minutes
-    python -m warp_dvm.reproduce --scale paper --device cuda   # one GPU, under 30 minutes
+    python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 6 minutes
+    python -m warp_dvm.reproduce --scale paper --device cuda   # one H100, about 6 minutes
     python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
     python -m warp_dvm.reproduce strategy.l=0.002              # a reading of the shared set tried
 
