@@ -42,6 +42,14 @@ def days_text(days: float) -> str:
     return f"{days:.3g} day" + ("" if f"{days:.3g}" == "1" else "s")
 
 
+def run_size(config) -> str:
+    """The size a run ran at, in one line: N, the box, the steps, dt and the days."""
+    d = config.domain
+    days = config.n_steps * config.run.dt / config.light.tau_day
+    return (f"N = {config.swarm.n} in {d.lx:g} x {d.ly:g} x {d.lz:g} sigma^3, {config.n_steps} steps of "
+            f"dt = {config.run.dt:g} ({days_text(days)})")
+
+
 def run_label(config, store: RunStore | None = None, replica: int | None = None) -> str:
     """What run a figure shows, in one line: the experiment (where the store names it), the
     scale, the replica of a batch, N, the box, the seed and the days simulated, so that a figure
@@ -73,12 +81,23 @@ def regime_title(regime: str, days: float) -> str:
     return REGIME_TITLES.get(text, text)
 
 
-def _title(config, summary=None, store: RunStore | None = None, replica: int | None = None) -> str:
-    """Two or three lines: the run (wrapped, so that a narrow figure keeps it whole), then Pe, W
-    and the analysis."""
+def _wrapped(text: str, width: int) -> str:
+    """``text`` in lines of about ``width`` characters as drawn ($\\sigma^3$ counts as two),
+    broken first after the run's name (at its ": ")."""
+    extra = len(text) - len(text.replace("$\\sigma^3$", "s3"))
+    if len(text) - extra <= width:
+        return text
+    head, sep, body = text.partition(": ")
+    lines = [head + ":"] if sep else []
+    return "\n".join(lines + textwrap.wrap(body if sep else text, width + extra))
+
+
+def _title(config, summary=None, store: RunStore | None = None, replica: int | None = None, width: int = 64) -> str:
+    """Two or three lines: the run (wrapped at ``width``, so that a narrow figure keeps it whole),
+    then Pe, W and the analysis."""
     pe = summary["pe"] if summary and "pe" in summary else config.motility.pe  # a replica's own
     w = summary["w"] if summary and "w" in summary else config.motility.w
-    head = "\n".join(textwrap.wrap(run_label(config, store, replica), 64)) + f"\nPe = {pe:g}, W = {w:g}"
+    head = _wrapped(run_label(config, store, replica), width) + f"\nPe = {pe:g}, W = {w:g}"
     if summary:
         days = stored_days(store) if store is not None else config.n_steps * config.run.dt / config.light.tau_day
         head += (f"; mu/Lz = {summary['mu_over_lz']:.3f}, alpha = {summary['alpha']:.2f}: "
@@ -171,7 +190,7 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None, de
     ax.set_ylabel(f"depth z / H [H = {h:g} $\\sigma$]")
     fig.colorbar(mesh, ax=ax, label="C$_h$(z, t) [$\\sigma^{-3}$]")
     ax.legend(loc="lower right", fontsize=8)
-    ax.set_title(_title(cfg, _summary(store, replica), store, replica), fontsize=TITLE_SIZE)
+    ax.set_title(_title(cfg, _summary(store, replica), store, replica, width=90), fontsize=TITLE_SIZE)
     _note(fig, note)
     path = out / (f"concentration_r{replica}.png" if replica is not None else "concentration.png")
     return save_figure(fig, path)
