@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import SPECIES_COLOURS
 from .snapshots import SNAPSHOT_NAME, read_snapshot
 from .store_files import PARTIAL_SUFFIX, StoreError
 
@@ -112,8 +113,14 @@ class Picture:
         grid = fig.add_gridspec(1, 2, width_ratios=[0.8, 1.25])
         self.ax3 = ax3 = fig.add_subplot(grid[0], projection="3d")
         self.ax2 = ax2 = fig.add_subplot(grid[1])
-        cmap = matplotlib.colormaps["tab10" if colour == "species" else ("viridis" if colour == "depth" else "plasma")]
-        norm = matplotlib.colors.Normalize(*vrange)
+        if colour == "species":  # one colour a species, named in the legend rather than on a colour bar
+            k = len(species_names)
+            cmap = matplotlib.colors.ListedColormap(SPECIES_COLOURS[:k] if k <= len(SPECIES_COLOURS)
+                                                    else matplotlib.colormaps["tab20"].colors[:k])
+            norm = matplotlib.colors.BoundaryNorm(np.arange(k + 1) - 0.5, k)
+        else:
+            cmap = matplotlib.colormaps["viridis" if colour == "depth" else "plasma"]
+            norm = matplotlib.colors.Normalize(*vrange)
         kw = dict(cmap=cmap, norm=norm, s=4, linewidths=0, alpha=0.85)
         self.dots3 = ax3.scatter([], [], [], c=np.empty(0), depthshade=False, **kw)
         self.dots2 = ax2.scatter([], [], c=np.empty(0), **kw)
@@ -137,12 +144,15 @@ class Picture:
         ax2.set_title("side view", fontsize=9)
         if h is not None and h <= bottom:
             ax2.axhline(h, color="#e0b000", ls="--", lw=1, label="niche depth H")
+        if colour == "species":
+            for k, name in enumerate(species_names):
+                ax2.scatter([], [], color=cmap(k), s=12, label=name)
+        if ax2.get_legend_handles_labels()[0]:
             ax2.legend(loc="lower right", fontsize=8)
         label = colour_values({"position": np.zeros((0, 3)), "w_down": np.zeros(0), "species": np.zeros(0)},
                               colour, 1.0)[2]
-        bar = fig.colorbar(self.dots2, ax=[ax3, ax2], fraction=0.03, pad=0.02, label=label)
-        if colour == "species":
-            bar.set_ticks(range(len(species_names)), labels=species_names)
+        if colour != "species":
+            fig.colorbar(self.dots2, ax=[ax3, ax2], fraction=0.03, pad=0.02, label=label)
         self.title = fig.suptitle(title, fontsize=10)
 
     def draw(self, snap: dict, values, heading: str) -> None:
@@ -176,7 +186,9 @@ def _heading(snap: dict, tau_day: float | None, count: int, index: int) -> str:
     t = snap["time"]
     when = f"t = {t / tau_day:.3g} days" if tau_day and np.isfinite(t) else f"t = {t:.4g} $\\tau_G$"
     left = f"; {snap['left']} left through the bottom" if snap.get("left") else ""
-    return f"snapshot {index % count} of {count} (step {snap['step']}), {when}: {len(snap['position'])} swimmers{left}"
+    index %= count
+    return (f"snapshot {index + 1} of {count} (--snapshot {index}), step {snap['step']}, {when}: "
+            f"{len(snap['position'])} swimmers{left}")
 
 
 def render(run: Path, snapshot: int = -1, colour: str = "depth", video: bool = False, replica: int = 0,
@@ -211,7 +223,7 @@ def render(run: Path, snapshot: int = -1, colour: str = "depth", video: bool = F
     bottom = lz if full_column else min(lz, max(deepest, h or 0.0) * (1 + MARGIN))
     values = [colour_values(s, colour, u0)[0] for s in chosen]
     if colour == "species":
-        vrange = (-0.5, 9.5)  # tab10's ten colours, one a species
+        vrange = None  # each species its own colour (Picture), no range
     else:
         everything = np.concatenate([v for v in values if len(v)] or [np.zeros(1)])
         vrange = (float(everything.min()), float(max(everything.max(), everything.min() + 1e-9)))
