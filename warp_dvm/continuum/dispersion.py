@@ -23,6 +23,8 @@ import math
 
 import numpy as np
 import torch
+from scipy.linalg import solve_banded
+from scipy.special import ive
 
 #: Legendre modes of g beyond 2 lambda: the coefficients then fall off faster than geometrically.
 _EXTRA_MODES = 40
@@ -60,21 +62,26 @@ def dispersion(pe: float, tau_g: float | None, u0: float = 1.0, sigma: float = 1
         return mean, u0**2 * tau_g / (2.0 * lam**2) * (1.0 + 1.0 / lam)
     n_modes = int(2 * lam) + _EXTRA_MODES
     n = np.arange(1, n_modes + 1, dtype=np.float64)
-    # -G in the basis P_1..P_N (the P_0 row is the solvability condition, met by x - <x>)
-    diag = d_r * n * (n + 1)
-    upper = -(n[1:] * (n[1:] + 1) / (2 * n[1:] + 1)) / tau_g  # coefficient of a_{j+1} in row j
-    lower = ((n[:-1]) * (n[:-1] + 1) / (2 * n[:-1] + 1)) / tau_g  # of a_{j-1} in row j
-    matrix = np.diag(diag) + np.diag(upper, 1) + np.diag(lower, -1)
+    couple = n * (n + 1) / (2 * n + 1)  # (1 - x^2) P_n' = couple_n (P_{n-1} - P_{n+1})
+    # -G in the basis P_1..P_N, banded (the P_0 row is the solvability condition, met by x - <x>)
+    banded = np.zeros((3, n_modes))
+    banded[0, 1:] = -couple[1:] / tau_g  # the coefficient of a_{j+1} in row j
+    banded[1] = d_r * n * (n + 1)
+    banded[2, :-1] = couple[:-1] / tau_g  # of a_{j-1} in row j
     rhs = np.zeros(n_modes)
     rhs[0] = 1.0  # x - <x> = P_1 - <x> P_0
-    a = np.linalg.solve(matrix, rhs)
-    # <(x - <x>) P_n> under exp(lambda x), by Gauss-Legendre quadrature (exact for these degrees)
-    nodes, weights = np.polynomial.legendre.leggauss(n_modes + 2)
-    density = np.exp(lam * (nodes - 1.0))
-    density /= np.sum(weights * density)
-    values = np.polynomial.legendre.legvander(nodes, n_modes)[:, 1:]  # P_1..P_N at the nodes
-    moments = (weights * density * (nodes - mean)) @ values
-    return mean, float(u0**2 * moments @ a)
+    a = solve_banded((1, 1), banded, rhs)
+    return mean, float(u0**2 * _centred_moments(lam, mean, n_modes) @ a)
+
+
+def _centred_moments(lam: float, mean: float, n_modes: int) -> np.ndarray:
+    """<(x - <x>) P_n> for n = 1..N under exp(lambda x): int exp(lambda x) P_n = 2 i_n(lambda) (the
+    modified spherical Bessel function), so <P_n> = I_{n+1/2}(lambda) / I_{1/2}(lambda), and
+    x P_n = ((n + 1) P_{n+1} + n P_{n-1}) / (2 n + 1)."""
+    k = np.arange(n_modes + 2, dtype=np.float64)
+    p = ive(k + 0.5, lam) / ive(0.5, lam)  # <P_0> .. <P_{N+1}>, exp-scaled alike
+    n = k[1:-1]
+    return ((n + 1) * p[2:] + n * p[:-2]) / (2 * n + 1) - mean * p[1:-1]
 
 
 def _langevin_torch(lam: torch.Tensor) -> torch.Tensor:
@@ -101,8 +108,8 @@ def dispersion_torch(pe: torch.Tensor, tau_g: torch.Tensor | None, u0: torch.Ten
     mean = _langevin_torch(lam)
     asymptote = u0**2 * tau_g / (2.0 * lam**2) * (1.0 + 1.0 / lam)
     large = lam > _LARGE_LAMBDA
-    # the Legendre sum where it holds; elsewhere at a lambda where it is finite, then discarded
-    lam_l = torch.where(large, torch.full_like(lam, _LARGE_LAMBDA), lam)
+    # the Legendre sum where it holds; elsewhere at lambda = 1 (finite, cheap), then discarded
+    lam_l = torch.where(large, torch.ones_like(lam), lam)
     d_l = 1.0 / (lam_l * tau_g)
     mean_l = _langevin_torch(lam_l)
     n_modes = int(2 * float(lam_l.detach().max())) + _EXTRA_MODES

@@ -151,7 +151,7 @@ def run_twin(config: Config, run_dir: str | Path, *, replicas=None, attrs: dict 
     from ..analysis import window_mask
     from ..cluster import job_identity
     from ..parameters import Replica
-    from ..runner import analyze_run, device_kind
+    from ..runner import analyze_run
     from ..store import STORE_NAME, RunStore, StoreError, writer_record
 
     config = config.validate()

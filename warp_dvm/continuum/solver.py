@@ -18,8 +18,10 @@ Two schemes, on the bins of C_h:
   (Fritsch-Carlson) through the faces' values, so n = dM/dz stays >= 0; the faces' departure
   depths are kept in order, so no swimmer overtakes another. The number is conserved to
   rounding, and the step is free of the Courant bound: a step of a few tau_G, against the
-  tenths that an explicit upwind step of the fastest class allows. Diffusion follows each step
-  (split), explicit, in as many sub-steps as its bound asks (one, for every gyrotactic point).
+  tenths that an explicit upwind step of the fastest class allows. Diffusion is split
+  symmetrically about each step (half before, half after: Strang's splitting, whose error is
+  second order in the step where the first-order split's is first), explicit, in as many
+  sub-steps as its bound asks (one, for every gyrotactic point).
 - ``finite_volume``: upwind fluxes with a van Leer-limited linear reconstruction and Heun's
   method (SSP-RK2), at the step the advective (Courant) and the diffusive bound allow. It is the
   reference that the default is checked against (tests/test_continuum.py).
@@ -175,7 +177,7 @@ def solve(co: Coefficients, lz: float, bins: int, duration: float, frame_tau: fl
     blocks = [first]
     done = 1
     block = checkpoint if checkpoint > 0 else n_frames
-    grad = torch.is_grad_enabled() and n.requires_grad
+    grad = torch.is_grad_enabled() and any(getattr(co, f.name).requires_grad for f in dataclasses.fields(co))
     while done < n_frames:
         count = min(block, n_frames - done)
         if checkpoint > 0 and grad:
@@ -255,9 +257,17 @@ def _characteristics_step(cols: _Columns, faces: torch.Tensor, dz: float, dt: fl
     lz = float(faces[-1])
     bins = faces.numel() - 1
     at = faces[None, :]
-    sub = dt / diffusion_steps
+
+    def diffuse(n, duration):
+        """Explicit diffusion over ``duration``, in ``diffusion_steps`` sub-steps within its bound."""
+        sub = duration / diffusion_steps
+        for _ in range(diffusion_steps):
+            flux = _diffusion_flux(n, diffusion, dz)
+            n = n - sub * (flux[..., 1:] - flux[..., :-1]) / dz
+        return n
 
     def step(n: torch.Tensor, rows0: StrategyRows, rows1: StrategyRows) -> torch.Tensor:
+        n = diffuse(n, 0.5 * dt)
         # the departure depth of each face, traced back from the step's end to its start (Heun)
         k1 = _face_velocity(cols, rows1, faces)
         k2 = _velocity(cols, rows0, at - dt * k1)
@@ -282,10 +292,7 @@ def _characteristics_step(cols: _Columns, faces: torch.Tensor, dz: float, dt: fl
                             torch.where(depart >= lz, cum[..., -1:].expand_as(within), cum.gather(-1, j) + within))
         # nothing crosses the surface: M(0) = 0, whatever reached it stays in the first bin
         n = (m_new[..., 1:] - torch.nn.functional.pad(m_new[..., 1:-1], (1, 0))).clamp(min=0.0) / dz
-        for _ in range(diffusion_steps):
-            flux = _diffusion_flux(n, diffusion, dz)
-            n = n - sub * (flux[..., 1:] - flux[..., :-1]) / dz
-        return n
+        return diffuse(n, 0.5 * dt)
 
     return step
 
