@@ -54,7 +54,7 @@ TINY = runs.Scale("tiny", preset_n=40, grid_n=20, seeds=1, pe=(0.1, 10.0, 1000.0
 #: configs built to break one claim each: no gyrotaxis (Surface Accumulation needs it), no
 #: photokinetic strategy (Fig. 1c's dive and rise), and light that barely dims with depth (5 % at
 #: the bottom)
-BREAKERS = {"sa_upper": {"motility.tau_g": None}, "isolume_dive_rise": {"strategy.enabled": False},
+BREAKERS = {"sa_regime": {"motility.tau_g": None}, "isolume_dive_rise": {"strategy.enabled": False},
             "bottom_light": {"light.k_d": 1e-4}}
 
 

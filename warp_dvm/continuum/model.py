@@ -24,6 +24,8 @@ from .dispersion import dispersion
 
 #: Probability left beyond the last phenotype class kept (it is lumped into that class).
 PHENOTYPE_TAIL = 1e-7
+#: The most phenotype classes the twin solves per config (finer Poisson spreads are merged).
+MOST_CLASSES = 32
 #: The continuous parameters of a batch, each a (batch,) tensor: what :mod:`.fit` may vary.
 CONTINUOUS = ("i0", "k_d", "tau_day", "phase", "tau0", "b", "i_star", "h", "w_up", "l", "r", "u0",
               "mean_up", "d_zz")
@@ -70,10 +72,13 @@ class Coefficients:
         return Coefficients(**{f.name: getattr(self, f.name).to(device) for f in dataclasses.fields(self)})
 
 
-def phenotype_classes(config: Config) -> tuple[np.ndarray, np.ndarray]:
+def phenotype_classes(config: Config, most: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(w_down of each class, its share): ``poisson``, w_down,i = q u0 k with k ~ Poisson(w_down /
     (q u0)) for k = 0, 1, ... until the tail beyond is below :data:`PHENOTYPE_TAIL` (lumped into the
-    last class); ``none``, one class at the mean."""
+    last class); ``none``, one class at the mean. A fine quantum q makes hundreds of classes of
+    nearly equal speeds: beyond ``most`` (:data:`MOST_CLASSES` by default) neighbouring classes are
+    merged into ``most`` groups of about equal share, each at its members' mean w_down (the mean and
+    the variance of w_down kept to within the groups' own spread)."""
     mean = config.w_down
     if config.swarm.phenotype == "none" or mean == 0.0:
         return np.array([mean]), np.array([1.0])
@@ -90,7 +95,17 @@ def phenotype_classes(config: Config) -> tuple[np.ndarray, np.ndarray]:
         k += 1
         log_p += math.log(lam) - math.log(k)
     shares[-1] += max(1.0 - cdf, 0.0)
-    return quantum * np.arange(len(shares), dtype=np.float64), np.asarray(shares)
+    w = quantum * np.arange(len(shares), dtype=np.float64)
+    p = np.asarray(shares)
+    most = MOST_CLASSES if most is None else most
+    if len(p) <= most:
+        return w, p
+    # groups of about equal share: class k joins group floor(most * (CDF before k + p_k / 2))
+    group = np.minimum((most * (np.cumsum(p) - 0.5 * p)).astype(int), most - 1)
+    share = np.bincount(group, weights=p, minlength=most)
+    keep = share > 0
+    mean = np.bincount(group, weights=p * w, minlength=most)[keep] / share[keep]
+    return mean, share[keep]
 
 
 def continuum_form_of(config: Config) -> None:

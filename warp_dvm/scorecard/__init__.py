@@ -4,7 +4,9 @@
 - :mod:`.runs`: the simulations (three batches), run resumably into a folder and read back;
 - :mod:`.claims`: the claims, each with its quantity, the paper's value, a tolerance and a verdict;
 - :mod:`.probe`: the strategy asked directly (Figs. 1c, 5d, S1);
-- :mod:`.report`: ``reproduction.json``, the figures and the markdown page.
+- :mod:`.report`: ``reproduction.json``, the figures and the markdown page;
+- :mod:`.ceilings`: the claims that cannot hold together, derived;
+- :mod:`.twin`: the same runs made by the continuum twin, for a first look at a candidate.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ def contexts(results: dict, configs: list) -> list:
         out.append(Context(config=config, presets=presets, no_gyrotaxis=no_gyro,
                            grid=[r for r in mine["grid"] if r.role.kind == "grid"],
                            gyrotaxis=[r for r in mine["grid"] if r.role.kind == "gyrotaxis"],
-                           dark=[r for r in mine["singles"] if r.role.name == "dark"],
-                           light=[r for r in mine["singles"] if r.role.name == "light"],
+                           gyrotaxis_low_pe=[r for r in mine["grid"] if r.role.kind == "gyrotaxis_low_pe"],
+                           dark=[r for r in mine.get("singles", []) if r.role.name == "dark"],
+                           light=[r for r in mine.get("singles", []) if r.role.name == "light"],
                            probe=StrategyProbe(config)))
     return out
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..phase_diagram import floating_w, langevin
-from .runs import GYROTAXIS_PE
+from .runs import GYROTAXIS_PE, GYROTAXIS_TAU
 from .verdicts import FAILS, Outcome, _fmt, verdict
 
 
@@ -67,6 +67,34 @@ def boundary_at_low_pe(ctx):
     pe = min(b)
     wb = b[pe]
     return Outcome(f"{_sinking_from(wb)} at Pe = {pe:g}", verdict(1.0 <= wb <= 1.35, 0.8 <= wb <= 1.5), wb)
+
+
+def boundary_low_pe_tau_g(ctx):
+    """Fig. 5e: the floating line's smallest W, 1, "appears independent of the gyrotactic timescale":
+    the Sinking boundary at the grid's lowest Pe with tau_G = 10, in the band of
+    :func:`boundary_at_low_pe` (1.0 to 1.35) and within 0.2 of the boundary at tau_G = 1 there."""
+    low = ctx.gyrotaxis_low_pe
+    if not low:
+        return Outcome("no low-Pe column at tau_G = 10 in these runs", FAILS)
+    pe = low[0].pe
+    b10 = ctx.boundary(low).get(pe, math.nan)
+    b1 = ctx.boundary().get(pe, math.nan)
+    ok = np.isfinite(b10) and 1.0 <= b10 <= 1.35 and np.isfinite(b1) and abs(b10 - b1) <= 0.2
+    return Outcome(f"{_sinking_from(b10)} at tau_G = {GYROTAXIS_TAU:g}, {_sinking_from(b1)} at tau_G = 1 (Pe = "
+                   f"{pe:g})", verdict(ok, np.isfinite(b10) and 0.8 <= b10 <= 1.5), b10)
+
+
+def sinking_irreversible(ctx):
+    """The Discussion's Sinking "where populations drift irreversibly into deeper waters" (and the
+    Results': "drives organisms irreversibly out of the illuminated water column"): the mean share
+    lost through the open bottom in the run's days at the grid's Sinking points; half of them gone
+    holds, a tenth partly."""
+    lost = [v["lost"] for v in ctx.table().values() if v["regime"] == "sinking"]
+    if not lost:
+        return Outcome("no Sinking point on the grid", FAILS)
+    share = float(np.mean(lost))
+    return Outcome(f"{100 * share:.0f} % lost through the bottom at the {len(lost)} Sinking points",
+                   verdict(share >= 0.5, share >= 0.1), share)
 
 
 def boundary_follows_floating_line(ctx):

@@ -8,7 +8,7 @@ import numpy as np
 
 from . import measures as M
 from .runs import ReplicaResult
-from .verdicts import FAILS, Outcome, _fmt, _preset, verdict
+from .verdicts import FAILS, NIGHT_TAU, Outcome, _fmt, _preset, verdict
 
 
 def _profile(r: ReplicaResult):
@@ -18,32 +18,65 @@ def _profile(r: ReplicaResult):
     return n, M.smooth(n, width)
 
 
-def sa_upper(ctx):
-    r = _preset(ctx, "surface_accumulation")
-    return Outcome(f"mu/Lz = {r.mu_over_lz:.3f}", verdict(r.mu_over_lz < 0.1), r.mu_over_lz)
+def _in_regime(ctx, name: str) -> Outcome:
+    """A preset classified in its own regime (Figs. 3-4: each panel is its regime's example)."""
+    r = _preset(ctx, name)
+    return Outcome(f"mu/Lz = {r.mu_over_lz:.3f}, alpha = {r.alpha:.2f} ({r.regime})", verdict(r.regime == name),
+                   r.mu_over_lz)
 
 
-def sa_peak_at_niche(ctx):
+def sa_regime(ctx):
+    return _in_regime(ctx, "surface_accumulation")
+
+
+def deep_regime(ctx):
+    return _in_regime(ctx, "deep_dvm")
+
+
+def sinking_regime(ctx):
+    return _in_regime(ctx, "sinking")
+
+
+def sa_two_peaks(ctx):
+    """Fig. 4a's two peaks: the dominant one near H and a secondary one at the surface (one claim:
+    the shape of one n(z))."""
     r = _preset(ctx, "surface_accumulation")
     _, s = _profile(r)
     h = r.config.strategy.h
-    zmax = float(r.z[np.argmax(s)])
-    peaks = M.local_maxima(s)
-    near = [k for k in peaks if abs(r.z[k] - h) <= 0.5 * h]
-    return Outcome(f"highest peak at z = {zmax / h:.2f} H", verdict(abs(zmax - h) <= 0.5 * h, bool(near)),
-                   zmax / h)
-
-
-def sa_surface_peak(ctx):
-    r = _preset(ctx, "surface_accumulation")
-    _, s = _profile(r)
-    h = r.config.strategy.h
-    peaks = [k for k in M.local_maxima(s) if r.z[k] < 0.25 * h]
     top = int(np.argmax(s))
-    if not peaks:
-        return Outcome("no peak near the surface", FAILS)
-    dominant = top in peaks
-    return Outcome("a surface peak, " + ("the highest" if dominant else "secondary"), verdict(not dominant, True))
+    at_niche = abs(float(r.z[top]) - h) <= 0.5 * h
+    surface = [k for k in M.local_maxima(s) if r.z[k] < 0.25 * h and k != top]
+    return Outcome(f"highest peak at z = {float(r.z[top]) / h:.2f} H, " +
+                   ("a secondary peak at the surface" if surface else "no secondary peak at the surface"),
+                   verdict(at_niche and bool(surface), at_niche or bool(surface)), float(r.z[top]) / h)
+
+
+def sa_async_excursions(ctx):
+    """The Discussion's "short, asynchronous excursions during the daytime": by day (tau >= 1 %) the
+    tracked swimmers of the SA preset each range over at most H a day (short), and their depths
+    correlate weakly with each other (mean pairwise correlation <= 0.5: asynchronous)."""
+    r = _preset(ctx, "surface_accumulation")
+    h = r.config.strategy.h
+    day = M.day_cycle(r.time, r.config.light) >= NIGHT_TAU
+    z = r.track_position[:, :, 2]
+    ranges = []
+    for d in range(int(r.days.max() + 1e-9)):
+        sel = day & (r.days >= d) & (r.days < d + 1)
+        if sel.sum() > 2:
+            zs = z[sel]
+            ranges += [float(np.nanmax(zs[:, k]) - np.nanmin(zs[:, k])) for k in range(zs.shape[1])
+                       if np.isfinite(zs[:, k]).sum() > 2]
+    zs = z[day]
+    keep = [k for k in range(zs.shape[1]) if np.isfinite(zs[:, k]).all() and np.std(zs[:, k]) > 0]
+    if len(keep) < 2 or not ranges:
+        return Outcome("too few tracked swimmers in the column by day", FAILS)
+    corr = np.corrcoef(zs[:, keep].T)
+    mean_corr = float(corr[np.triu_indices(len(keep), 1)].mean())
+    short = float(np.median(ranges)) <= h
+    asynchronous = mean_corr <= 0.5
+    return Outcome(f"median daily excursion {np.median(ranges) / h:.2f} H, mean correlation of the tracks by day "
+                   f"{mean_corr:.2f}", verdict(short and asynchronous, short or asynchronous), mean_corr,
+                   {"median_range": float(np.median(ranges))})
 
 
 def sa_flat_between(ctx):
@@ -74,13 +107,6 @@ def shallow_dives(ctx):
     h = r.config.strategy.h
     z95 = M.quantile_depth(r.n_z(), r.z, 0.95)
     return Outcome(f"95 % of n(z) above {z95 / h:.2f} H", verdict(z95 <= 2 * h, z95 <= 4 * h), z95 / h)
-
-
-def deep_regime(ctx):
-    r = _preset(ctx, "deep_dvm")
-    ok = 0.1 <= r.mu_over_lz < 0.35 and 0 < r.alpha < 3
-    return Outcome(f"mu/Lz = {r.mu_over_lz:.3f}, alpha = {r.alpha:.2f} ({r.regime})",
-                   verdict(ok, r.regime == "deep_dvm"), r.mu_over_lz)
 
 
 def deep_periodic(ctx):

@@ -65,12 +65,39 @@ def isolume_dive_rise(ctx):
                            f["morning_down"] >= 0.5 and f["afternoon_up"] >= 0.5), None, f)
 
 
+def dive_rise_speeds(ctx):
+    """Fig. 1c's speeds: just below z_*(t), the morning dive reaches -w_down and the afternoon ascent
+    w_up (the mean Deep DVM phenotype), within 20 % (the tanh response need not saturate fully
+    within the day's largest |dI/dt|); partly within a factor 2."""
+    f = ctx.probe.day_at_target()
+    cfg = ctx.config
+    w = np.asarray(f["w_at_target"])
+    w_down, w_up = ctx.probe.w_down, cfg.w_up
+    dive, rise = -float(w.min()) / w_down, float(w.max()) / w_up
+    ok = abs(dive - 1) <= 0.2 and abs(rise - 1) <= 0.2
+    near = 0.5 <= dive <= 2 and 0.5 <= rise <= 2
+    return Outcome(f"fastest dive {dive:.2f} w_down, fastest ascent {rise:.2f} w_up", verdict(ok, near), dive,
+                   {"rise": rise})
+
+
 def night_w_zero(ctx):
-    """The paper's <w> is the Methods' time- and horizontally-averaged "organism's vertical velocity
-    w(x, t)": the whole vertical velocity of Eq. 1, swimming u0 p included, measured here from the
-    whole swarm's displacement between night frames. Eq. 3's term alone does not vanish at night (it
-    holds the swimmers against their upward gyrotactic swimming); its mean over the tracked swimmers
-    is given beside."""
+    """Eq. 3's term itself, w, averaged over the tracked swimmers of the Deep DVM preset in the
+    column through the night frames: the literal reading of "light-guided vertical migration
+    ceases, <w>/u0 ~ 0" (the whole vertical velocity is :func:`night_velocity_zero`)."""
+    r = _preset(ctx, "deep_dvm")
+    u0 = r.config.motility.u0
+    night = M.day_cycle(r.time, r.config.light) < NIGHT_TAU
+    inside = np.isfinite(r.track_position[..., 2])
+    w = r.track_w[night][inside[night]]
+    mean = float(np.mean(w)) / u0 if w.size else math.nan
+    return Outcome(f"<w>/u0 = {mean:+.3f} at night (Eq. 3's term)", verdict(abs(mean) <= 0.1, abs(mean) <= 0.3), mean)
+
+
+def night_velocity_zero(ctx):
+    """The paper's <w> read as the Methods' time- and horizontally-averaged "organism's vertical
+    velocity w(x, t)": the whole vertical velocity of Eq. 1, swimming u0 p included, measured here
+    from the whole swarm's displacement between night frames. Eq. 3's term alone is
+    :func:`night_w_zero`; its mean over the tracked swimmers is given beside."""
     r = _preset(ctx, "deep_dvm")
     cfg = r.config
     u0 = cfg.motility.u0

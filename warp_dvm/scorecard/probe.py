@@ -33,6 +33,7 @@ class StrategyProbe:
         self.index = {name: k for k, name in enumerate(self.variants)}
         self.sim = Simulation(base, [Replica(1.0, PROBE_W, 0, o) for o in self.variants.values()])
         self.steps_per_day = int(round(config.light.tau_day / config.run.dt))
+        self.w_down = PROBE_W * config.w_up  # the probe phenotype's w_down [sigma / tau_G]
 
     def sample(self, variant: str, steps, z, w_down) -> dict:
         return self.sim.sample_strategy(steps, z, w_down, replica=self.index[variant])
@@ -46,7 +47,7 @@ class StrategyProbe:
         with w > 0."""
         cfg = self.config
         steps = self.day()
-        wd = np.full(len(steps), PROBE_W * cfg.w_up)
+        wd = np.full(len(steps), self.w_down)
         z_star = self.sample(variant, steps, np.zeros(len(steps)), wd)["z_star"]
         at = self.sample(variant, steps, z_star + below, wd)
         deep = self.sample(variant, steps, z_star + 0.25 * cfg.domain.lz, wd)
@@ -66,7 +67,7 @@ class StrategyProbe:
         """w against depth at one time of day (Fig. 1c's inset)."""
         step = int(round(time_of_day * self.steps_per_day))
         k = len(depths)
-        return self.sample(variant, np.full(k, step), depths, np.full(k, PROBE_W * self.config.w_up))["w"]
+        return self.sample(variant, np.full(k, step), depths, np.full(k, self.w_down))["w"]
 
     def night_velocity_vs_w(self) -> tuple[np.ndarray, np.ndarray]:
         """The strategy's w / w_up just below H in the dark (Fig. 5d), against W in [0.1, 1.5]."""
@@ -78,13 +79,20 @@ class StrategyProbe:
         return ws, np.array([pl.strategy.night_velocity(cfg, pl.strategy_params, w * cfg.w_up) for w in ws]) / cfg.w_up
 
     def largest_speed_at_rheobase(self, r: float) -> float:
-        """max |w| / w_up over a day and the column at rheobase ``r`` (the probe phenotype)."""
+        """max |w| / w_up at rheobase ``r`` (the probe phenotype) over a day and the column below the
+        target depth z_*(t): where the photokinetic response acts, that R attenuates (above z_* the
+        dive at -w_down is Eq. 3's other branch, which R does not enter)."""
         if "rheobase" not in self.index:
             return float("nan")
         cfg = self.config
-        steps = np.repeat(self.day(200), 50)
-        z = np.tile(np.linspace(0, cfg.domain.lz, 50), 200)
-        out = self.sample("rheobase", steps, z, np.full(len(steps), PROBE_W * cfg.w_up))
+        day = self.day(200)
+        wd = np.full(len(day), self.w_down)
+        z_star = self.sample("rheobase", day, np.zeros(len(day)), wd)["z_star"]
+        steps = np.repeat(day, 50)
+        frac = np.tile(np.linspace(0.0, 1.0, 50), len(day))
+        below = np.repeat(np.minimum(z_star + 1.0, cfg.domain.lz), 50)
+        z = below + frac * (cfg.domain.lz - below)
+        out = self.sample("rheobase", steps, z, np.full(len(steps), self.w_down))
         return float(np.max(np.abs(out["w"])) / cfg.w_up)
 
     def transition_widths(self) -> list:
@@ -97,7 +105,7 @@ class StrategyProbe:
             if name not in self.index:
                 return []
             steps = self.day(4000)
-            wd = np.full(len(steps), PROBE_W * cfg.w_up)
+            wd = np.full(len(steps), self.w_down)
             z_star = self.sample(name, steps, np.zeros(len(steps)), wd)["z_star"]
             out = self.sample(name, steps, z_star + 1.0, wd)
             s = out["rate"] + cfg.k_d

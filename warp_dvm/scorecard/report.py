@@ -9,22 +9,34 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import Config
 from . import measures as M
-from .claims import FAILS, HOLDS, PARTLY, score
+from .ceilings import ceilings
+from .claims import FAILS, HOLDS, PARTLY, TIERS, UNSCORED_REASONS, score
 from .runs import PRESETS
 
 TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": "Shallow DVM", "deep_dvm": "Deep DVM",
           "sinking": "Sinking"}
 
 
+def counts_text(s: dict, tier: int | None = None) -> str:
+    """"H hold, P partly, F fail of T" of a score (or of one of its tiers)."""
+    c = s if tier is None else {int(k): v for k, v in s["tiers"].items()}[tier]
+    return f"{c[HOLDS]} hold, {c[PARTLY]} partly, {c[FAILS]} fail of {c['total']}"
+
+
 def table_text(rows: list[dict]) -> str:
-    """The claims as a plain-text table."""
+    """The claims as a plain-text table, tier by tier."""
     width = max(len(r["id"]) for r in rows)
-    lines = [f"{'claim':{width}}  verdict  ours"]
-    for r in rows:
-        lines.append(f"{r['id']:{width}}  {r['verdict']:7}  {r['ours']}")
     s = score(rows)
-    lines.append(f"{s[HOLDS]} hold, {s[PARTLY]} partly, {s[FAILS]} fail of {s['total']}")
+    lines = []
+    for tier, name in TIERS.items():
+        lines.append(f"tier {tier}, {name}: {counts_text(s, tier)}" + ("" if tier < 3 else " (not scored)"))
+        lines.append(f"  {'claim':{width}}  verdict  ours")
+        for r in rows:
+            if r.get("tier", 2) == tier:
+                lines.append(f"  {r['id']:{width}}  {r['verdict']:7}  {r['ours']}")
+    lines.append(f"scored (tiers 1 and 2): {counts_text(s)}")
     return "\n".join(lines)
 
 
@@ -378,12 +390,23 @@ def _run_time(meta: dict) -> str:
 
 def scale_section(data: dict, figure_dir: str) -> str:
     meta, rows = data["meta"], data["claims"]
-    s = data["score"]
+    s = score(rows)
     lines = [f"## Scale `{meta['scale']}`", "",
-             f"{s['holds']} claims hold, {s['partly']} partly, {s['fails']} fail, of {s['total']}. "
-             f"Run on {meta['device']} on {meta['date']} (commit {meta['commit']}), {_run_time(meta)}; "
-             f"{meta['runs']}.", "", markdown_table(rows, figure_dir), "",
-             "### Figures", ""]
+             f"Tier 1 (the headline): {counts_text(s, 1)}. Tier 2: {counts_text(s, 2)}. Tier 3 (not scored): "
+             f"{counts_text(s, 3)}. Run on {meta['device']} on {meta['date']} (commit {meta['commit']}), "
+             f"{_run_time(meta)}; {meta['runs']}.", ""]
+    for tier, name in TIERS.items():
+        mine = [r for r in rows if r.get("tier", 2) == tier]
+        lines += [f"### Tier {tier}: {name}", "", markdown_table(mine, figure_dir), ""]
+        if tier == 3:
+            lines += ["Not scored: " + "; ".join(f"`{r['id']}`, {UNSCORED_REASONS.get(r['id'], 'not scored')}"
+                                                  for r in mine) + ".", ""]
+    lines += ["### Claims that cannot hold together", "",
+              "Derived from this card's shared set and grid; no parameter set meets all of each group:", ""]
+    config = Config.from_stored(meta["config"])
+    for c in ceilings(config):
+        lines.append(f"- {', '.join(f'`{k}`' for k in c['claims'])}: {c['text']}")
+    lines += ["", "### Figures", ""]
     for name in sorted({r["figure"] for r in rows if r["figure"]}):
         lines.append(f"![{name}]({figure_dir}/{name})")
         lines.append("")
@@ -393,7 +416,7 @@ def scale_section(data: dict, figure_dir: str) -> str:
         for r in misses:
             note = NOTES.get(r["id"], "")
             note = note(meta["config"]) if callable(note) else note
-            lines.append(f"- **`{r['id']}`** ({r['verdict']}). The paper: \"{r['quote']}\" ({r['where']}). "
+            lines.append(f"- **`{r['id']}`** (tier {r.get('tier', 2)}, {r['verdict']}). The paper: \"{r['quote']}\" ({r['where']}). "
                          f"Measured: {r['ours']}; the tolerance is {r['tolerance']}." + (f" {note}" if note else ""))
         lines.append("")
     return "\n".join(lines)

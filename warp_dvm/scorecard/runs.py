@@ -3,7 +3,7 @@ possible, run (resumably) into a folder, and read back.
 
 Three batches, since a batch shares N: the presets (the paper's four (Pe, W) points and the
 preset without gyrotaxis) at the preset N; the phase diagram (Pe x W x seeds, Pe = 1000 added,
-and a W column at a larger tau_G) at the grid N; and independent single swimmers in the dark and
+and W columns at a larger tau_G) at the grid N; and independent single swimmers in the dark and
 under the day-night cycle. Each replica can carry a *candidate*'s overrides (the search puts
 hundreds of candidate parameter sets into one batch).
 """
@@ -29,11 +29,19 @@ PRESETS = (("surface_accumulation", 100.0, 0.1), ("shallow_dvm", 0.1, 0.1), ("de
 #: claim that Pe > 100 sustains Deep DVM).
 PAPER_PE = (0.1, 0.2154, 0.4642, 1.0, 2.154, 4.642, 10.0, 21.54, 46.42, 100.0, 1000.0)
 PAPER_W = (0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5)
-#: The W column at another gyrotactic time (the paper: a larger tau_G shrinks the DVM region).
+#: The W columns at another gyrotactic time: at Pe = 10 (the paper: a larger tau_G shrinks the
+#: DVM region) and at the grid's lowest Pe (Fig. 5e: the floating line's smallest W, 1, "appears
+#: independent of the gyrotactic timescale").
 GYROTAXIS_PE, GYROTAXIS_TAU = 10.0, 10.0
 GYROTAXIS_W = (0.5, 0.65, 0.8, 0.9, 1.0, 1.1, 1.2, 1.35, 1.5)
-#: The single swimmer of Fig. 2: Pe = 0.1 (D_R = 10), the mean phenotype.
-SINGLE_PE = 0.1
+#: The single swimmer of Fig. 2: rotational diffusion D_R = 10 / tau_G (the paper's), so Pe =
+#: u0 / (D_R sigma) = 0.1 at u0 = 1; the mean phenotype.
+SINGLE_ROTATIONAL_DIFFUSION = 10.0
+
+
+def single_pe(u0: float) -> float:
+    """Pe of Fig. 2's single swimmer at speed u0: D_R = 10 / tau_G whatever u0."""
+    return u0 / SINGLE_ROTATIONAL_DIFFUSION
 
 
 @dataclass(frozen=True)
@@ -151,13 +159,15 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
                 for s in range(scale.seeds):
                     grid.replicas.append(Replica(pe, w, base.run.seed + s, dict(cand)))
                     grid.roles.append(Role("grid", "grid", f"pe={pe:g},w={w:g},seed={s}", k))
-        for w in scale.gyrotaxis_w:
-            grid.replicas.append(Replica(GYROTAXIS_PE, w, base.run.seed, {**cand, "motility.tau_g": GYROTAXIS_TAU}))
-            grid.roles.append(Role("grid", "gyrotaxis", f"tau_g={GYROTAXIS_TAU:g},w={w:g}", k))
+        for kind, pe in (("gyrotaxis", GYROTAXIS_PE), ("gyrotaxis_low_pe", min(scale.pe))):
+            for w in scale.gyrotaxis_w:
+                grid.replicas.append(Replica(pe, w, base.run.seed, {**cand, "motility.tau_g": GYROTAXIS_TAU}))
+                grid.roles.append(Role("grid", kind, f"tau_g={GYROTAXIS_TAU:g},pe={pe:g},w={w:g}", k))
+        pe_single = single_pe(float(cand.get("motility.u0", base.motility.u0)))
         for light in (False, True):
             for s in range(scale.singles):
                 # Fig. 2's swimmer has the mean phenotype, whatever the candidate's phenotype reading
-                singles.replicas.append(Replica(SINGLE_PE, w_single, base.run.seed + s,
+                singles.replicas.append(Replica(pe_single, w_single, base.run.seed + s,
                                                 {**cand, "light.enabled": light, "swarm.phenotype": "none"}))
                 singles.roles.append(Role("singles", "single", "light" if light else "dark", k))
     for b in (presets, grid, singles):

@@ -2,14 +2,18 @@
 whole scorecard, hundreds at a time in one batch per kind of run.
 
     python -m warp_dvm.scorecard.search SPACE.json --out DIR [--device cuda] [--chunk 100]
-        [--scale search] [--preset-n N] [--grid-n N] [--seeds K]
+        [--scale search] [--preset-n N] [--grid-n N] [--seeds K] [--twin]
 
 SPACE.json: ``{"fixed": {KEY: VALUE, ...}, "axes": {KEY: [VALUE, ...], ...}}``, or a list of
 ``"candidates"`` in place of the axes. The fixed keys set the shared config (the time step, the
 box, N: what a batch shares); the axes (keys a replica may set, ``parameters.REPLICA_KEYS``) span
 the candidates, every combination. Each candidate's score
 and verdicts go to ``DIR/candidates.jsonl`` as it is done, so that an interrupted search resumes
-where it stopped; ``DIR/ranking.json`` lists them best first.
+where it stopped; ``DIR/ranking.json`` lists them best first (tier 1 first, then tier 2).
+
+``--twin`` makes the presets and the grid with the continuum twin (:mod:`.twin`, seconds a
+candidate on a CPU, no single swimmers and no tracks: the claims that read them are not
+measured) instead of the swarm: a first pass that narrows a space before the swarm's search.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from ..parameters import REPLICA_KEYS
 from ..simulation import NumericalFault
 from . import contexts, evaluate, score
 from .runs import add_scale_arguments, night_neutral_w, plan, run_in_memory, scale_of
+from .twin import run_twin
 
 #: Axes that stand for other keys: ``night_bias`` c = k_d / L sets L from k_d (the night-time
 #: tanh argument of Eq. 3 is -c), and with it the W of Fig. 2's single swimmer, the one whose
@@ -63,6 +68,21 @@ def key_of(candidate: dict) -> str:
     return json.dumps(candidate, sort_keys=True)
 
 
+def rank_key(row: dict) -> tuple:
+    """Best first: the tier-1 score, then the tier-2 score (``claims.score``'s ``rank``); a row of
+    a search from before the tiers ranks by its one score, after every tiered row."""
+    rank = row["score"].get("rank")
+    return (0, -rank[0], -rank[1]) if rank else (1, -row["score"]["score"], 0.0)
+
+
+def rank_line(row: dict) -> str:
+    """One line of the ranking: the tiers' holds and partly, and the candidate."""
+    tiers = {int(k): v for k, v in row["score"].get("tiers", {}).items()}
+    counts = "  ".join(f"tier {t}: {tiers[t]['holds']:2d} hold {tiers[t]['partly']:2d} partly" for t in (1, 2)
+                       if t in tiers)
+    return f"{counts}  {json.dumps(row['candidate'])}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m warp_dvm.scorecard.search", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -74,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mix-days", action="store_true",
                         help="candidates of several day lengths in one batch (each analysed over its own days; "
                              "the batch runs as long as the longest needs)")
+    parser.add_argument("--twin", action="store_true",
+                        help="the continuum twin makes the presets and the grid (no single swimmers, no tracks)")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     from ..warp_settings import configure_warp
@@ -99,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     for chunk in chunks:
         began = time.monotonic()
         try:
-            results = run_in_memory(plan(base, scale, chunk), progress=not args.no_progress)
+            batches = plan(base, scale, chunk)
+            results = run_twin(batches) if args.twin else run_in_memory(batches, progress=not args.no_progress)
         except NumericalFault as fault:
             # one candidate's fault ends the batch: the chunk is recorded as faulted, not retried,
             # so that a resumed search goes on to the next chunk (rerun it with a smaller dt)
@@ -118,13 +141,14 @@ def main(argv: list[str] | None = None) -> int:
                 done[key_of(cand)] = row
                 f.write(json.dumps(row) + "\n")
         print(f"{len(chunk)} candidates in {time.monotonic() - began:.0f} s", file=sys.stderr)
-    ranking = sorted((r for r in done.values() if "score" in r), key=lambda r: -r["score"]["score"])
+    # tier 1 (the four presets in their regimes, the Deep DVM band) first, whatever tier 2 says
+    ranking = sorted((r for r in done.values() if "score" in r), key=rank_key)
     (args.out / "ranking.json").write_text(json.dumps({"fixed": space.get("fixed", {}), "scale": asdict(scale),
+                                                       "made_by": "twin" if args.twin else "swarm",
                                                        "ranking": ranking},
                                                       indent=1) + "\n")
     for r in ranking[:10]:
-        s = r["score"]
-        print(f"{s['score']:5.1f}  {s['holds']:2d} hold {s['partly']:2d} partly  {json.dumps(r['candidate'])}")
+        print(rank_line(r))
     return 0
 
 

@@ -37,10 +37,11 @@ class Context:
     presets: dict  # name -> ReplicaResult
     no_gyrotaxis: ReplicaResult
     grid: list  # ReplicaResult of the phase diagram
-    gyrotaxis: list  # the W column at GYROTAXIS_TAU
+    gyrotaxis: list  # the W column at GYROTAXIS_TAU and GYROTAXIS_PE
     dark: list  # single swimmers
     light: list
     probe: object = None  # a StrategyProbe, made on demand
+    gyrotaxis_low_pe: list = field(default_factory=list)  # the W column at GYROTAXIS_TAU and the grid's lowest Pe
 
     def table(self, results=None) -> dict:
         """(pe, w) -> seed means and spreads of mu/Lz and alpha, the regime of the means, the share lost."""
