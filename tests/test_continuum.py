@@ -346,3 +346,74 @@ def test_cli_refuses_a_flow_in_one_line_and_leaves_no_store(tmp_path):
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("warp_dvm: error: flow.kind:"), res.stderr
     assert not (run_dir / "run.zarr").exists()
+
+
+def test_phase_diagram_cli_writes_the_swarms_aggregation(tmp_path):
+    """Two points of the grid solved as one batch: one batched store, then the swarm's own
+    aggregation (phase.zarr, phase_summary.json, the panels of Fig. 5) reads it."""
+    out = tmp_path / "grid"
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    res = subprocess.run([sys.executable, "-m", "warp_dvm.continuum.phase_diagram", str(out), "sweep.pe=[1,10]",
+                          "sweep.w=[0.8]", "run.days=0.5", "run.device=cpu"], capture_output=True, text=True,
+                         env=env, timeout=600)
+    assert res.returncode == 0, res.stderr
+    points = json.loads((out / "phase_summary.json").read_text())
+    assert [(p["pe"], p["w"]) for p in points] == [(1.0, 0.8), (10.0, 0.8)]
+    store = RunStore.open(out)
+    assert store.batched and store.attrs["model"] == MODEL and store.read("C_h").shape[0] == 2
+    assert (out / "phase.zarr").exists() and (out / "phase_diagram.png").exists()
+
+
+# ---------------------------------------------------------------------------- the fit
+def test_regime_penalties_vanish_exactly_inside_their_regimes():
+    """On a grid of (mu / Lz, alpha), a regime's penalty is 0 only where ``classify`` names that
+    regime, and wherever it names it at least a margin from every other regime's bands."""
+    from warp_dvm.analysis import REGIMES, classify
+    from warp_dvm.continuum.fit import ALPHA_MARGIN, MU_MARGIN, regime_penalties
+
+    cfg = Config()
+    lz, h = cfg.domain.lz, cfg.strategy.h
+    m, a = torch.meshgrid(torch.linspace(0.0, 0.7, 141, dtype=torch.float64),
+                          torch.linspace(-1.5, 8.0, 191, dtype=torch.float64), indexing="ij")
+    codes = classify(m * lz, a, lz, h, cfg.analysis)
+    penalties = regime_penalties(m, a, torch.tensor(h / lz, dtype=torch.float64), cfg.analysis)
+    for name, penalty in penalties.items():
+        zero = penalty == 0
+        assert zero.any(), name
+        assert bool((codes[zero] == REGIMES.index(name)).all()), name
+        # a point of that regime with every band a margin away (moved by 2 margins) has no penalty
+        inside = codes == REGIMES.index(name)
+        for dm, da in itertools.product((-2 * MU_MARGIN, 2 * MU_MARGIN), (-2 * ALPHA_MARGIN, 2 * ALPHA_MARGIN)):
+            moved = classify((m + dm) * lz, a + da, lz, h, cfg.analysis) == REGIMES.index(name)
+            inside &= moved
+        assert bool((penalty[inside] == 0).all()), name
+
+
+def test_a_fitted_u0_scales_the_classes_as_the_config_does():
+    """u0 enters through w_up, every class's w_down, <up.p> and D_zz; the fit's differentiable route
+    equals the coefficients of a config with that u0."""
+    from warp_dvm.continuum.fit import with_values
+
+    configs = [Config().replace(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((10.0, 0.8), (0.1, 1.2))]
+    base = coefficients(configs)
+    moved = with_values(base, configs, {"motility.u0": torch.tensor(1.7, dtype=torch.float64),
+                                        "strategy.l": torch.tensor(0.003, dtype=torch.float64)})
+    ref = coefficients([c.replace(**{"motility.u0": 1.7, "strategy.l": 0.003}) for c in configs])
+    for name in ("u0", "w_up", "w_down", "share", "mean_up", "d_zz", "l"):
+        assert torch.allclose(getattr(moved, name), getattr(ref, name), rtol=1e-9), name
+
+
+def test_fit_command_takes_a_step_and_writes_its_record(tmp_path):
+    """One gradient step on half a day of the four presets at 100 bins: the record holds the start,
+    the fitted set (moved), the twin's sharp verdicts, and the printed line is key=value overrides."""
+    from warp_dvm.continuum import fit
+
+    out = tmp_path / "fit.json"
+    code = fit.main(["run.days=1.2", "output.bins=100", "--iterations", "1", "--out", str(out)])
+    assert code in (0, 1)
+    record = json.loads(out.read_text())
+    assert set(record["start"]) == set(fit.DEFAULT_FIT) and record["iterations"] == 1
+    assert record["history"][1]["values"] != record["history"][0]["values"]
+    assert set(record["twin"]["presets"]) == set(fit.PRESETS)
+    line = fit.override_line(record)
+    assert all("=" in word for word in line.split()) and "strategy.l=" in line

@@ -50,6 +50,11 @@ DIFFUSIVE = 0.4
 #: bins), the Shallow DVM layer's alpha (66) within 6 % (docs/continuum.md).
 CHARACTERISTIC_STEP = 5.0
 SCHEMES = ("characteristics", "finite_volume")
+#: Densities below this [per sigma, per swimmer] take no part in a ratio (a slope's harmonic mean,
+#: a class's mean depth): far below any that counts (1e-12 of a swimmer in a swarm of a million),
+#: and far enough above float32's smallest normal (1e-38) that the square of a density in a
+#: ratio's derivative does not vanish, so that no gradient is infinite.
+TINY = 1e-18
 
 
 @dataclass
@@ -158,9 +163,9 @@ def solve(co: Coefficients, lz: float, bins: int, duration: float, frame_tau: fl
 
     def record(n):
         mass = n.sum(-1) * dz  # (column,)
-        depth = (n * centres).sum(-1) * dz / torch.where(mass > 0, mass, torch.ones_like(mass))
+        depth = (n * centres).sum(-1) * dz / torch.where(mass > TINY, mass, torch.ones_like(mass))
         density = torch.zeros(n_batch, bins, dtype=dtype, device=device).index_add(0, cols.batch, n)
-        return density, n, mass, depth
+        return density.to(frame_dtype), (n.to(frame_dtype) if keep_classes else mass[:0]), mass, depth
 
     def advance(n, first_step, count):
         """``count`` frames from the state ``n`` at step ``first_step``: the state after, and the
@@ -197,7 +202,7 @@ def solve(co: Coefficients, lz: float, bins: int, duration: float, frame_tau: fl
         out = out.index_put((cols.batch, cols.klass), values.transpose(0, 1).to(frame_dtype))
         return out.transpose(1, 2)
 
-    return TwinFrames(time=times, z=centres, density=density.transpose(0, 1).to(frame_dtype),
+    return TwinFrames(time=times, z=centres, density=density.transpose(0, 1),
                       class_density=by_class(column_n) if keep_classes else None,
                       class_mass=by_class(mass), class_depth=by_class(depth), z_star=z_star.to(frame_dtype),
                       share=co.share, steps=(n_frames - 1) * per_frame, dt=dt, scheme=scheme)
@@ -275,7 +280,7 @@ def _characteristics_step(cols: _Columns, faces: torch.Tensor, dz: float, dt: fl
         # M_old at the departure depths: the monotone cubic through M = int_0^z n at the faces
         cum = torch.nn.functional.pad(torch.cumsum(n * dz, dim=-1), (1, 0))
         left, right = n[..., :-1], n[..., 1:]
-        both = (left > 0) & (right > 0)
+        both = (left > TINY) & (right > TINY)
         inner = torch.where(both, 2.0 * left * right / torch.where(both, left + right, torch.ones_like(left)),
                             torch.zeros_like(left))
         slope = torch.cat([n[..., :1], inner, n[..., -1:]], dim=-1)  # dM/dz at the faces
@@ -302,7 +307,8 @@ def _limited_slopes(n: torch.Tensor) -> torch.Tensor:
     d = n[..., 1:] - n[..., :-1]
     left, right = d[..., :-1], d[..., 1:]
     prod = left * right
-    inner = torch.where(prod > 0, 2.0 * prod / (left + right + torch.where(prod > 0, 0.0, 1.0)),
+    same = (prod > 0) & (left.abs() > TINY) & (right.abs() > TINY)
+    inner = torch.where(same, 2.0 * prod / torch.where(same, left + right, torch.ones_like(prod)),
                         torch.zeros_like(prod))
     return torch.nn.functional.pad(inner, (1, 1))
 
