@@ -104,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=int, default=1)
     parser.add_argument("--skip-grid", action="store_true")
     parser.add_argument("--gpu", action="store_true", help="also the phase diagram on the GPU")
+    parser.add_argument("--only", choices=("preset", "grid", "gpu"), default=None,
+                        help="one of the three (the others are left out)")
     parser.add_argument("--machine", default=None, help="the machine's short name in the file name")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = parser.parse_args(argv)
@@ -115,17 +117,18 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmp)
         base = [sys.executable, "-m", "warp_dvm.continuum", "+experiment=deep_dvm", "run.device=cpu",
                 "run.overwrite=true"]
-        results.append(bench("deep_dvm preset, 4 days, one core", base + [f"hydra.run.dir={tmp / 'preset'}"], one,
-                             args.runs, args.warmup, tmp / "preset", env))
-        results.append(bench("deep_dvm preset, 4 days, one core, no figures",
-                             base + ["output.figures=false", f"hydra.run.dir={tmp / 'bare'}"], one, args.runs,
-                             args.warmup, tmp / "bare", env))
+        if args.only in (None, "preset"):
+            results.append(bench("deep_dvm preset, 4 days, one core", base + [f"hydra.run.dir={tmp / 'preset'}"],
+                                 one, args.runs, args.warmup, tmp / "preset", env))
+            results.append(bench("deep_dvm preset, 4 days, one core, no figures",
+                                 base + ["output.figures=false", f"hydra.run.dir={tmp / 'bare'}"], one, args.runs,
+                                 args.warmup, tmp / "bare", env))
         grid = [sys.executable, "-m", "warp_dvm.continuum.phase_diagram"]
-        if not args.skip_grid:
+        if args.only in (None, "grid") and not args.skip_grid:
             results.append(bench("phase diagram, 120 points, 4 days, two cores",
                                  grid + [str(tmp / "grid"), "run.device=cpu", "run.overwrite=true"], two,
                                  args.grid_runs, args.warmup, tmp / "grid", env))
-        if args.gpu and gpu_name():
+        if (args.gpu or args.only == "gpu") and gpu_name():
             results.append(bench("phase diagram, 120 points, 4 days, GPU",
                                  grid + [str(tmp / "gpu"), "run.device=cuda", "run.overwrite=true"], None,
                                  args.grid_runs, args.warmup, tmp / "gpu", env))
@@ -138,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     record = {"date": now.isoformat(timespec="seconds"), "commit": commit(), "machine": machine,
               "targets": {"preset_one_core_s": 2.0, "phase_diagram_two_cores_s": 300.0}, "benchmarks": results}
     args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / f"{now:%Y-%m-%d}_{short}_{record['commit']}_continuum_speed.json"
+    part = f"_{args.only}" if args.only else ""
+    path = args.out / f"{now:%Y-%m-%d}_{short}_{record['commit']}_continuum_speed{part}.json"
     path.write_text(json.dumps(record, indent=1) + "\n")
     print(f"-> {path}")
     return 0
