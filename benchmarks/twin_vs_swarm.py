@@ -213,7 +213,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--device", default="auto")
     ap.add_argument("--n", type=int, default=10_000, help="swimmers per point (the box keeps the areal density)")
-    args = ap.parse_args(argv)
+    args = ap.parse_intermixed_args(argv)
     if args.what == "compare":
         summary = compare(Path(args.dirs[0]), Path(args.dirs[1]), args.out)
         print((args.out / "comparison.md").read_text())
