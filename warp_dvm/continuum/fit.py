@@ -17,8 +17,8 @@ that a met target weighs nothing. Adam moves the chosen parameters (``--fit``, b
 strategy.l, strategy.r and light.i_star), in log space for those that are positive by nature.
 During the fit Eq. 3's switch at z_*(t) is a logistic ramp a few sigma wide
 (``--branch-width``), so that the target depth's parameters get a gradient; every verdict
-printed is the twin's with the sharp switch, Eq. 3 as the swarm runs it. The run's length is
-held at its starting value in tau_G (a fitted tau_day changes the day, not the run). The solve is
+printed is the twin's with the sharp switch, Eq. 3 as the swarm runs it. A fitted tau_day keeps
+the run's days (``run.days``): a longer day is a longer run. The solve is
 in float64: in float32 the cumulative number's differences lose the tails' digits, and the
 gradient with them (it is off by orders of magnitude, where float64's equals a finite difference
 to 1e-6).
@@ -214,13 +214,17 @@ class Objective:
         co = with_values(self.base, self.configs, values)
         frame_tau = cfg.output.every * cfg.run.dt
         layer = torch.tensor([c.swarm.layer_width for c in self.configs], dtype=self.base.k_d.dtype)
-        frames = solve(co, cfg.domain.lz, cfg.output.bins, cfg.n_steps * cfg.run.dt, frame_tau, layer_width=layer,
+        tau_day = values["light.tau_day"].item() if "light.tau_day" in values else cfg.light.tau_day
+        # the run's days are kept (a longer day is a longer run), unless it is given in steps
+        duration = cfg.n_steps * cfg.run.dt if cfg.run.steps is not None else cfg.run.days * tau_day
+        frames = solve(co, cfg.domain.lz, cfg.output.bins, duration, frame_tau, layer_width=layer,
                        checkpoint=0 if sharp else self.checkpoint, branch_width=0.0 if sharp else self.branch_width)
-        mu, alpha = mean_and_kurtosis(frames, self.configs)
+        configs = self.configs if "light.tau_day" not in values else [
+            c.replace(**{"light.tau_day": tau_day}) for c in self.configs]  # each analysis window in its days
+        mu, alpha = mean_and_kurtosis(frames, configs)
         lz = cfg.domain.lz
         h = values["strategy.h"].to(torch.float64) if "strategy.h" in values else torch.tensor(cfg.strategy.h,
                                                                                              dtype=torch.float64)
-        tau_day = float(values["light.tau_day"]) if "light.tau_day" in values else cfg.light.tau_day
         loss = torch.zeros((), dtype=torch.float64)
         for r, name in enumerate(PRESETS):
             loss = loss + regime_penalties(mu[r] / lz, alpha[r], h / lz, self.configs[r].analysis)[name]
