@@ -73,6 +73,7 @@ nav:
   - The model:
       - Equations and conventions: model.md
       - Parameters: parameters.md
+      - The continuum twin: continuum.md
   - Experiments:
       - Experiments and scales: experiments.md
       - The four regimes: presets.md

@@ -26,6 +26,15 @@ from warp_dvm.store import RunStore
 
 #: float32's unit roundoff: the engine evaluates the light and Eq. 3 in float32, the twin in float64.
 EPS32 = 2.0**-24
+#: The set these checks were written for (the calibration's stage-4 shared set: L = k_d / 0.15,
+#: R = 0, I_* = 0.5, q = 0.5, the printed form), so that the numbers they quote hold whatever the
+#: calibrated defaults become.
+PINNED = {"light.i_star": 0.5, "strategy.l": math.log(20.0) / 4000.0 / 0.15, "strategy.r": 0.0,
+          "strategy.form": "printed", "swarm.phenotype_quantum": 0.5}
+
+
+def pinned(**overrides) -> Config:
+    return Config().replace(**{**PINNED, **overrides})
 
 
 @pytest.fixture(autouse=True)
@@ -58,8 +67,8 @@ def test_eq3_and_light_equal_the_engines_on_a_grid():
     loses digits: bound 8 eps |z_*| + eps (8 + 2 tau_day |d tau / dt| / tau + 2 b / (1 - sin theta)) / k_d.
     Samples within 0.05 sigma of the branch's edge (z_*, or
     z_iso for the light branch) are left out: there float32 and float64 may take different branches."""
-    base = Config().replace(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0,
-                               "run.device": "cpu", "run.steps": 0, "swarm.phenotype": "none"})
+    base = pinned(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0, "run.device": "cpu",
+                     "run.steps": 0, "swarm.phenotype": "none"})
     k_d = base.k_d
     sets = [{}, {"strategy.l": k_d / 5, "strategy.r": 2 * k_d}]
     replicas = [Replica(10.0, 0.8, 0, {"strategy.form": f, "strategy.target": t, "strategy.branch": b,
@@ -156,12 +165,13 @@ def test_dispersion_torch_equals_numpy_and_differentiates():
         assert d[k].item() == pytest.approx(ref[1], rel=1e-7)
     grad_pe, grad_u0 = torch.autograd.grad(d.sum(), (pe, u0))
     for k in range(3):  # central differences of the numpy version
-        h = 1e-5 * float(pe[k])
-        fd = (dispersion(float(pe[k]) + h, 1.0, float(u0[k]))[1] - dispersion(float(pe[k]) - h, 1.0, float(u0[k]))[1])
-        assert float(grad_pe[k]) == pytest.approx(fd / (2 * h), rel=1e-5)
-        h = 1e-5 * float(u0[k])
-        fd = (dispersion(float(pe[k]), 1.0, float(u0[k]) + h)[1] - dispersion(float(pe[k]), 1.0, float(u0[k]) - h)[1])
-        assert float(grad_u0[k]) == pytest.approx(fd / (2 * h), rel=1e-5)
+        p, u = pe[k].item(), u0[k].item()
+        h = 1e-5 * p
+        fd = dispersion(p + h, 1.0, u)[1] - dispersion(p - h, 1.0, u)[1]
+        assert grad_pe[k].item() == pytest.approx(fd / (2 * h), rel=1e-5)
+        h = 1e-5 * u
+        fd = dispersion(p, 1.0, u + h)[1] - dispersion(p, 1.0, u - h)[1]
+        assert grad_u0[k].item() == pytest.approx(fd / (2 * h), rel=1e-5)
 
 
 @pytest.mark.slow
@@ -203,7 +213,7 @@ def test_dispersion_against_free_swimmers():
 
 # ---------------------------------------------------------------------------- the model's readings
 def test_phenotype_classes_are_the_poisson_law():
-    cfg = Config().replace(**{"motility.w": 0.8})
+    cfg = pinned(**{"motility.w": 0.8})
     w, p = phenotype_classes(cfg)
     q = cfg.swarm.phenotype_quantum * cfg.motility.u0
     lam = cfg.w_down / q
@@ -213,6 +223,25 @@ def test_phenotype_classes_are_the_poisson_law():
     assert (p * w).sum() == pytest.approx(cfg.w_down, rel=1e-6)
     w, p = phenotype_classes(cfg.replace(**{"swarm.phenotype": "none"}))
     assert list(w) == [cfg.w_down] and list(p) == [1.0]
+
+
+def test_fine_phenotype_classes_merge_keeping_mean_and_spread():
+    """A fine quantum (q = 0.02 at W = 1.5: a Poisson mean of 150 classes) makes hundreds of classes;
+    the twin merges them into groups of about equal share. The mean w_down is kept to rounding and
+    the standard deviation to 1 %: merging drops only the spread within each group, a small part of
+    the law's (0.4 % of the sd here)."""
+    from warp_dvm.continuum.model import MOST_CLASSES
+
+    cfg = Config().replace(**{"motility.w": 1.5, "swarm.phenotype_quantum": 0.02})
+    w, p = phenotype_classes(cfg)
+    wf, pf = phenotype_classes(cfg, most=10**6)
+    assert len(w) <= MOST_CLASSES < len(wf)
+    assert p.sum() == pytest.approx(1.0, abs=1e-12)
+    assert (p * w).sum() == pytest.approx((pf * wf).sum(), rel=1e-12)
+    sd = np.sqrt((p * w**2).sum() - (p * w).sum() ** 2)
+    sd_full = np.sqrt((pf * wf**2).sum() - (pf * wf).sum() ** 2)
+    assert sd == pytest.approx(sd_full, rel=0.01) and sd < sd_full
+    assert np.all(np.diff(w) > 0)
 
 
 @pytest.mark.parametrize("key, value, named", [
@@ -255,7 +284,7 @@ def test_the_two_schemes_agree_on_a_deep_dvm_day():
     Courant bound) over the first day of the Deep DVM preset on 200 bins of 20 sigma: each frame's
     mean depth within 1.5 % of the column (they differ most where the swarm dives), the share in the
     column within 1e-3, and each class's night-time layer at H in the same bins."""
-    cfg = Config().replace(**{"motility.pe": 10.0, "motility.w": 0.8})
+    cfg = pinned(**{"motility.pe": 10.0, "motility.w": 0.8})
     co = coefficients([cfg])
     one = solve(co, 4000.0, 200, 1500.0, 5.0, scheme="characteristics")
     two = solve(co, 4000.0, 200, 1500.0, 5.0, scheme="finite_volume")
@@ -270,7 +299,7 @@ def test_the_two_schemes_agree_on_a_deep_dvm_day():
 def test_solve_batches_points_without_changing_them():
     """A point solved in a batch of others equals its solve alone: the batch's classes are columns
     of one tensor, with no padding and nothing shared."""
-    configs = [Config().replace(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((100.0, 0.1), (10.0, 1.2))]
+    configs = [pinned(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((100.0, 0.1), (10.0, 1.2))]
     both = solve(coefficients(configs), 4000.0, 100, 600.0, 10.0)
     for k, cfg in enumerate(configs):
         alone = solve(coefficients([cfg]), 4000.0, 100, 600.0, 10.0)
@@ -282,7 +311,7 @@ def test_solve_batches_points_without_changing_them():
 def test_gradient_through_the_solve_with_checkpoints():
     """The solve is differentiable in a continuous parameter, and checkpointed blocks give the same
     gradient as one graph."""
-    cfg = Config().replace(**{"motility.pe": 10.0, "motility.w": 0.8})
+    cfg = pinned(**{"motility.pe": 10.0, "motility.w": 0.8})
 
     def mean_depth(checkpoint):
         co = coefficients([cfg])
@@ -351,12 +380,10 @@ def test_cli_refuses_a_flow_in_one_line_and_leaves_no_store(tmp_path):
 def test_phase_diagram_cli_writes_the_swarms_aggregation(tmp_path):
     """Two points of the grid solved as one batch: one batched store, then the swarm's own
     aggregation (phase.zarr, phase_summary.json, the panels of Fig. 5) reads it."""
+    from warp_dvm.continuum import phase_diagram
+
     out = tmp_path / "grid"
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
-    res = subprocess.run([sys.executable, "-m", "warp_dvm.continuum.phase_diagram", str(out), "sweep.pe=[1,10]",
-                          "sweep.w=[0.8]", "run.days=0.5", "run.device=cpu"], capture_output=True, text=True,
-                         env=env, timeout=600)
-    assert res.returncode == 0, res.stderr
+    assert phase_diagram.main([str(out), "sweep.pe=[1,10]", "sweep.w=[0.8]", "run.days=0.5", "run.device=cpu"]) == 0
     points = json.loads((out / "phase_summary.json").read_text())
     assert [(p["pe"], p["w"]) for p in points] == [(1.0, 0.8), (10.0, 0.8)]
     store = RunStore.open(out)
@@ -394,7 +421,7 @@ def test_a_fitted_u0_scales_the_classes_as_the_config_does():
     equals the coefficients of a config with that u0."""
     from warp_dvm.continuum.fit import with_values
 
-    configs = [Config().replace(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((10.0, 0.8), (0.1, 1.2))]
+    configs = [pinned(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((10.0, 0.8), (0.1, 1.2))]
     base = coefficients(configs)
     moved = with_values(base, configs, {"motility.u0": torch.tensor(1.7, dtype=torch.float64),
                                         "strategy.l": torch.tensor(0.003, dtype=torch.float64)})
