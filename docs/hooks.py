@@ -20,8 +20,9 @@ Two things the pages do not type but take from the code, so that they cannot go 
 - ``{{ default.run.dt }}``, ``{{ small.swarm.n }}``, ``{{ paper.domain.lx }}``: a value of the
   config's defaults (the shared set), of the small scale or of the paper scale, as conf/scale
   resolves them; ``{{ small.areal_density }}`` (swimmers per sigma^2), ``{{ small.days }}``; and
-  ``{{ card.small.minutes }}`` (or ``card.paper.holds``, ``.partly``, ``.fails``, ``.device``),
-  from docs/reproduction_SCALE.json, the scorecard's last card. An unknown name fails the build.
+  ``{{ card.small.minutes }}`` (or ``card.paper.holds``, ``.partly``, ``.fails``, ``.device``,
+  ``.tier1`` to ``.tier3``, ``.ours.CLAIM`` and ``.verdict.CLAIM``), from
+  docs/reproduction_SCALE.json, the scorecard's last card. An unknown name fails the build.
 - ``<!-- example: NAME -->`` on an example's page runs ``examples/NAME.py --quick`` while the
   site builds and puts there what that run printed and its figure, with the size it ran at. A
   small hook rather than mkdocs-gallery or mkdocs-jupyter: the examples are command-line scripts
@@ -127,11 +128,19 @@ def config_value(name: str) -> str:
     head, _, rest = name.partition(".")
     if head == "card":
         scale, _, key = rest.partition(".")
-        meta = json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]
+        card = json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())
+        meta = card["meta"]
         if key == "minutes":
             return f"{meta['seconds'] / 60:.0f}"
         if key in ("holds", "partly", "fails", "total"):
             return str(meta["score"][key])
+        if key in ("tier1", "tier2", "tier3"):
+            t = meta["score"]["tiers"][key[-1]]
+            return f"{t['holds']} hold, {t['partly']} partly, {t['fails']} fail of {t['total']}"
+        what, _, claim = key.partition(".")
+        if what in ("ours", "verdict"):
+            (row,) = [r for r in card["claims"] if r["id"] == claim]
+            return row[what]
         return str(meta[key])
     if head not in ("default", "small", "paper"):
         raise KeyError(name)

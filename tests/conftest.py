@@ -13,13 +13,16 @@ def device():
 
 @pytest.fixture
 def ideal(device):
-    """A config of free swimmers: no light, no strategy, no interaction. Its box, I_*, L and dt
-    are pinned (those of the first calibration), so that the tests that switch the light or the
-    strategy on compare with references written for them, whatever the calibrated defaults."""
+    """A config of free swimmers: no light, no strategy, no interaction. Its box, I_*, L, R, Eq. 3's
+    form, the phenotype quantum and dt are pinned (those the tests were written against), so that the
+    tests that switch the light or the strategy on compare with references written for them,
+    whatever the calibrated defaults."""
 
     def make(**overrides):
-        base = {"swarm": {"n": 2000}, "domain": {"lx": 40.0, "ly": 40.0},
-                "light": {"enabled": False, "i_star": 0.85}, "strategy": {"enabled": False, "l": 0.00125},
+        base = {"domain": {"lx": 40.0, "ly": 40.0},
+                "light": {"enabled": False, "i_star": 0.85},
+                "strategy": {"enabled": False, "l": 0.00125, "r": 0.0, "form": "printed"},
+                "swarm": {"n": 2000, "phenotype_quantum": 0.5},
                 "interaction": {"enabled": False}, "run": {"dt": 0.002, "device": device},
                 "output": {"every": 100, "tracks": 0}}
         cfg = Config.from_dict(base)

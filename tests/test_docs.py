@@ -64,15 +64,17 @@ def test_site_builds_in_strict_mode(tmp_path):
 
 
 def test_the_reproduction_times_quoted_are_the_cards():
-    """reproduce's help and the README give the small scale's time as the card of docs/ has it
-    (docs/reproduction_small.json, made by the last run of the scorecard)."""
+    """reproduce's help and the README give the scorecard's times as the cards of docs/ have them
+    (docs/reproduction_SCALE.json, made by the last run of the scorecard at each scale)."""
     import json
     import re
 
     from warp_dvm import reproduce
 
-    for scale, where in (("small", "two CPU cores"), ("paper", "one H100")):
-        minutes = round(json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]["seconds"] / 60)
+    for scale, where in (("small", "two CPU cores"), ("paper", "one H200")):
+        meta = json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]
+        # a card resumed over several calls records their total beside the last call's time
+        minutes = round(meta.get("seconds_over_calls", meta["seconds"]) / 60)
         quoted = re.search(rf"--scale {scale}.*# {where}, about (\d+) minutes", reproduce.__doc__)
         assert quoted and int(quoted.group(1)) == minutes, (scale, minutes)
     minutes = round(json.loads((ROOT / "docs" / "reproduction_small.json").read_text())["meta"]["seconds"] / 60)

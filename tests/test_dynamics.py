@@ -56,8 +56,13 @@ def test_surface_is_never_crossed_and_counts_add_up(device):
     overflowed falls back on the hash grid, which pairs swimmers by distance alone, so one left
     just below the bottom would still push those above it."""
     cfg = Config.from_dict({
-        "swarm": {"n": 1500, "layer_width": 0.5}, "domain": {"lx": 20.0, "ly": 20.0, "lz": 60.0},
-        "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 20.0}, "light": {"tau_day": 20.0},
+        "swarm": {"n": 1500, "layer_width": 0.5, "phenotype_quantum": 0.5}, "domain": {"lx": 20.0, "ly": 20.0,
+                                                                                        "lz": 60.0},
+        "motility": {"pe": 10.0, "w": 1.5},
+        # Eq. 3 printed, with a weak bias (L = 6.7 k_d): its wide phenotype spread sends the slow
+        # divers to the surface and the fast ones out of the bottom
+        "strategy": {"h": 20.0, "form": "printed", "l": 0.004992886666666667, "r": 0.0},
+        "light": {"tau_day": 20.0, "i_star": 0.5},
         "run": {"dt": 0.004, "device": device}, "output": {"every": 50, "tracks": 10, "bins": 30}})
     sim = Simulation(cfg)
     exited_before = 0
@@ -173,8 +178,12 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     no graph while stepping on, where the unprepared run still captures some. So does a run
     prepared before its first step. Graphs of at most 7 steps: 14 of them, and a short run meets
     most lengths."""
-    cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
-                            "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
+    # Eq. 3 printed with a weak night bias and the wide phenotype spread: divers fast enough to keep
+    # the lists rebuilding, whatever the calibrated defaults
+    cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05, "phenotype_quantum": 0.5},
+                            "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0}, "motility": {"pe": 10.0, "w": 1.2},
+                            "strategy": {"h": 100.0, "form": "printed", "l": 0.004992886666666667, "r": 0.0},
+                            "light": {"tau_day": 3.0, "i_star": 0.5},
                             "run": {"dt": 0.002, "device": device}, "output": {"every": 60, "tracks": 5},
                             "performance": {"graph_steps": 7}})
     runs = []
@@ -236,7 +245,7 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
     # the calibrated defaults
     cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125, "phenotype_quantum": 1.0},
                             "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
-                            "strategy": {"l": 0.0025},
+                            "strategy": {"l": 0.0025, "r": 0.0, "form": "printed"}, "light": {"i_star": 0.5},
                             "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg).advance(300)
     counts, builds = advance_counted(sim, 1000, monkeypatch)

@@ -33,7 +33,7 @@ def digest(sim) -> str:
 
 STILL = {"swarm": {"n": 400, "layer_width": 0.05, "phenotype_quantum": 1.0},
          "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
-         "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0, "l": 0.00125},
+         "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0, "l": 0.00125, "r": 0.0, "form": "printed"},
          "light": {"tau_day": 3.0, "i_star": 0.85},
          "output": {"every": 60, "tracks": 5}}
 #: Fingerprints of three runs of STILL (600 steps: one replica; two replicas of two parameter sets;

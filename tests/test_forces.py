@@ -35,9 +35,10 @@ def random_packing(n, lx, ly, depth, rng, min_dist=0.85, edge_fraction=0.4):
 
 def simulation_at(pos, device, lx, ly, w_down=None, lz=100.0, **perf):
     n = len(pos)
-    # (the state is given: ``initial`` only tells the config's density check where swimmers lie)
+    # (the state is given: ``initial`` only tells the config's density check where swimmers lie;
+    # Eq. 3 printed: its top speed, 1.5 w_down, spreads the phenotypes' budgets up to the cap)
     cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": ly, "lz": lz},
-                            "strategy": {"h": lz / 2},
+                            "strategy": {"h": lz / 2, "form": "printed"},
                             "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
              "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)),

@@ -191,7 +191,9 @@ def test_strategies_keep_within_their_top_speed(device, kind):
     |w| never exceeds the top speed it declares, which the displacement budgets use, and comes
     within 5 % of it somewhere (the bound is not loose)."""
     readings = PAPER_READINGS if kind == "paper" else [{"strategy.params": {"speed": 1.3, "dead_band": 5.0}}]
-    extra = {"strategy.l": 2e-4, "strategy.r": 1e-4, "light.k_d": 2e-4} if kind == "paper" else {}
+    # I_* = 0.5 keeps the isolume in the column (at k_d = 2e-4 it reaches z = 3466 at midday), so that
+    # the tanh branch below it sees the morning's brightening
+    extra = {"strategy.l": 2e-4, "strategy.r": 1e-4, "light.k_d": 2e-4, "light.i_star": 0.5} if kind == "paper" else {}
     replicas = [Replica(1.0, 1.0, 0, {**reading, **extra}) for reading in readings]
     cfg = Config.from_dict({"swarm": {"n": 1}, "strategy": {"kind": kind}, "light": {"tau_day": 1500.0},
                             "run": {"device": device}, "output": {"tracks": 0}})

@@ -119,12 +119,16 @@ def test_size_overrides_of_a_scale_change_only_what_they_name():
 
 
 def test_the_single_swimmer_holds_its_niche_under_the_shared_set():
-    """conf/experiment/single_swimmer_dark.yaml's W is the one at which Eq. 3's night-time
-    strategy velocity vanishes below H for the default k_d and L (to the yaml's 7 digits), so a
-    change of L that forgets the swimmer fails here; and at that W the velocity is zero."""
+    """conf/experiment/single_swimmer_dark.yaml's W is the one at which the swimmer floats in the
+    dark under the default set: its night-time strategy velocity just below H cancels its upward
+    gyrotactic swimming u0 <up.p> at Pe = 0.1 (to the yaml's 4 digits), so that a change of the
+    strategy that forgets the swimmer fails here; checked against Eq. 3 in Richards' form written
+    out, A1 = -(k_d + R) / L and A2 = -(k_d - R) / L in the dark."""
     cfg = Config()
-    c = cfg.k_d / cfg.strategy.l
-    w = runs.night_neutral_w(c)
-    assert runs.single_w(cfg) == pytest.approx(w, abs=1e-6)
-    w_up = 2.0 * cfg.motility.u0
-    assert 0.5 * w_up * (1 + np.tanh(-c)) + w * w_up * (np.tanh(-c) - 0.5) == pytest.approx(0.0, abs=1e-12)
+    w = runs.floating_single_w(cfg)
+    assert runs.single_w(cfg) == pytest.approx(w, abs=1e-4)
+    st, w_up = cfg.strategy, cfg.w_up
+    a1, a2 = -(cfg.k_d + st.r) / st.l, -(cfg.k_d - st.r) / st.l
+    night = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w * w_up * (np.tanh(a2) - 1)
+    lam = runs.single_pe(cfg.motility.u0) / (cfg.motility.u0 * cfg.motility.tau_g)
+    assert night + cfg.motility.u0 * (1 / np.tanh(lam) - 1 / lam) == pytest.approx(0.0, abs=1e-5)

@@ -215,7 +215,7 @@ def test_species_of_different_strategy_kinds_each_swim_by_their_own(device):
         w_down = batch.w_down()[r][:10]
         rate = ref.light_rate(z[r, 0], t[:, None], 3.0, 2e-3)
         want = ref.strategy(z[r, 0], z_star[r, 0, :, None], rate, 2e-3, own.w_up, w_down[None], own.strategy.l,
-                            own.strategy.r)
+                            own.strategy.r, form=own.strategy.form)
         np.testing.assert_allclose(w[r, 0], want, atol=1e-6)
         solo = Simulation(rep.config(base)).advance(400)
         f = solo.frames()

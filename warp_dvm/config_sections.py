@@ -61,9 +61,9 @@ class SwarmConfig:
     #: The quantum q of the Poisson phenotypes, in units of u0: w_down,i = q u0 k_i with
     #: k_i ~ Poisson(w_down / (q u0)). The paper's Methods give Lambda = w_down, read as q = 1
     #: (k_i counts whole u0); a finer q keeps the mean and narrows the spread (sd sqrt(q u0 w_down)),
-    #: so that fewer swimmers of a small W draw k = 0 and never dive (calibrated: 0.5 at the
-    #: paper scale holds more of the paper's claims than 1 or 0.02, docs/calibration.md).
-    phenotype_quantum: float = 0.5
+    #: so that a preset's swimmers dive and return as one band (calibrated: 0.02, the stage-5 search
+    #: of docs/calibration.md, where every candidate with all four presets in their regimes had it).
+    phenotype_quantum: float = 0.02
     #: Initial depths: ``layer`` = Normal(H, layer_width * H) clipped to [0, lz] (docs/model.md);
     #: ``uniform`` = uniform over the column (used by the scaling benchmark).
     initial: str = "layer"
@@ -110,9 +110,10 @@ class LightConfig:
     #: Length of one day-night cycle [tau_G] (calibrated, docs/calibration.md).
     tau_day: float = 1500.0
     #: Isolume intensity I_* that the swimmers seek, as a fraction of ``i_star_relative_to``
-    #: (calibrated: at 0.5 the isolume lies below H = 400 for 20% of each day, down to z = 925 at
-    #: midday; at the paper's 0.85 it never does, docs/calibration.md).
-    i_star: float = 0.5
+    #: (calibrated: at 0.2 the isolume lies below H = 400 for 36 % of each day, down to z = 2150 at
+    #: midday, so that the Deep DVM preset's morning dive spans more than H; at the paper's 0.85 it
+    #: never passes below z = 217, docs/calibration.md).
+    i_star: float = 0.2
     #: ``i0``: I_* = i_star I0, a fixed intensity (the paper's "I_* = 0.85 I0"); ``surface_now``:
     #: I_* = i_star I0 tau(t), a fraction of the light at the surface at that moment (the isolume
     #: then lies at the fixed depth ln(1 / i_star) / k_d whenever the sun is up).
@@ -140,19 +141,23 @@ class StrategyConfig:
     params: Dict[str, Any] = field(default_factory=dict)
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
-    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: the
-    #: night-time bias k_d / L = 0.15 with k_d = ln(20) / 4000, so L = k_d / 0.15,
+    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: L = 0.1 k_d
+    #: with k_d = ln(20) / 4000, a sharp response that saturates within the day's |dI/dt|,
     #: docs/calibration.md).
-    l: float = 0.004992886666666667  # noqa: E741  (the paper's name)
-    #: Rheobase R [1 / tau_G].
-    r: float = 0.0
+    l: float = 7.489330683884977e-05  # noqa: E741  (the paper's name)
+    #: Rheobase R [1 / tau_G]: the dead band |S| < R of Richards' form, where the strategy does not
+    #: swim (calibrated: R = 1.15 k_d, just above the night-time S = k_d, so that the night is nearly
+    #: silent, docs/calibration.md).
+    r: float = 0.0008612730286467723
     #: The form of Eq. 3's second term, below the target depth: ``printed``:
     #: 1/2 w_down,i [2 tanh A2 - 1], as typeset (w spans [-1.5 w_down,i, w_up + w_down,i / 2] and is
     #: never 0 for R >> |S|); ``richards``: 1/2 w_down,i [tanh A2 - 1], the photokinetic model of
     #: Richards et al. (1996) that the paper's Methods say it follows: -w_down,i for S >> R (the
     #: morning dive), +w_up for S << -R (the afternoon ascent) and 0 for |S| < R (a dead band: no
-    #: light-guided swimming at night when R > k_d, and w = 0 for R >= 20), docs/model.md.
-    form: str = "printed"
+    #: light-guided swimming at night when R > k_d, and w = 0 for R >= 20), docs/model.md
+    #: (calibrated: ``richards``; no set of the printed form tried put more than three of the four
+    #: presets in their regimes, docs/calibration.md).
+    form: str = "richards"
     #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:
     #: ``niche_floor``: max(H, z_iso) while the surface is brighter than I_*, else H (the niche is
     #: the shallowest target); ``isolume``: z_iso while the surface is brighter than I_*, else H

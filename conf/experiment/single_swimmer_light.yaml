@@ -1,6 +1,6 @@
 # @package _global_
 # The same swimmer under the day-night light cycle (paper Fig. 2b): photokinesis drives daily
-# excursions of ~200 sigma below the niche.
+# excursions of hundreds of sigma below the niche.
 defaults:
   - single_swimmer_dark
   - _self_

@@ -411,55 +411,84 @@ def scale_section(data: dict, figure_dir: str) -> str:
         lines.append(f"![{name}]({figure_dir}/{name})")
         lines.append("")
     misses = [r for r in rows if r["verdict"] != HOLDS]
+    by_id = {r["id"]: r for r in rows}
     if misses:
         lines += ["### The claims that do not hold", ""]
         for r in misses:
-            note = NOTES.get(r["id"], "")
-            note = note(meta["config"]) if callable(note) else note
+            note = NOTES.get(r["id"])
+            note = note(meta["config"], by_id) if note else ""
             lines.append(f"- **`{r['id']}`** (tier {r.get('tier', 2)}, {r['verdict']}). The paper: \"{r['quote']}\" ({r['where']}). "
                          f"Measured: {r['ours']}; the tolerance is {r['tolerance']}." + (f" {note}" if note else ""))
         lines.append("")
     return "\n".join(lines)
 
 
-def _never_diving(config: dict) -> str:
-    """The share of the Surface Accumulation preset's Poisson phenotypes that draw k = 0, from the
-    run's config: P(k = 0) = exp(-w_down / (q u0)), w_down = W w_up."""
-    sw, mo = config["swarm"], config["motility"]
+def _shared(config: dict) -> Config:
+    return Config.from_stored(config)
+
+
+def _dead_band_afternoon(config: dict, rows: dict) -> str:
+    cfg = _shared(config)
+    st = cfg.strategy
+    if st.kind != "paper" or st.form != "richards":
+        return ""
+    return (f"Richards' dead band: just below z_*(t) the afternoon's w is 0 until the dimming passes S < -R, "
+            f"that is dI/dt < -(R + k_d) = -{(st.r + cfg.k_d) / cfg.k_d:.2f} k_d; until then the swimmer holds still "
+            "(a strategy velocity of 0, not an ascent), and once past it it ascends at w_up (dive_rise_speeds).")
+
+
+def _floating_at_low_pe(config: dict, rows: dict) -> str:
+    cfg = _shared(config)
+    from ..phase_figures import langevin
+
+    tau_g = cfg.motility.tau_g or math.inf
+    m = float(langevin(0.1 / (cfg.motility.u0 * tau_g)))
+    return (f"At Pe = 0.1 the gyrotactic up-swimming is u0 <up.p> = {m:.3f} u0, and under this set's night "
+            "(the strategy's own night-time velocity, fig5d_w_decreases) little else lifts a swimmer: one that dives "
+            "below the depth the afternoon's ascent reaches stays below, so the low-Pe points sink from a small W "
+            "instead of migrating (boundary_at_low_pe, deep_low_pe).")
+
+
+def _surface_swarm(config: dict, rows: dict) -> str:
+    cfg = _shared(config)
+    from ..phase_figures import langevin
+
     w = next(w for name, _, w in PRESETS if name == "surface_accumulation")
-    u0 = mo["u0"]
-    mean = w * (mo["w_up"] if mo["w_up"] is not None else 2.0 * u0) / (sw["phenotype_quantum"] * u0)
-    return (f"Partly under every reading tried: at W = {w:g} (a Poisson mean of {mean:.2g} classes of q u0 = "
-            f"{sw['phenotype_quantum'] * u0:g} u0) {100 * math.exp(-mean):.0f} % of the phenotypes draw k = 0 and "
-            "never dive, so they gather at the surface and the peak at H is the smaller one.")
+    pe = next(pe for name, pe, _ in PRESETS if name == "surface_accumulation")
+    tau_g = cfg.motility.tau_g or math.inf
+    up = cfg.motility.u0 * float(langevin(pe / (cfg.motility.u0 * tau_g)))
+    sw = cfg.swarm
+    spread = math.sqrt(sw.phenotype_quantum * cfg.motility.u0 * w * cfg.w_up)
+    return (f"The SA preset's swimmers (w_down = {w * cfg.w_up:.2g} u0, spread {spread:.2g} u0) dive above H slower "
+            f"than their gyrotactic up-swimming lifts them ({up:.2f} u0 at Pe = {pe:g}): the swarm presses against the "
+            "surface, with no peak at H.")
 
 
-#: Why a claim fails under every reading tried, where the reason is the model's own or the
-#: scale's (from the search, docs/calibration.md); a function of the run's config where the
-#: reason's numbers follow from it.
+def _single_swimmer(config: dict, rows: dict) -> str:
+    return ("The paper's Fig. 2 leaves the swimmer's W open; this card's single swimmers run at the W of "
+            "conf/experiment/single_swimmer_dark.yaml (docs/calibration.md says which).")
+
+
+#: Why a claim fails under the shared set, where the reason follows from the model or the set: each a
+#: function of the card's config (and its rows by id), so that its numbers are this card's.
 NOTES: dict = {
-    "rheobase_20": "No reading tried meets it: with R = 20 far above S, Eq. 3 gives A1 = -A2, and "
-                   "w = 1/2 w_up (1 + tanh A1) + 1/2 w_down (2 tanh A2 - 1) is at most about w_down / 2.",
-    "night_w_zero": "The swimmers at the niche hold still at night (their Eq. 3 term, about -0.86 u0, cancels "
-                    "their upward gyrotactic swimming); the swarm's mean is that of the phenotypes that sink "
-                    "through the night until they leave (deep_keeps_swimmers).",
-    "sa_peak_at_niche": _never_diving,
-    "sa_surface_peak": "The surface peak is there, but the higher of the two (see sa_peak_at_niche).",
-    "isolume_zone": "One k_d cannot give both this and the paper's 5 % of the light at the bottom (bottom_light), "
-                    "which the shared set keeps.",
-    "sinking_mu": "No reading tried meets it: descending at about 0.2 u0 for four days, the Sinking swarm reaches "
-                  "mu / Lz of about 0.20-0.28, not 0.5.",
-    "sinking_broad": "No paper-scale card meets it: the phenotypes that hold at H keep a peak there while the "
-                     "others sink (alpha 1.4-4.3 on the four cards of docs/calibration.md).",
-    "deep_low_pe": "No paper-scale card meets it (19-38 %): at Pe <= 1 the rotational noise makes most of these "
-                   "points thin layers at H or, from W = 1, Sinking.",
-    "deep_regime": "The trade of the phenotype spread (docs/calibration.md): the narrow spread (q = 0.02) makes "
-                   "this preset a Deep DVM and fails five claims the shared set meets at least partly.",
-    "dark_exploration": "At the edge of the order-of-magnitude band (10^1.5 = 31.6 sigma) under every reading "
-                        "tried: with D_R = 10 (Pe = 0.1) and tau_G = 1 the swimmer in the dark explores about 30 sigma "
-                        "in a day.",
-    "low_pe_insensitive": "At the small scale the grid has one Pe below 1 (0.1), so the claim cannot be tested; the "
-                          "paper scale has three.",
+    "isolume_dive_rise": _dead_band_afternoon,
+    "deep_low_pe": _floating_at_low_pe,
+    "boundary_at_low_pe": _floating_at_low_pe,
+    "boundary_low_pe_tau_g": _floating_at_low_pe,
+    "sa_two_peaks": _surface_swarm,
+    "sa_kurtosis": _surface_swarm,
+    "sa_flat_between": _surface_swarm,
+    "dark_exploration": _single_swimmer,
+    "light_speed_bimodal": _single_swimmer,
+    "night_w_zero": lambda config, rows: "See the claims that cannot hold together (night_w_zero, night_at_niche).",
+    "isolume_zone": lambda config, rows: "See the claims that cannot hold together (isolume_zone, bottom_light).",
+    "boundary_follows_floating_line": lambda config, rows: (
+        "See the claims that cannot hold together (boundary_follows_floating_line, sinking_regime)."),
+    "low_pe_insensitive": lambda config, rows: (
+        "At the small scale the grid has one Pe below 1 (0.1), so the claim cannot be tested there; the paper scale "
+        "has three." if sum(1 for r in rows.values() if r["id"] == "low_pe_insensitive" and "fewer" in r["ours"])
+        else ""),
 }
 
 

@@ -176,16 +176,27 @@ def plan(base: Config, scale: Scale, candidates: list[dict] | None = None, days:
 
 
 def night_neutral_w(night_bias: float) -> float:
-    """The W at which Eq. 3's night-time strategy velocity vanishes below H, for the night-time
-    bias c = k_d / L: 1/2 w_up (1 + T) + w_down (T - 1/2) = 0 at W = (1 + T) / (1 - 2 T),
-    T = tanh(-c) (the single swimmer of Fig. 2 holds its niche in the dark)."""
+    """The W at which the printed form's night-time strategy velocity vanishes below H, for the
+    night-time bias c = k_d / L: 1/2 w_up (1 + T) + w_down (T - 1/2) = 0 at W = (1 + T) / (1 - 2 T),
+    T = tanh(-c) (the single swimmer of the stage-1 to stage-4 searches, ``night_bias`` axis)."""
     t = math.tanh(-night_bias)
     return (1.0 + t) / (1.0 - 2.0 * t)
 
 
+def floating_single_w(config: Config) -> float:
+    """The W at which the single swimmer of Fig. 2 floats in the dark: its night-time strategy
+    velocity just below H (the configured strategy's own) cancels its gyrotactic up-swimming
+    u0 <up.p> at its Pe (the floating line at that Pe, ``phase_figures.floating_w``), so that it
+    holds its niche rather than drifting away from it."""
+    from ..phase_figures import floating_w
+
+    pe = single_pe(config.motility.u0)
+    return float(floating_w(np.array([pe]), config.motility.tau_g or math.inf, config)[0])
+
+
 def single_w(base: Config) -> float:
     """W of the single swimmer of Fig. 2 (the paper leaves it open): the one of
-    conf/experiment/single_swimmer_dark.yaml."""
+    conf/experiment/single_swimmer_dark.yaml (the shared set's :func:`floating_single_w`)."""
     import yaml
 
     from ..app import CONFIG_DIR
