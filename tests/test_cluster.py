@@ -64,6 +64,7 @@ MEMORY_CASES = [
     ({"performance.sort_every": 0, "performance.graph_steps": 0}, 1),
     ({"performance.budget_cap": 4.0, "performance.budget_split": 2.0, "output.bins": 900}, 1),
     ({"performance.frames_on_device": 5, "output.tracks": 3}, 3),
+    ({"analysis.profile": "organism_mean"}, 2),  # each swimmer's depth sums, and their last good copy
 ]
 
 

@@ -83,8 +83,13 @@ def device_parts(config: Config, n_replicas: int = 1, keep_last_good: bool = Tru
     if inter:
         nx, ny, nz = params.grid_dims
         parts.append(Part("hash grid", ("swarm.n", "domain.lx", "domain.ly"), 8 * nx * ny * nz + 16 * n))
+    # each swimmer's summed depth (float64) and frames in the column (int32) where a class reads
+    # n(z) as the organisms' histogram (analysis.profile=organism_mean); the last good state keeps a copy
+    organisms = 12 * n if any(c.analysis.profile == "organism_mean" for c in params.class_configs) else 0
+    if organisms:
+        parts.append(Part("organisms' depth sums", ("analysis.profile", "swarm.n"), organisms))
     if keep_last_good:
-        parts.append(Part("last good state", ("swarm.n",), (16 + 8 + 12 + 4) * n))
+        parts.append(Part("last good state", ("swarm.n",), (16 + 8 + 12 + 4) * n + organisms))
     f, t = pf.frames_on_device, max(o.tracks, 1)
     frames = f * r * (4 * o.bins + 4 + 8 + t * (12 + 12 + 4) + 4)
     parts.append(Part("output frames", ("output.bins", "performance.frames_on_device", "output.tracks"), frames,
