@@ -69,6 +69,31 @@ def test_still_water_changes_no_bit(device):
     assert digest(flowing.advance(600)) == STILL_DIGESTS["solo"]
 
 
+#: A run of every compile-time variant at once: the pair force on, a shear layer, and two species
+#: of their own diameter, tau_G and shape factor; solo (one parameter set) and two replicas of
+#: their own sets (the second of its own u0).
+VARIANTS = {**STILL, "swarm": {"n": 400, "layer_width": 0.1, "phenotype_quantum": 1.0, "species": [
+    {"name": "small", "n": 250, "motility": {"shape_factor": 0.8}},
+    {"name": "large", "n": 150, "diameter": 1.5, "motility": {"tau_g": 0.5}}]},
+    "flow": {"kind": "shear_layer", "params": {"shear": 3.0, "depth": 100.0, "thickness": 2.0}}}
+#: Fingerprints of the two runs of VARIANTS (600 steps), recorded on the CPU with Warp 1.20.1
+#: before the step kernel was split into a function an equation and a module of its variants.
+VARIANT_DIGESTS = {"solo": "3b4d4511c7722a96", "sets": "b10967bb4a5e3942"}
+
+
+def test_every_variant_changes_no_bit(device):
+    """The step of several species, mixed diameters, a flow and several parameter sets, with the
+    pair force on, gives the bits it gave before the kernel was reorganised (fingerprints recorded
+    then, on the CPU): each compile-time branch is covered, not only still water's."""
+    cfg = Config.from_dict({**VARIANTS, "run": {"dt": 0.002, "device": device}})
+    solo = Simulation(cfg)
+    assert solo.device_state.kernels.module.endswith(".one_set.warp_dvm_flows_analytic_ShearLayer.species.sized")
+    if device != "cpu" or (wp.__version__, platform.machine()) != STILL_PLATFORM:
+        pytest.skip(f"the fingerprints are of the CPU with Warp {STILL_PLATFORM[0]} on {STILL_PLATFORM[1]}")
+    sets = Simulation(cfg, [Replica(10.0, 1.2, 1, {"strategy.h": 80.0}), Replica(1.0, 0.5, 2, {"motility.u0": 0.7})])
+    assert {"solo": digest(solo.advance(600)), "sets": digest(sets.advance(600))} == VARIANT_DIGESTS
+
+
 def test_uniform_current_translates_the_swarm_exactly(ideal):
     """Free swimmers with their strategy, in a uniform horizontal current U and in still water:
     depths and orientations are the same bits (the current adds exactly 0 to u_z and turns
