@@ -1,6 +1,8 @@
-"""The periodic geometry of the water column, and where a swimmer goes in the hash grid.
+"""The periodic geometry of the water column, its surface and its open bottom, and where a
+swimmer goes in the hash grid.
 
-x and y are periodic on [0, lx) x [0, ly); z is depth, not periodic.
+x and y are periodic on [0, lx) x [0, ly); z is depth, not periodic: the surface z = 0 is not
+crossed, and a swimmer that passes the bottom z = lz has left the column.
 """
 
 import math
@@ -41,6 +43,48 @@ def wrap_into_box(p: wp.vec3, lx: float, ly: float) -> wp.vec3:
     y = p[1] - ly * wp.floor(p[1] / ly)
     # rounding may leave a point just below 0 at the side's end
     return wp.vec3(wp.where(x >= lx, 0.0, x), wp.where(y >= ly, 0.0, y), p[2])
+
+
+@wp.func
+def at_surface(q: wp.vec3) -> wp.vec3:
+    """The surface is not crossed: z <- max(z, 0)."""
+    return wp.vec3(q[0], q[1], wp.max(q[2], 0.0))
+
+
+@wp.func
+def through_bottom(q: wp.vec3, lz: float, park_depth: float):
+    """A swimmer below the open bottom z = lz has left the column: it is parked at ``park_depth``,
+    out of every swimmer's reach. Returns the position and whether it left."""
+    exited = q[2] > lz
+    if exited:
+        q = wp.vec3(q[0], q[1], park_depth)
+    return q, exited
+
+
+@wp.func
+def periodic_wrap(q: wp.vec3, lx: float, ly: float):
+    """A step's end q folded into the box, q having moved less than a period from inside it:
+    returns q, the periodic images it crossed in x and y (-1, 0 or 1 each) and whether it crossed
+    any."""
+    image = wp.vec2i(0, 0)
+    wrapped = False
+    if q[0] >= lx:
+        q = wp.vec3(q[0] - lx, q[1], q[2])
+        image = wp.vec2i(1, 0)
+        wrapped = True
+    elif q[0] < 0.0:
+        q = wp.vec3(q[0] + lx, q[1], q[2])
+        image = wp.vec2i(-1, 0)
+        wrapped = True
+    if q[1] >= ly:
+        q = wp.vec3(q[0], q[1] - ly, q[2])
+        image = image + wp.vec2i(0, 1)
+        wrapped = True
+    elif q[1] < 0.0:
+        q = wp.vec3(q[0], q[1] + ly, q[2])
+        image = image + wp.vec2i(0, -1)
+        wrapped = True
+    return q, image, wrapped
 
 
 @wp.func

@@ -10,6 +10,8 @@ act, so one normal pair in the plane normal to p (Marsaglia's polar method) draw
 
 import warp as wp
 
+from .random import unit_disk_point
+
 #: The upward unit vector: z is depth, positive downward.
 UP = wp.constant(wp.vec3(0.0, 0.0, -1.0))
 
@@ -55,3 +57,24 @@ def gyrotactic_torque(p: wp.vec3, gyrotactic_rate: float) -> wp.vec3:
 def swimming_velocity(p: wp.vec3, u0: float, force: wp.vec3, gamma_t: float, w: float) -> wp.vec3:
     """dr/dt = u0 p + F / gamma_T + w up (paper Eq. 4)."""
     return u0 * p + force / gamma_t + w * UP
+
+
+@wp.func
+def rotational_noise(p: wp.vec3, amplitude: float, state: wp.uint32):
+    """Unit p turned by its rotational noise (:func:`rotational_diffusion_step`, amplitude =
+    sqrt(2 D_R dt)), the normal pair drawn from the random stream ``state``; returns the turned p
+    and the advanced state."""
+    u, v, s2, state = unit_disk_point(state)
+    inv = 1.0 / wp.sqrt(s2)
+    return rotational_diffusion_step(p, amplitude, wp.sqrt(-2.0 * wp.log(s2)), u * inv, v * inv), state
+
+
+@wp.func
+def translational_noise(state: wp.uint32, amplitude: float) -> wp.vec3:
+    """sqrt(2 D_T dt) xi, xi ~ N(0, I_3) (``amplitude`` = sqrt(2 D_T dt)): two normal pairs from
+    the random stream ``state``, of which three normals are used."""
+    u1, v1, t1, state = unit_disk_point(state)
+    u2, v2, t2, state = unit_disk_point(state)
+    f1 = wp.sqrt(-2.0 * wp.log(t1) / t1)
+    f2 = wp.sqrt(-2.0 * wp.log(t2) / t2)
+    return amplitude * wp.vec3(u1 * f1, v1 * f1, u2 * f2)

@@ -27,8 +27,8 @@ class NeighbourList:
         self.device, self.performance = device, performance
         params = device.parameters
         n = device.n_slots
-        self.grid_dims = params.grid_dims
-        self.nz_full = params.nz_full
+        self.grid_dims = params.grid.dims
+        self.nz_full = params.grid.nz_full
         self.capacity = performance.neighbours
         check_layout(wp.get_device())
         self.grid = wp.HashGrid(*self.grid_dims)

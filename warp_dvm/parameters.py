@@ -20,8 +20,8 @@ import warp as wp
 
 from .config import I_STAR_REFERENCES, SIGMA, TARGET_RULES, Config, ConfigError
 from .flows import resolved_flow as resolved_flows
-from .geometry import grid_cells
 from .light import Environment
+from .neighbour_grid import GridGeometry, grid_geometry
 from .plugins import ResolvedPlugins, resolved_plugins
 from .species import diameters, species_configs, species_starts
 from .strategies.composite import mixed_strategy
@@ -144,8 +144,7 @@ class EngineParameters:
     mean_w_down: np.ndarray  # (class,) float32, W w_up
     phenotype_quantum: np.ndarray  # (class,) float32 [sigma / tau_G]
     poisson: np.ndarray  # (class,) int32, 1 for Poisson phenotypes
-    grid_dims: tuple  # the hash grid's cells (nx, ny, nz)
-    nz_full: int  # cells of one replica's whole column
+    grid: GridGeometry  # the neighbour lists' hash grid
     budget_split: float  # as set [sigma]; model.budget_split is the one in use once phenotypes are drawn
     interacting: bool
     flow: object = None  # flows.ResolvedFlow, None in still water
@@ -161,6 +160,16 @@ class EngineParameters:
         for name in rows.dtype.names:
             rows[name] = getattr(self, name)
         return rows
+
+    @property
+    def grid_dims(self) -> tuple:
+        """The hash grid's cells (nx, ny, nz)."""
+        return self.grid.dims
+
+    @property
+    def nz_full(self) -> int:
+        """Cells of one replica's whole column."""
+        return self.grid.nz_full
 
     @property
     def n_species(self) -> int:
@@ -208,11 +217,36 @@ def _struct_key(s) -> tuple:
 
 
 def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParameters:
-    """The kernel parameters of ``config`` with ``replicas`` (validated first)."""
+    """The kernel parameters of ``config`` with ``replicas`` (validated first): the replicas' and
+    their species' configs, the strategy the engine compiles, the parameter sets, the budgets, the
+    grid and the scalars every swimmer shares."""
     config.validate()
     plugins = resolved_plugins(config)
     flow = resolved_flows(config)
-    n, n_replicas = config.swarm.n, len(replicas)
+    configs = replica_configs(config, replicas)
+    # the classes: each replica's species, in order (a replica of one species is one class)
+    classes = [c for own in configs for c in species_configs(own)]
+    class_plugins = [resolved_plugins(own) for own in classes]
+    strategy, kinds = compiled_strategy(class_plugins)
+    environments, strategy_params, set_of = parameter_sets(classes, class_plugins, strategy, kinds)
+    budgets = Budgets.of(config.performance, classes, class_plugins, flow)
+    # the lists and the grid reach the largest pair's cutoff, that of the two largest species
+    diameter = np.array([d for _ in configs for d in diameters(config)], np.float32)
+    cutoff = plugins.cutoff * float(diameter.max())
+    grid = grid_geometry(config.domain.lx, config.domain.ly, config.domain.lz,
+                         cutoff + budgets.budget + budgets.split, config.swarm.n, len(replicas))
+    interacting = config.interaction.enabled and not (config.interaction.kind == "wca"
+                                                       and config.interaction.epsilon <= 0)
+    model = model_params(config, plugins, flow, grid, budgets, cutoff, interacting, len(classes) // len(replicas))
+    return EngineParameters(
+        model=model, plugins=plugins, strategy=strategy, replica_configs=configs, class_configs=classes,
+        environments=environments, strategy_params=strategy_params, parameter_set=np.asarray(set_of, np.int32),
+        **class_arrays(classes, config.run.dt), diameter=diameter, species_start=species_starts(config),
+        grid=grid, budget_split=budgets.split, interacting=interacting, flow=flow)
+
+
+def replica_configs(config: Config, replicas: Sequence[Replica]) -> list:
+    """Each replica's own config, validated, its errors named by the replica."""
     configs = []
     for r, rep in enumerate(replicas):
         try:
@@ -222,17 +256,23 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
         if own.strategy.kind != config.strategy.kind:
             raise ConfigError(f"replicas[{r}].strategy.kind", "every replica runs the strategy of the config")
         configs.append(own)
-    # the classes: each replica's species, in order (a replica of one species is one class)
-    classes = [c for own in configs for c in species_configs(own)]
-    n_species = len(classes) // n_replicas
-    # species of several strategy kinds: one strategy of them all, each set naming its kind
-    class_plugins = [resolved_plugins(own) for own in classes]
+    return configs
+
+
+def compiled_strategy(class_plugins: list) -> tuple:
+    """The strategy the engine compiles, and the classes' strategy kinds in their first order:
+    the classes' one kind, or for species of several kinds one strategy of them all, each
+    parameter set naming its kind (``strategies.composite``)."""
     kinds = list(dict.fromkeys(type(cp.strategy) for cp in class_plugins))
-    strategy = class_plugins[0].strategy
-    if len(kinds) > 1:
-        strategy = mixed_strategy(tuple(next(cp.strategy for cp in class_plugins if type(cp.strategy) is k)
-                                        for k in kinds))
-    # parameter sets: classes of equal light, niche and strategy parameters
+    if len(kinds) == 1:
+        return class_plugins[0].strategy, kinds
+    return mixed_strategy(tuple(next(cp.strategy for cp in class_plugins if type(cp.strategy) is k)
+                                for k in kinds)), kinds
+
+
+def parameter_sets(classes: list, class_plugins: list, strategy, kinds: list) -> tuple:
+    """The parameter sets, classes of equal light, niche and strategy parameters sharing one:
+    each set's ``Environment`` and strategy ``Params``, and each class's set."""
     keys, environments, strategy_params, set_of = [], [], [], []
     for own, cp in zip(classes, class_plugins):
         env = environment(own)
@@ -244,35 +284,40 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
             environments.append(env)
             strategy_params.append(sp)
         set_of.append(keys.index(key))
+    return environments, strategy_params, set_of
 
-    pf = config.performance
-    interacting = config.interaction.enabled and not (config.interaction.kind == "wca"
-                                                       and config.interaction.epsilon <= 0)
-    budget = 0.5 * pf.skin  # of a swimmer of the reference speed
-    budget_cap = pf.budget_cap * budget
-    budget_split = min(pf.budget_split, pf.budget_cap) * budget  # at the cap or above: none is fast
-    # the query radius of a reference swimmer for its partners that are not fast: 27 cells. The
-    # lists and the grid reach the largest pair's cutoff, that of the two largest species
-    diameter = np.array([d for _ in configs for d in diameters(config)], np.float32)
-    cutoff = plugins.cutoff * float(diameter.max())
-    cell = cutoff + budget + budget_split
-    nx = grid_cells(config.domain.lx, cell)
-    ny = grid_cells(config.domain.ly, cell)
-    park_depth = config.domain.lz + 3.0 * cell
-    # cells of one replica's column, from the surface to below the park depth
-    nz_full = int(math.ceil(park_depth / cell)) + 3
-    # cell ranges cost 8 bytes a cell: beyond ~4 cells a swimmer, let z alias (a cell then also
-    # holds swimmers of other depths or replicas, which the queries reject). Replica r is filed
-    # r * offset cells deeper: whole columns apart when they fit, else with their surfaces spread
-    # evenly over the grid's depth (replicas then share cells, at a cost in speed only, where one's
-    # swimmers lie offset cells below another's).
-    slots = n * n_replicas
-    nz = max(3, min(nz_full * n_replicas, max(4 * slots, 1 << 16) // (nx * ny)))
-    offset_cells = nz_full if nz >= nz_full * n_replicas else max(1, nz // n_replicas)
 
+@dataclass(frozen=True)
+class Budgets:
+    """The displacement budgets as set [sigma], before the phenotypes are drawn (the lists then
+    set each slot's, ``neighbours.NeighbourList.set_budgets``)."""
+
+    budget: float  # of a swimmer of the reference speed: half the skin
+    cap: float  # no budget is larger
+    split: float  # a swimmer of a larger budget is fast (at the cap or above: none is)
+    per_speed: float  # a budget per unit of a swimmer's top speed [tau_G]
+
+    @classmethod
+    def of(cls, performance, classes: list, class_plugins: list, flow) -> "Budgets":
+        """The budgets of ``performance`` for the reference swimmer: w_down = 0, the fastest
+        class's u0 and strategy, and a flow's largest speed in the lists' frame, which carries
+        every swimmer on top of its swimming."""
+        budget = 0.5 * performance.skin
+        swim_speed = max(own.motility.u0 + (cp.strategy.host_top_speed(0.0, cp.strategy_params)
+                                            if own.strategy.enabled else 0.0)
+                         for own, cp in zip(classes, class_plugins))
+        flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
+        return cls(budget=budget, cap=performance.budget_cap * budget,
+                   split=min(performance.budget_split, performance.budget_cap) * budget,
+                   per_speed=budget / (swim_speed + flow_speed))
+
+
+def model_params(config: Config, plugins: ResolvedPlugins, flow, grid: GridGeometry, budgets: Budgets,
+                 cutoff: float, interacting: bool, n_species: int) -> ModelParams:
+    """The scalars every swimmer shares."""
     p = ModelParams()
     p.lx, p.ly, p.lz = config.domain.lx, config.domain.ly, config.domain.lz
-    p.park_depth = park_depth
+    p.park_depth = grid.park_depth
     p.dt = config.run.dt
     p.u0 = config.motility.u0  # the step reads it where every class shares it (else each class's own)
     p.gamma_t = config.interaction.gamma_t
@@ -281,41 +326,31 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     p.cutoff = cutoff
     p.cutoff2 = cutoff**2
     p.unit_cutoff2 = plugins.cutoff**2
-    # the reference swimmer: w_down = 0, the fastest class's u0 and strategy
-    swim_speed = max(own.motility.u0 + (cp.strategy.host_top_speed(0.0, cp.strategy_params)
-                                        if own.strategy.enabled else 0.0) for own, cp in zip(classes, class_plugins))
-    # a flow carries every swimmer up to its largest speed in the lists' frame, on top of swimming
-    flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
-    p.budget_per_speed = budget / (swim_speed + flow_speed)
-    p.budget_cap = budget_cap
-    p.budget_max = p.budget_split = budget  # set from the phenotypes once they are drawn
-    p.grid_width = cell
-    p.replica_offset = offset_cells * cell
-    # float32 grid coordinates reach the deepest replica's park depth in z and lx, ly in x, y
-    largest = max((n_replicas - 1) * p.replica_offset + park_depth + cell, config.domain.lx, config.domain.ly)
-    p.grid_rounding = float(4.0 * np.spacing(np.float32(largest)))
-    p.grid_scale_x = cell / (config.domain.lx / nx)
-    p.grid_scale_y = cell / (config.domain.ly / ny)
-    p.neighbour_capacity = pf.neighbours
-    p.n_per_replica = n
+    p.budget_per_speed = budgets.per_speed
+    p.budget_cap = budgets.cap
+    p.budget_max = p.budget_split = budgets.budget  # set from the phenotypes once they are drawn
+    p.grid_width = grid.cell
+    p.replica_offset = grid.replica_offset
+    p.grid_rounding = grid.rounding
+    p.grid_scale_x, p.grid_scale_y = grid.scale_x, grid.scale_y
+    p.neighbour_capacity = config.performance.neighbours
+    p.n_per_replica = config.swarm.n
     p.n_species = n_species
     p.fault_distance = SIGMA
     p.frame_velocity = wp.vec3(*(flow.bounds.frame_velocity if flow is not None else (0.0, 0.0, 0.0)))
-    p.flow_speed = flow_speed
+    p.flow_speed = flow.bounds.speed_in_frame if flow is not None else 0.0
+    return p
 
-    dt = config.run.dt
-    return EngineParameters(
-        model=p, plugins=plugins, strategy=strategy, replica_configs=configs, class_configs=classes,
-        environments=environments,
-        strategy_params=strategy_params, parameter_set=np.asarray(set_of, np.int32),
+
+def class_arrays(classes: list, dt: float) -> dict:
+    """The classes' own parameters, an array each (``EngineParameters``' fields of those names)."""
+    return dict(
         seed=np.array([c.run.seed for c in classes], np.uint32),
         rotational_amplitude=np.array([math.sqrt(2.0 * c.rotational_diffusion * dt) for c in classes], np.float32),
         gyrotactic_rate=np.array([0.0 if c.motility.tau_g is None else 1.0 / c.motility.tau_g for c in classes],
                                  np.float32),
         shape_factor=np.array([c.motility.shape_factor for c in classes], np.float32),
-        u0=np.array([c.motility.u0 for c in classes], np.float32), diameter=diameter,
-        species_start=species_starts(config),
+        u0=np.array([c.motility.u0 for c in classes], np.float32),
         mean_w_down=np.array([c.w_down for c in classes], np.float32),
         phenotype_quantum=np.array([c.swarm.phenotype_quantum * c.motility.u0 for c in classes], np.float32),
-        poisson=np.array([int(c.swarm.phenotype == "poisson") for c in classes], np.int32),
-        grid_dims=(nx, ny, nz), nz_full=nz_full, budget_split=budget_split, interacting=interacting, flow=flow)
+        poisson=np.array([int(c.swarm.phenotype == "poisson") for c in classes], np.int32))
