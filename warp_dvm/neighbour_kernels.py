@@ -103,6 +103,51 @@ def is_fast(b: float, params: ModelParams) -> bool:
 
 
 @wp.func
+def query_cells(f: wp.vec3, max_reach: float, inv: float, dims: wp.vec3i):
+    """The cells of ``wp.hash_grid_query(grid, f, max_reach)`` (``inv``: the inverse cell width,
+    ``dims``: the grid's cells), unfolded: the first and last in x, y and z, the last cut to at
+    most a grid's width; and whether the query may be cut to the sphere of its reach, which it may
+    not where it wraps onto itself (a grid of fewer cells than the query spans: a row then stands
+    for several images of the box)."""
+    lo = wp.vec3i(grid_coordinate((f[0] - max_reach) * inv), grid_coordinate((f[1] - max_reach) * inv),
+                  grid_coordinate((f[2] - max_reach) * inv))
+    hi = wp.vec3i(grid_coordinate((f[0] + max_reach) * inv), grid_coordinate((f[1] + max_reach) * inv),
+                  grid_coordinate((f[2] + max_reach) * inv))
+    trim = hi[0] < lo[0] + dims[0] and hi[1] < lo[1] + dims[1] and hi[2] < lo[2] + dims[2]
+    hi = wp.vec3i(wp.min(hi[0], lo[0] + dims[0] - 1), wp.min(hi[1], lo[1] + dims[1] - 1),
+                  wp.min(hi[2], lo[2] + dims[2] - 1))
+    return lo, hi, trim
+
+
+@wp.func
+def list_row(i: int, r: int, p: wp.vec3, b_i: float, fast_partners: bool, count: int, first: int, last: int,
+             cx: int, row: int, dim_x: int, params: ModelParams, swarm: Swarm, starts: wp.uint64, ends: wp.uint64,
+             ids: wp.uint64, grid_reach: wp.array(dtype=wp.vec4)) -> int:
+    """Adds to i's list (``count`` long so far; i of replica r) its partners in cells ``first``..
+    ``last`` of a row of the grid (x unfolded; ``cx``: the folded first, ``row``: the row's first
+    cell; ``starts``, ``ends``, ``ids``: the grid's cell ranges and point ids), fast
+    (``fast_partners``) or not, those closer than cutoff + b_i + b_j. Returns the list's new
+    length."""
+    x = first
+    while x <= last:
+        # cells x.. of this row up to the periodic seam (or the last) are consecutive
+        run = wp.min(last - x, dim_x - 1 - cx)
+        span = cell_run_points(starts, ends, row + cx, row + cx + run)
+        for k in range(span[0], span[1]):
+            q_b = load_position(grid_reach, k)  # the position and the budget in one load
+            if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params) and is_fast(
+                    q_b[3], params) == fast_partners:
+                j = point_id(ids, k)
+                if j != i and in_replica(j, r, params.n_per_replica):
+                    if count < params.neighbour_capacity:
+                        swarm.neighbours[count, i] = j
+                    count += 1
+        x += run + 1
+        cx = 0  # a run ends early only at the seam
+    return count
+
+
+@wp.func
 def list_partners(i: int, p: wp.vec3, b_i: float, fast_partners: bool, count: int,
                   params: ModelParams, swarm: Swarm, grid: wp.uint64, grid_reach: wp.array(dtype=wp.vec4)) -> int:
     """Adds to i's list (``count`` long so far) its partners j that are fast (``fast_partners``)
@@ -110,73 +155,45 @@ def list_partners(i: int, p: wp.vec3, b_i: float, fast_partners: bool, count: in
     a time (``grid_reach``: the positions and budgets in the grid's order) as far as b_j can be:
     the largest budget for fast partners, the split for the others. Returns the list's new length
     (it may exceed the capacity)."""
-    r = replica_of(i, params.n_per_replica)
     # the longest reach of i, with the rounding of the grid and of the budgets
     partner_budget = wp.where(fast_partners, params.budget_max, params.budget_split)
     max_reach = params.cutoff + b_i + partner_budget + params.grid_rounding
-    # the cells of wp.hash_grid_query(grid, f, max_reach) that the reach meets, in its order:
-    # x fastest, then y, z
+    r = replica_of(i, params.n_per_replica)
     f = filed_at(p, r, params)
     dims = grid_dims(grid)
-    dim_x, dim_y, dim_z = dims[0], dims[1], dims[2]
     inv = grid_cell_width_inv(grid)
     g = f * inv  # in cell widths
     starts, ends, ids = grid_cell_starts(grid), grid_cell_ends(grid), grid_point_ids(grid)
-    x0 = grid_coordinate((f[0] - max_reach) * inv)
-    y0 = grid_coordinate((f[1] - max_reach) * inv)
-    z0 = grid_coordinate((f[2] - max_reach) * inv)
-    x1 = grid_coordinate((f[0] + max_reach) * inv)
-    y1 = grid_coordinate((f[1] + max_reach) * inv)
-    z1 = grid_coordinate((f[2] + max_reach) * inv)
-    # each row is cut to the cells that the sphere of the reach meets, unless the query wraps
-    # onto itself (a grid of fewer cells than the query spans: a row then stands for several
-    # images of the box)
-    trim = x1 < x0 + dim_x and y1 < y0 + dim_y and z1 < z0 + dim_z
-    x1 = wp.min(x1, x0 + dim_x - 1)
-    y1 = wp.min(y1, y0 + dim_y - 1)
-    z1 = wp.min(z1, z0 + dim_z - 1)
+    # the cells the reach meets, in the query's order: x fastest, then y, z
+    lo, hi, trim = query_cells(f, max_reach, inv, dims)
     # in squared physical cell widths (grid x and y are the physical ones scaled by
     # grid_scale_x and grid_scale_y): the reach, and how far the row ends lie in x
     pad = params.grid_rounding * inv
     reach2 = (max_reach * inv) * (max_reach * inv)
-    gap_first = wp.max(gap_to_cell(g[0], x0) - pad, 0.0) / params.grid_scale_x
-    gap_last = wp.max(gap_to_cell(g[0], x1) - pad, 0.0) / params.grid_scale_x
+    gap_first = wp.max(gap_to_cell(g[0], lo[0]) - pad, 0.0) / params.grid_scale_x
+    gap_last = wp.max(gap_to_cell(g[0], hi[0]) - pad, 0.0) / params.grid_scale_x
     # the cells folded into the grid, once: the walk then steps through them (a modulo is
     # some twenty instructions)
-    cell_x0 = periodic_cell(x0, dim_x)
-    cell_y0 = periodic_cell(y0, dim_y)
-    cell_z = periodic_cell(z0, dim_z)
-    for z in range(z0, z1 + 1):
+    cell_x0 = periodic_cell(lo[0], dims[0])
+    cell_y0 = periodic_cell(lo[1], dims[1])
+    cell_z = periodic_cell(lo[2], dims[2])
+    for z in range(lo[2], hi[2] + 1):
         dz = wp.max(gap_to_cell(g[2], z) - pad, 0.0)
         cell_y = cell_y0
-        for y in range(y0, y1 + 1):
-            row = (cell_z * dim_y + cell_y) * dim_x
+        for y in range(lo[1], hi[1] + 1):
             # the row's end cells out of reach are left out (selects, not branches: the CPU
             # would mispredict them)
             dy = wp.max(gap_to_cell(g[1], y) - pad, 0.0) / params.grid_scale_y
             left = reach2 - dy * dy - dz * dz  # the squared reach left in x
-            first = wp.where(trim and gap_first * gap_first >= left, x0 + 1, x0)
-            last = wp.where(trim and gap_last * gap_last >= left, x1 - 1, x1)
+            first = wp.where(trim and gap_first * gap_first >= left, lo[0] + 1, lo[0])
+            last = wp.where(trim and gap_last * gap_last >= left, hi[0] - 1, hi[0])
             last = wp.where(trim and left <= 0.0, first - 1, last)
-            x = first
-            cx = wp.where(first == x0, cell_x0, next_cell(cell_x0, dim_x))
-            while x <= last:
-                # cells x.. of this row up to the periodic seam (or the last) are consecutive
-                run = wp.min(last - x, dim_x - 1 - cx)
-                span = cell_run_points(starts, ends, row + cx, row + cx + run)
-                for k in range(span[0], span[1]):
-                    q_b = load_position(grid_reach, k)  # the position and the budget in one load
-                    if within_reach(separation2(p, xyz(q_b), params), b_i, q_b[3], params) and is_fast(
-                            q_b[3], params) == fast_partners:
-                        j = point_id(ids, k)
-                        if j != i and in_replica(j, r, params.n_per_replica):
-                            if count < params.neighbour_capacity:
-                                swarm.neighbours[count, i] = j
-                            count += 1
-                x += run + 1
-                cx = 0  # a run ends early only at the seam
-            cell_y = next_cell(cell_y, dim_y)
-        cell_z = next_cell(cell_z, dim_z)
+            cx = wp.where(first == lo[0], cell_x0, next_cell(cell_x0, dims[0]))
+            count = list_row(i, r, p, b_i, fast_partners, count, first, last, cx,
+                             (cell_z * dims[1] + cell_y) * dims[0], dims[0], params, swarm, starts, ends, ids,
+                             grid_reach)
+            cell_y = next_cell(cell_y, dims[1])
+        cell_z = next_cell(cell_z, dims[2])
     return count
 
 
