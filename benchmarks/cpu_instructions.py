@@ -2,7 +2,10 @@
 another tree's (the engine before a change), on the LAMMPS peer's system (N = 10^4 WCA spheres,
 benchmarks/peers/lammps/side_by_side.py).
 
-    python benchmarks/cpu_instructions.py [--against OLD_TREE] [--n 10000] [--steps 1000]
+    python benchmarks/cpu_instructions.py [--against OLD_TREE] [--n 10000] [--steps 1000] [--out FILE.json]
+
+``--out`` writes the counts as a measurement of benchmarks/results/ (``meta``: the date, the
+command, the trees' names, ``--name`` and ``--against-name``; ``results``: one record a tree).
 
 Wall-clock rounds on a shared machine spread by tens of percent; instruction counts do not
 depend on what else the machine runs, so a difference of a few percent can be read. Each engine
@@ -15,7 +18,10 @@ compiles its kernels anew the first time (minutes).
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
 import os
+import platform
 import re
 import subprocess
 import sys
@@ -62,15 +68,30 @@ def main(argv=None) -> int:
     ap.add_argument("--n", type=int, default=10_000)
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--warm", type=int, default=100)
+    ap.add_argument("--out", type=Path, help="write the counts to this JSON file")
+    ap.add_argument("--name", default="this tree", help="this tree's name in the output (a commit)")
+    ap.add_argument("--against-name", help="the other tree's name in the output (default: its path)")
     args = ap.parse_args(argv)
-    counts = {"this tree": count(ROOT, args)}
+    counts = {args.name: count(ROOT, args)}
+    against = args.against_name or str(args.against)
     if args.against:
-        counts[str(args.against)] = count(args.against.resolve(), args)
+        counts[against] = count(args.against.resolve(), args)
     for name, c in counts.items():
         print(f"{name:>12}: {c:.4g} instructions in {args.steps} steps of N = {args.n} "
               f"({c / (args.steps * args.n):.1f} a swimmer-step)")
-    if args.against:
-        print(f"ratio this tree / {args.against} = {counts['this tree'] / counts[str(args.against)]:.4f}")
+    ratio = counts[args.name] / counts[against] if args.against else None
+    if ratio is not None:
+        print(f"ratio {args.name} / {against} = {ratio:.4f}")
+    if args.out:
+        import warp
+
+        meta = {"date": datetime.date.today().isoformat(), "machine": f"cpu ({platform.machine()})",
+                "warp": warp.__version__, "n": args.n, "steps": args.steps, "warm": args.warm, "name": args.name,
+                "against": against if args.against else None, "ratio": ratio,
+                "command": "python benchmarks/cpu_instructions.py " + " ".join(argv or sys.argv[1:])}
+        results = [{"engine": name, "instructions": c, "per_swimmer_step": c / (args.steps * args.n)}
+                   for name, c in counts.items()]
+        args.out.write_text(json.dumps({"meta": meta, "results": results}, indent=1) + "\n")
     return 0
 
 

@@ -23,6 +23,15 @@ Two things the pages do not type but take from the code, so that they cannot go 
   ``{{ card.small.minutes }}`` (or ``card.paper.holds``, ``.partly``, ``.fails``, ``.device``,
   ``.tier1`` to ``.tier3``, ``.ours.CLAIM`` and ``.verdict.CLAIM``), from
   docs/reproduction_SCALE.json, the scorecard's last card. An unknown name fails the build.
+- ``{{ results.NAME[n=1e6,layout=layer].particle_steps_per_s:.3g }}``: a field of the one record
+  of a measurement in benchmarks/results/ that has those values (numbers compared as numbers),
+  formatted (``e+10`` written ``e10``); ``{{ results.NAME.card }}`` (or ``.commit``, ``.date``,
+  ``.file``, any key of its meta, or of the file's top level where it has no meta) without the
+  brackets. The page names each file once, where it is used, in a line
+  ``<!-- results NAME: FILE -->``. A measurement is a JSON file of ``meta`` and ``results``
+  (benchmarks/scaling.py's), or a text of ``## SECTION`` headings and JSON lines, each section's
+  first line its meta (benchmarks/gpu_calibration.sh's ``check``). A record that is not there, or
+  is there twice, fails the build.
 - ``<!-- example: NAME -->`` on an example's page runs ``examples/NAME.py --quick`` while the
   site builds and puts there what that run printed and its figure, with the size it ran at. A
   small hook rather than mkdocs-gallery or mkdocs-jupyter: the examples are command-line scripts
@@ -99,6 +108,9 @@ def fix_lists(markdown: str) -> str:
 
 ROOT = Path(__file__).resolve().parent.parent
 VALUE = re.compile(r"\{\{\s*([\w.]+)\s*\}\}")
+RESULTS = ROOT / "benchmarks" / "results"
+SOURCE = re.compile(r"^<!-- results (\w+): (\S+) -->$", re.M)
+RESULT = re.compile(r"\{\{\s*results\.(\w+)(?:\[([^\]]*)\])?\.(\w+)(?::([^\s}]+))?\s*\}\}")
 EXAMPLE = re.compile(r"^<!-- example: (\w+) -->$", re.M)
 #: Where a built example's figure goes in the site (beside the pages' committed figures).
 BUILT = "examples/figures/built"
@@ -153,6 +165,69 @@ def config_value(name: str) -> str:
     for part in rest.split("."):
         value = getattr(value, part)
     return _number(value)
+
+
+@functools.lru_cache(maxsize=None)
+def measurement(name: str) -> tuple:
+    """The meta and the records of benchmarks/results/NAME (see the module's docstring); each
+    record of a text carries its section's meta and the section's name (``section``)."""
+    path = RESULTS / name
+    if path.suffix == ".json":
+        data = json.loads(path.read_text())
+        return (data.get("meta", data), data.get("results", [])) if isinstance(data, dict) else ({}, data)
+    meta, records, section, section_meta = {}, [], None, None
+    for line in path.read_text().splitlines():
+        if line.startswith("## "):
+            section, section_meta = line[3:].strip(), None
+        elif line.startswith("{"):
+            record = json.loads(line)
+            if section_meta is None:
+                section_meta = record
+                meta = meta or record
+            else:
+                records.append({**section_meta, "section": section, **record})
+    return meta, records
+
+
+def _matches(record: dict, selector: str) -> bool:
+    for condition in filter(None, (c.strip() for c in selector.split(","))):
+        key, _, want = condition.partition("=")
+        have = record.get(key.strip())
+        try:
+            if float(have) != float(want):
+                return False
+        except (TypeError, ValueError):
+            if str(have) != want.strip():
+                return False
+    return True
+
+
+def result_value(name: str, selector, field: str, spec) -> str:
+    """The text of ``{{ results.NAME[SELECTOR].FIELD:SPEC }}`` for the measurement in file NAME."""
+    meta, records = measurement(name)
+    if selector is None:
+        value = f"benchmarks/results/{name}" if field == "file" else meta[field]
+    else:
+        found = [r for r in records if _matches(r, selector)]
+        if len(found) != 1:
+            raise KeyError(f"{len(found)} records of {name} have {selector}")
+        value = found[0][field]
+    text = format(value, spec) if spec else _number(value)
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
+
+
+def fill_results(markdown: str, where: str) -> str:
+    """``{{ results.... }}`` filled from the files the page names (see the module's docstring)."""
+    sources = dict(SOURCE.findall(markdown))
+
+    def value(match):
+        alias, selector, field, spec = match.groups()
+        try:
+            return result_value(sources[alias], selector, field, spec)
+        except (KeyError, ValueError, OSError) as err:
+            raise _error(f"{where}: {match.group(0)} names no value of a measurement ({err!r})") from err
+
+    return RESULT.sub(value, markdown)
 
 
 def fill_values(markdown: str, where: str) -> str:
@@ -239,7 +314,7 @@ def example_block(name: str, page_uri: str) -> str:
 
 def on_page_markdown(markdown, page, config, files):
     uri = page.file.src_uri
-    markdown = EXAMPLE.sub(lambda m: example_block(m.group(1), uri), fill_values(markdown, uri))
+    markdown = EXAMPLE.sub(lambda m: example_block(m.group(1), uri), fill_values(fill_results(markdown, uri), uri))
     return fix_lists(escape_text(markdown))
 
 
