@@ -79,3 +79,31 @@ def test_the_reproduction_times_quoted_are_the_cards():
         assert quoted and int(quoted.group(1)) == minutes, (scale, minutes)
     minutes = round(json.loads((ROOT / "docs" / "reproduction_small.json").read_text())["meta"]["seconds"] / 60)
     assert f"at the small scale ({minutes}\nminutes on two CPU cores)" in (ROOT / "README.md").read_text()
+
+
+def test_the_performance_numbers_are_read_from_their_results_files():
+    """docs/performance.md types none of its measured numbers: the build reads each from the file
+    of benchmarks/results/ that the page names (docs/hooks.py), and a record that is not there
+    fails it."""
+    import importlib.util
+    import json
+    import re
+
+    import pytest
+
+    spec = importlib.util.spec_from_file_location("site_hooks", ROOT / "docs" / "hooks.py")
+    hooks = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hooks)
+    page = (ROOT / "docs" / "performance.md").read_text()
+    sources = dict(hooks.SOURCE.findall(page))
+    assert sources and all((ROOT / "benchmarks" / "results" / name).exists() for name in sources.values())
+    filled = hooks.fill_values(hooks.fill_results(page, "performance.md"), "performance.md")
+    assert "{{" not in filled
+    sweep = json.loads((ROOT / "benchmarks" / "results" / sources["sweep"]).read_text())
+    layer = next(r for r in sweep["results"] if r["n"] == 1_000_000 and r["layout"] == "layer")
+    assert f"| {layer['particle_steps_per_s']:.3g} |".replace("e+", "e") in filled
+    # the page's own dated notes went to the results folder, not to the page
+    assert not re.search(r"\b20\d\d-\d\d-\d\d\b", re.sub(r"\{\{.*?\}\}|`[^`]*`|<!--.*?-->|\(\d{4}-\d\d-\d\d, ", "",
+                                                         page.split("## The current numbers")[0]))
+    with pytest.raises(Exception, match="names no value"):
+        hooks.fill_results("<!-- results s: " + sources["sweep"] + " -->\n{{ results.s[n=7].steps }}", "page")
