@@ -105,7 +105,75 @@ def accumulate_depths(params: ModelParams, swarm: Swarm, replicas: Replicas, pos
         frames_in_column[swimmer] = frames_in_column[swimmer] + 1
 
 
+@wp.func
+def add_to_run(histogram: wp.array3d(dtype=int), frame: int, c: int, b: int, run_class: int, run_bin: int,
+               run_count: int):
+    """Counts a swimmer of class c in depth bin b into the run of equal (class, bin) being summed:
+    a swimmer of another class or bin first adds the run so far to the histogram, in one atomic,
+    and starts a run of its own. Returns the run's class, bin and count."""
+    if c != run_class or b != run_bin:
+        if run_count > 0:
+            wp.atomic_add(histogram, frame, run_class, run_bin, run_count)
+        run_class = c
+        run_bin = b
+        run_count = 0
+    return run_class, run_bin, run_count + 1
+
+
+@wp.func
+def add_to_sums(active: wp.array2d(dtype=int), up_sum: wp.array2d(dtype=wp.int64), frame: int, c: int,
+                e: wp.vec3, sum_class: int, sum_count: int, sum_up: wp.int64):
+    """Counts a swimmer of class c and orientation e into the run of its class being summed (the
+    active count and up.p, in fixed point), as :func:`add_to_run` does. Returns the run's class,
+    count and summed up.p."""
+    if c != sum_class:
+        if sum_count > 0:
+            wp.atomic_add(active, frame, sum_class, sum_count)
+            wp.atomic_add(up_sum, frame, sum_class, sum_up)
+        sum_class = c
+        sum_count = 0
+        sum_up = wp.int64(0)
+    return sum_class, sum_count + 1, sum_up + wp.int64(wp.dot(UP, e) * UP_SCALE)
+
+
 _observers: dict = {}
+
+
+def _track_recorder(kernels):
+    """The function that writes a tracked swimmer's place in a frame, with the variant's strategy."""
+    strategy_velocity, set_of, env_of, strategy_of = (kernels.strategy_velocity, kernels.set_of, kernels.env_of,
+                                                      kernels.strategy_of)
+    env_type, sp_type = kernels.env_type, kernels.strategy_params_type
+
+    @wp.func
+    def record_track(params: ModelParams, environments: env_type, strategies: sp_type, swarm: Swarm,
+                     replicas: Replicas, i: int, c: int, local: int, p_w: wp.vec4, inside: bool, e: wp.vec3,
+                     frame: int, step: int, day: DayState, day_class: int, track_position: wp.array3d(dtype=wp.vec3),
+                     track_orientation: wp.array3d(dtype=wp.vec3), track_w: wp.array3d(dtype=float)):
+        """Track ``local`` of class c in the frame: the position of slot i (x and y unwrapped; NaN
+        once it has left the column, ``inside`` false), its orientation e and its strategy's w, on
+        the day ``day`` of class ``day_class`` (computed anew for another class). Returns the day
+        and its class."""
+        p = xyz(p_w)
+        s = set_of(replicas, c)
+        env = env_of(environments, s)
+        if c != day_class:
+            day = day_state_at(step, params.dt, env)
+            day_class = c
+        if inside:
+            img = swarm.image[i]
+            track_position[frame, c, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
+                                                      p[1] + float(img[1]) * params.ly, p[2])
+        else:
+            track_position[frame, c, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
+        track_orientation[frame, c, local] = e
+        w = float(0.0)
+        if inside:
+            w = strategy_velocity(p[2], p_w[3], day, env, strategy_of(strategies, s))
+        track_w[frame, c, local] = w
+        return day, day_class
+
+    return record_track
 
 
 def observe_kernel(kernels):
@@ -113,9 +181,7 @@ def observe_kernel(kernels):
     variant's strategy for the tracked swimmers' w."""
     if kernels.module in _observers:
         return _observers[kernels.module]
-    strategy_velocity, set_of, env_of, strategy_of = (kernels.strategy_velocity, kernels.set_of, kernels.env_of,
-                                                      kernels.strategy_of)
-    class_of = kernels.class_of
+    class_of, record_track = kernels.class_of, _track_recorder(kernels)
     env_type, sp_type = kernels.env_type, kernels.strategy_params_type
 
     @wp.kernel(module=kernels.module)
@@ -147,13 +213,9 @@ def observe_kernel(kernels):
         t = wp.tid()
         bins = histogram.shape[2]
         n = positions.shape[0]
-        run_replica = int(-1)
-        run_bin = int(-1)
-        run_count = int(0)
-        sum_replica = int(-1)
-        sum_count = int(0)
-        sum_up = wp.int64(0)
-        day_replica = int(-1)
+        run_class, run_bin, run_count = int(-1), int(-1), int(0)
+        sum_class, sum_count, sum_up = int(-1), int(0), wp.int64(0)
+        day_class = int(-1)
         day = DayState()
         for i in range(t * slots_per_thread, wp.min((t + 1) * slots_per_thread, n)):
             p_w = positions[i]
@@ -165,46 +227,19 @@ def observe_kernel(kernels):
             inside = p[2] <= params.lz
             if inside:
                 b = wp.min(int(p[2] * inv_bin_width), bins - 1)
-                if c != run_replica or b != run_bin:
-                    if run_count > 0:
-                        wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
-                    run_replica = c
-                    run_bin = b
-                    run_count = 0
-                run_count += 1
-                if c != sum_replica:
-                    if sum_count > 0:
-                        wp.atomic_add(active, frame, sum_replica, sum_count)
-                        wp.atomic_add(up_sum, frame, sum_replica, sum_up)
-                    sum_replica = c
-                    sum_count = 0
-                    sum_up = wp.int64(0)
-                sum_count += 1
-                sum_up += wp.int64(wp.dot(UP, e) * UP_SCALE)
+                run_class, run_bin, run_count = add_to_run(histogram, frame, c, b, run_class, run_bin, run_count)
+                sum_class, sum_count, sum_up = add_to_sums(active, up_sum, frame, c, e, sum_class, sum_count, sum_up)
             # the track's place: the swimmer's local id within its species
             local = swimmer - r * params.n_per_replica - replicas.species_start[c - r * params.n_species]
             if local < n_tracks:
-                s = set_of(replicas, c)
-                env = env_of(environments, s)
-                if c != day_replica:
-                    day = day_state_at(step, params.dt, env)
-                    day_replica = c
-                if inside:
-                    img = swarm.image[i]
-                    track_position[frame, c, local] = wp.vec3(p[0] + float(img[0]) * params.lx,
-                                                              p[1] + float(img[1]) * params.ly, p[2])
-                else:
-                    track_position[frame, c, local] = wp.vec3(wp.nan, wp.nan, wp.nan)
-                track_orientation[frame, c, local] = e
-                w = float(0.0)
-                if inside:
-                    w = strategy_velocity(p[2], p_w[3], day, env, strategy_of(strategies, s))
-                track_w[frame, c, local] = w
+                day, day_class = record_track(params, environments, strategies, swarm, replicas, i, c, local, p_w,
+                                              inside, e, frame, step, day, day_class, track_position,
+                                              track_orientation, track_w)
         if run_count > 0:
-            wp.atomic_add(histogram, frame, run_replica, run_bin, run_count)
+            wp.atomic_add(histogram, frame, run_class, run_bin, run_count)
         if sum_count > 0:
-            wp.atomic_add(active, frame, sum_replica, sum_count)
-            wp.atomic_add(up_sum, frame, sum_replica, sum_up)
+            wp.atomic_add(active, frame, sum_class, sum_count)
+            wp.atomic_add(up_sum, frame, sum_class, sum_up)
 
     _observers[kernels.module] = observe
     return observe
