@@ -69,11 +69,6 @@ _MODEL_WORDS = {
 _MODEL_HINT = "; output.sigma_m and output.tau_g_s (the organism's sigma in m and tau_G in s) give metres and seconds"
 
 
-def _open_group(path: Path, group: str | None = None) -> xr.Dataset:
-    # not the consolidated metadata: a running store updates its attributes without it
-    return xr.open_zarr(path, group=group, consolidated=False)
-
-
 def _with_cf(ds: xr.Dataset, prefix: str = "", rename: dict | None = None) -> None:
     """Add :data:`~warp_dvm.store.CF_ATTRIBUTES` to the variables that lack them (stores
     written before the store carried them)."""
@@ -186,12 +181,12 @@ def _plain(value):
     raise TypeError(f"{type(value).__name__} is not JSON")
 
 
-def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True, sigma_m: float | None = None,
-             tau_g_s: float | None = None) -> xr.Dataset:
+def open_run(path: str | Path | RunStore, *, tracks: bool = True, written_only: bool = True,
+             sigma_m: float | None = None, tau_g_s: float | None = None) -> xr.Dataset:
     """The run at ``path`` (a run folder or its ``run.zarr``) as an xarray Dataset.
 
     Args:
-        path: the run folder or the store.
+        path: the run folder or the store (its path, or the open :class:`~warp_dvm.store.RunStore`).
         tracks: include the tracked swimmers as ``track_position`` ([replica,] time, track, xyz),
             ``track_orientation`` (the same) and ``track_w`` ([replica,] time, track).
         written_only: keep the frames written so far (``frames_written``); False gives the arrays
@@ -211,9 +206,9 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
     ``ds.to_netcdf`` writes them (:func:`decoded_attrs` gives them back). The arrays are lazy
     (dask where it is installed).
     """
-    store = RunStore.open(path)
+    store = path if isinstance(path, RunStore) else RunStore.open(path)
     sigma_m, tau_g_s = _units_of(store, sigma_m, tau_g_s)
-    ds = _open_group(store.path)
+    ds = store.xarray()
     edges = ds["z_edges"].values
     ds = ds.assign_coords(z_bounds=(("z", "nv"), np.stack([edges[:-1], edges[1:]], axis=1)))
     ds["z_bounds"].attrs.update({"long_name": "depth of the bin's top and bottom edges", "units": "sigma"})
@@ -223,7 +218,7 @@ def open_run(path: str | Path, *, tracks: bool = True, written_only: bool = True
         if name in ds.data_vars:
             ds = ds.set_coords(name)
     if tracks:
-        tg = _open_group(store.path, "tracks")
+        tg = store.xarray("tracks")
         tg = tg.rename({k: v for k, v in TRACK_NAMES.items() if k in tg.variables})
         _with_cf(tg, "tracks/", TRACK_NAMES)
         tg = tg.assign_coords(xyz=["x", "y", "z"], track=np.arange(tg.sizes.get("track", 0)))

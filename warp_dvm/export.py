@@ -56,9 +56,9 @@ def export_run(run_dir: str | Path, target: str | Path, overrides: dict | None =
     units = {}
     if overrides:
         units = {"sigma_m": overrides.get("output.sigma_m"), "tau_g_s": overrides.get("output.tau_g_s")}
-    ds = open_run(store.path, **units)
+    ds = open_run(store, **units)
     if ds.sizes.get("track", 0) == 0:  # netCDF-3 has no empty fixed dimension
-        ds = open_run(store.path, tracks=False, **units)
+        ds = open_run(store, tracks=False, **units)
     jobs = [(ds, target)]
     if "track_position" in ds:
         jobs.append((trajectories(ds), trajectories_path(target)))

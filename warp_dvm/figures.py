@@ -68,8 +68,8 @@ def run_label(config, store: RunStore | None = None, replica: int | None = None)
 
 def stored_days(store: RunStore) -> float:
     """The days the store's written frames span."""
-    written = store.frames_written
-    return float(store.read("time")[written - 1]) / store.config.light.tau_day if written else 0.0
+    time = store.time()
+    return float(time[-1]) / store.config.light.tau_day if len(time) else 0.0
 
 
 def regime_title(regime: str, days: float) -> str:
@@ -167,10 +167,10 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None, de
     where the swarm was (``depth_axis``, by default ``output.depth_axis``: ``swarm``, ``full``, ``log``)."""
     cfg = _config(store, replica)
     written = store.frames_written
-    t_days = store.read("time")[:written] / cfg.light.tau_day
-    c = store.group["C_h"][replica, :written] if replica is not None else store.group["C_h"][:written]
+    t_days = store.time() / cfg.light.tau_day
+    c = store.c_h(replica)
     h = cfg.strategy.h
-    edges = store.read("z_edges")
+    edges = store.z_edges()
     fig, ax = plt.subplots(figsize=(8, 4.6), constrained_layout=True)
     c = np.asarray(c, np.float64)
     positive = c[c > 0]
@@ -179,7 +179,7 @@ def concentration_map(store: RunStore, out: Path, replica: int | None = None, de
     cmap = viridis.with_extremes(bad=viridis(0.0))  # empty bins (zero on the log scale) in the darkest colour
     mesh = ax.pcolormesh(_time_edges(t_days), edges / h, c.T, shading="flat", cmap=cmap,
                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(c.max(), vmin * 10)))
-    z_star = store.group["z_star"][replica, :written] if replica is not None else store.read("z_star")[:written]
+    z_star = store.z_star(replica)
     ax.plot(t_days, z_star / h, "w--", lw=1.2, label="z$_*$(t)/H")
     ax.axhline(1.0, color="#e0b000", ls=":", lw=1.0, label="H")
     if written > 1:
@@ -201,13 +201,12 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None,
     """n(z) as a histogram with its smoothed PDF, H marked (paper Fig. 4), on the depth axis of
     :func:`concentration_map`, drawn down to :data:`PDF_DECADES` below its peak."""
     cfg = _config(store, replica)
-    written = store.frames_written
-    c = torch.as_tensor(np.asarray(store.group["C_h"][replica, :written] if replica is not None
-                                   else store.group["C_h"][:written], np.float64))
-    t = torch.as_tensor(store.read("time")[:written])
+    c_all = np.asarray(store.c_h(replica), np.float64)
+    t = torch.as_tensor(store.time())
     a = cfg.analysis
-    n = depth_profile(c, window_mask(t, cfg.light.tau_day, a.window_start, a.window_end))
-    z = store.read("z")
+    n = depth_profile(torch.as_tensor(c_all), window_mask(t, cfg.light.tau_day, a.window_start, a.window_end))
+    z = store.z()
+    edges = store.z_edges()
     dz = cfg.domain.lz / cfg.output.bins
     pdf = (n / (n.sum() * dz)).numpy()
     smooth = smoothed_profile(torch.as_tensor(pdf), dz, bandwidth=max(2 * dz, 0.01 * cfg.domain.lz)).numpy()
@@ -218,15 +217,12 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None,
     # a few decades below the peak, or just below the rarest bin where that lies higher
     floor = max(peak * 10.0**-PDF_DECADES, positive.min() / 3 if positive.size else 0.0)
     # a log scale: the peaks at H and at the surface are 10^2-10^3 above the tail that makes alpha
-    ax.stairs(np.maximum(pdf, floor), store.read("z_edges") / h, orientation="horizontal", baseline=floor,
+    ax.stairs(np.maximum(pdf, floor), edges / h, orientation="horizontal", baseline=floor,
               fill=True, color="#8e6bbf", alpha=0.75, label="n(z), histogram")
     ax.plot(np.maximum(smooth, floor), z / h, color="#d62728", lw=1.5, label="smoothed PDF")
     ax.axhline(1.0, color="#e0b000", ls="--", lw=1.2, label="H")
     ax.set_xscale("log")
     ax.set_xlim(floor, max(pdf.max(), floor) * 3)
-    edges = store.read("z_edges")
-    c_all = np.asarray(store.group["C_h"][replica, :written] if replica is not None
-                       else store.group["C_h"][:written], np.float64)
     note = set_depth_axis(ax, _depth_axis(store, depth_axis), depth_extent(c_all, edges, h, cfg.domain.lz),
                           cfg.domain.lz, dz, h)
     ax.set_xlabel("PDF of depth [$\\sigma^{-1}$]")
@@ -241,10 +237,8 @@ def depth_profile_figure(store: RunStore, out: Path, replica: int | None = None,
 def trajectory_figure(store: RunStore, out: Path, track: int = 0) -> Path:
     """3-D trajectory of one swimmer, start and end marked, and its |vertical speed| / u0 (Fig. 2)."""
     cfg = store.config
-    written = store.frames_written
-    pos = np.asarray(store.group["tracks/position"][:written, track], np.float64)
-    ori = np.asarray(store.group["tracks/orientation"][:written, track], np.float64)
-    w = np.asarray(store.group["tracks/w"][:written, track], np.float64)
+    tracks = store.tracks(species=0 if store.species else None, track=track)
+    pos, ori, w = (np.asarray(a, np.float64) for a in tracks)
     keep = ~np.isnan(pos).any(1)
     pos, ori, w = pos[keep], ori[keep], w[keep]
     vertical = np.abs(cfg.motility.u0 * -ori[:, 2] + w) / cfg.motility.u0  # |(u0 p + w up) . up| / u0
@@ -282,11 +276,13 @@ def side_view_video(store: RunStore, out: Path, max_frames: int = 240) -> Path:
     cfg = store.config
     written = store.frames_written
     frames = np.unique(np.linspace(0, written - 1, min(written, max_frames)).astype(int))
-    pos = np.asarray(store.group["tracks/position"][:written], np.float64)
-    c = np.asarray(store.group["C_h"][:written], np.float64)
-    z = store.read("z")
-    t_days = store.read("time")[:written] / cfg.light.tau_day
-    z_star = store.read("z_star")[:written]
+    pos = np.asarray(store.tracks().position, np.float64)
+    c = np.asarray(store.c_h(), np.float64)
+    z_star = store.z_star()
+    if store.species:  # the species together: their tracks side by side, C_h summed, the first's z_*
+        pos, c, z_star = np.concatenate(list(pos), axis=1), c.sum(0), z_star[0]
+    z = store.z()
+    t_days = store.time() / cfg.light.tau_day
     fig, (ax, ax_c) = plt.subplots(1, 2, figsize=(7, 5), gridspec_kw={"width_ratios": [3, 1]}, sharey=True,
                                    constrained_layout=True)
     dots = ax.scatter([], [], s=4, color="#1f4e79")
@@ -325,10 +321,7 @@ SPECIES_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c56
 
 
 def _species_c_h(store: RunStore, replica: int | None, species: int) -> np.ndarray:
-    written = store.frames_written
-    c = store.group["C_h"][replica, species, :written] if replica is not None else store.group["C_h"][species,
-                                                                                                     :written]
-    return np.asarray(c, np.float64)
+    return np.asarray(store.c_h(replica, species), np.float64)
 
 
 def species_concentration_map(store: RunStore, out: Path, replica: int | None = None,
@@ -338,9 +331,8 @@ def species_concentration_map(store: RunStore, out: Path, replica: int | None = 
     names = store.species
     configs = store.class_configs()
     base = 0 if replica is None else replica * len(names)
-    written = store.frames_written
     cfg = configs[base]
-    t_days = store.read("time")[:written] / cfg.light.tau_day
+    t_days = store.time() / cfg.light.tau_day
     maps = [_species_c_h(store, replica, k) for k in range(len(names))]
     positive = np.concatenate([m[m > 0] for m in maps]) if any((m > 0).any() for m in maps) else np.array([1e-9])
     norm = matplotlib.colors.LogNorm(vmin=positive.min(), vmax=max(max(m.max() for m in maps), positive.min() * 10))
@@ -351,9 +343,8 @@ def species_concentration_map(store: RunStore, out: Path, replica: int | None = 
     summary = _summary(store, replica)
     for k, (ax, name, c) in enumerate(zip(axes[0], names, maps)):
         own = configs[base + k]
-        mesh = ax.pcolormesh(t_days, store.read("z"), c.T, shading="nearest", cmap=cmap, norm=norm)
-        z_star = (store.group["z_star"][replica, k, :written] if replica is not None
-                  else store.group["z_star"][k, :written])
+        mesh = ax.pcolormesh(t_days, store.z(), c.T, shading="nearest", cmap=cmap, norm=norm)
+        z_star = store.z_star(replica, k)
         ax.plot(t_days, z_star, "w--", lw=1.1, label="z$_*$(t)")
         ax.axhline(own.strategy.h, color="#e0b000", ls=":", lw=1.0, label="H")
         ax.set_xlabel("t / $\\tau_{day}$ [days]")
@@ -364,7 +355,7 @@ def species_concentration_map(store: RunStore, out: Path, replica: int | None = 
                                                    f"{regime_title(sp['regime'], stored_days(store))}", 48))
         ax.set_title(head, fontsize=8, color=SPECIES_COLOURS[k % len(SPECIES_COLOURS)])
         ax.legend(loc="lower right", fontsize=7)
-    edges = store.read("z_edges")
+    edges = store.z_edges()
     bottom = depth_extent(sum(maps), edges, max(configs[base + k].strategy.h for k in range(len(names))),
                           cfg.domain.lz)
     note = set_depth_axis(axes[0][0], _depth_axis(store, depth_axis), bottom, cfg.domain.lz, edges[1] - edges[0])
@@ -382,9 +373,8 @@ def species_depth_profiles(store: RunStore, out: Path, replica: int | None = Non
     names = store.species
     configs = store.class_configs()
     base = 0 if replica is None else replica * len(names)
-    written = store.frames_written
-    t = torch.as_tensor(store.read("time")[:written])
-    edges = store.read("z_edges")
+    t = torch.as_tensor(store.time())
+    edges = store.z_edges()
     fig, ax = plt.subplots(figsize=(4.8, 5.6), constrained_layout=True)
     floor = np.inf
     total = 0.0
@@ -436,11 +426,9 @@ def flow_figure(store: RunStore, out: Path, replica: int | None = None) -> Path:
     from .flows.profile import depth_profile as flow_depth_profile
 
     cfg = _config(store, replica)
-    written = store.frames_written
-    t = store.read("time")[:written]
-    z = store.read("z")
-    c = np.asarray(store.group["C_h"][replica, ..., :written, :] if replica is not None
-                   else store.group["C_h"][..., :written, :], np.float64)
+    t = store.time()
+    z = store.z()
+    c = np.asarray(store.c_h(replica), np.float64)
     if store.species:  # every species together
         c = c.sum(0)
         cfg = store.replica_configs()[replica or 0]
@@ -501,7 +489,7 @@ def make_run_figures(store: RunStore, out: str | Path, depth_axis: str | None = 
     out = Path(out)
     cfg = store.config
     paths = []
-    replicas = range(store.group["C_h"].shape[0]) if store.batched else [None]
+    replicas = range(store.n_replicas) if store.batched else [None]
     mixed = bool(store.species)
     for r in replicas:
         if mixed:

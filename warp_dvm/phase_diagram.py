@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import zarr
 
 from .analysis import REGIMES, classify, profile_moments, profile_of, window_mask
 from .config import Config, ConfigError, first_difference
@@ -39,7 +38,7 @@ from .phase_figures import (  # noqa: F401 - re-exported: the package and its us
     sinking_boundary,
 )
 from .store import STORE_NAME, RunStore, StoreError
-from .store_files import consolidate
+from .store_phase import write_phase_store
 
 log = logging.getLogger("warp_dvm")
 
@@ -218,7 +217,7 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
     stores = find_stores(Path(sweep_dir))
     if not stores:
         raise StoreError(f"{sweep_dir}: no {STORE_NAME} found")
-    profiles, pes, ws, seeds, p_up, sources = [], [], [], [], [], []
+    rows = {"n_z": [], "pe": [], "w": [], "seed": [], "p_up": [], "sources": []}
     config = None
     complete = []
     for path in stores:
@@ -227,61 +226,26 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
             log.warning("%s: status %s, left out", path, store.status)
             continue
         complete.append(store)
-        cfg = store.config
         if config is None:
-            config, first = cfg, path
-        elif (diff := first_difference(config.to_dict(), cfg.to_dict(), POINT_KEYS)) is not None:
+            config, first = store.config, path
+        elif (diff := first_difference(config.to_dict(), store.config.to_dict(), POINT_KEYS)) is not None:
             raise StoreError(f"{path}: {diff[0]} = {diff[2]!r}, but {diff[1]!r} in {first}: "
                              f"not one phase diagram")
-        written = store.frames_written
-        time = torch.as_tensor(store.read("time")[:written])
-        a = cfg.analysis
-        mask = window_mask(time, cfg.light.tau_day, a.window_start, a.window_end)
-        c = torch.as_tensor(np.asarray(store.group["C_h"][..., :written, :], np.float64))
-        up = np.asarray(store.group["p_up_mean"][..., :written], np.float64)
-        active = np.asarray(store.group["n_active"][..., :written], np.float64)
-        if store.species:  # the phase diagram of a mixed swarm is the whole column's: its species pooled
-            c = c.sum(-3)
-            up = (np.nan_to_num(up) * active).sum(-2) / np.maximum(active.sum(-2), 1)
-            active = active.sum(-2)
-        organisms = store.read_organisms()
-        # every point's n(z) in the reading of the diagram's config (analysis.profile, analysis.exits)
-        runs = c if store.batched else c[None]
-        actives = active if store.batched else active[None]
-        own = [None] * len(runs) if organisms is None else list(zip(
-            np.asarray(organisms["depth"]).reshape(len(runs), -1), np.asarray(organisms["in_column"]).reshape(
-                len(runs), -1)))
-        n_runs = torch.stack([profile_of(cfg, runs[k], mask, torch.as_tensor(actives[k]), own[k])
-                              for k in range(len(runs))])
-        if store.batched:
-            profiles.append(n_runs)
-            pes += list(store.read("pe"))
-            ws += list(store.read("w"))
-            seeds += list(store.read("seed"))
-            p_up += list(np.nanmean(up[:, mask.numpy()], axis=1))
-            sources += [f"{path}#{r}" for r in range(c.shape[0])]
-        else:
-            profiles.append(n_runs)
-            pes.append(cfg.motility.pe)
-            ws.append(cfg.motility.w)
-            seeds.append(cfg.run.seed)
-            p_up.append(float(np.nanmean(up[mask.numpy()])))
-            sources.append(str(path))
-    if not profiles:
+        for key, values in _store_rows(store, path).items():
+            rows[key] += values
+    if not rows["n_z"]:
         raise StoreError(f"{sweep_dir}: no complete {STORE_NAME}")
     extra = [(f"{path}#{k}", p) for path in recorded for k, p in enumerate(recorded_points(path))]
-    pes += [float(p["pe"]) for _, p in extra]
-    ws += [float(p["w"]) for _, p in extra]
-    seeds += [int(p["seed"]) for _, p in extra]
-    p_up += [math.nan] * len(extra)
-    sources += [source for source, _ in extra]
+    pes = rows["pe"] + [float(p["pe"]) for _, p in extra]
+    ws = rows["w"] + [float(p["w"]) for _, p in extra]
+    seeds = rows["seed"] + [int(p["seed"]) for _, p in extra]
     points = list(zip(pes, ws, seeds))
     if len(set(points)) < len(points):
         twice = next(p for p in points if points.count(p) > 1)
         raise StoreError(f"{sweep_dir}: the point Pe = {twice[0]:g}, W = {twice[1]:g} with seed {twice[2]} "
                          f"is there twice (runs of two sweeps?)")
-    n_z = torch.cat(profiles)
-    z = complete[0].read("z")
+    n_z = torch.stack(rows["n_z"])
+    z = complete[0].z()
     mu, alpha = profile_moments(n_z, torch.as_tensor(z))
     if extra:
         lz = config.domain.lz
@@ -292,9 +256,40 @@ def aggregate(sweep_dir: str | Path, recorded: list[str | Path] = ()) -> PhaseDa
     grid = _recorded_grid(Path(sweep_dir), complete)
     missing, missing_parts = _missing(config, grid, pes, ws) if grid else ([], [])
     return PhaseData(pe=np.asarray(pes, float), w=np.asarray(ws, float), seed=np.asarray(seeds, int), n_z=n_z,
-                     z=z, p_up=np.asarray(p_up, float), mu=mu.numpy(), alpha=alpha.numpy(),
-                     regime=codes.numpy(), config=config, sources=sources, missing=missing,
+                     z=z, p_up=np.asarray(rows["p_up"] + [math.nan] * len(extra), float), mu=mu.numpy(),
+                     alpha=alpha.numpy(), regime=codes.numpy(), config=config,
+                     sources=rows["sources"] + [source for source, _ in extra], missing=missing,
                      missing_parts=missing_parts, grid_points=len(grid["pe"]) * len(grid["w"]) if grid else None)
+
+
+def _store_rows(store: RunStore, path: Path) -> dict:
+    """One row per run of ``store`` (one, or a batch's replicas): its n(z) over its analysis
+    window in the reading of its config (``analysis.profile``, ``analysis.exits``), its point,
+    seed, <up.p> over the window and source. A mixed swarm's row is the whole column's, its
+    species pooled."""
+    cfg = store.config
+    a = cfg.analysis
+    mask = window_mask(torch.as_tensor(store.time()), cfg.light.tau_day, a.window_start, a.window_end)
+    c = torch.as_tensor(np.asarray(store.c_h(), np.float64))
+    up = np.asarray(store.p_up_mean(), np.float64)
+    active = np.asarray(store.n_active(), np.float64)
+    if store.species:
+        c = c.sum(-3)
+        up = (np.nan_to_num(up) * active).sum(-2) / np.maximum(active.sum(-2), 1)
+        active = active.sum(-2)
+    runs, actives = (c, active) if store.batched else (c[None], active[None])
+    organisms = store.organisms()
+    own = [None] * len(runs) if organisms is None else list(zip(
+        np.asarray(organisms["depth"]).reshape(len(runs), -1), np.asarray(organisms["in_column"]).reshape(
+            len(runs), -1)))
+    n_z = [profile_of(cfg, runs[k], mask, torch.as_tensor(actives[k]), own[k]) for k in range(len(runs))]
+    if not store.batched:
+        return {"n_z": n_z, "pe": [cfg.motility.pe], "w": [cfg.motility.w], "seed": [cfg.run.seed],
+                "p_up": [float(np.nanmean(up[mask.numpy()]))], "sources": [str(path)]}
+    replicas = store.replicas
+    return {"n_z": n_z, "pe": [r.pe for r in replicas], "w": [r.w for r in replicas],
+            "seed": [r.seed for r in replicas], "p_up": list(np.nanmean(up[:, mask.numpy()], axis=1)),
+            "sources": [f"{path}#{r}" for r in range(len(runs))]}
 
 
 def missing_note(phase: PhaseData) -> str | None:
@@ -308,38 +303,17 @@ def missing_note(phase: PhaseData) -> str | None:
 
 
 def write_phase(phase: PhaseData, out_dir: str | Path) -> Path:
-    """``phase.zarr``: per run (pe, w, seed, mu/Lz, alpha, regime, n(z)) and the (pe, w) grid."""
-    path = Path(out_dir) / "phase.zarr"
-    g = zarr.open_group(str(path), mode="w")
+    """``phase.zarr``: per run (pe, w, seed, mu/Lz, alpha, regime, n(z)) and the (pe, w) grid, in
+    the layout of :mod:`warp_dvm.store_phase`."""
     lz = phase.config.domain.lz
-    runs = len(phase.pe)
-
-    def put(name, values, dims, group=g):
-        values = np.asarray(values)
-        group.create_array(name, shape=values.shape, dtype=values.dtype, dimension_names=dims,
-                           chunks=values.shape or None)[...] = values
-
-    put("pe", phase.pe, ["run"])
-    put("w", phase.w, ["run"])
-    put("seed", phase.seed, ["run"])
-    put("mu_over_lz", phase.mu / lz, ["run"])
-    put("alpha", phase.alpha, ["run"])
-    put("regime", phase.regime.astype(np.int32), ["run"])
-    put("p_up_mean", phase.p_up, ["run"])
-    put("n_z", phase.n_z.numpy(), ["run", "z"])
-    put("z", phase.z, ["z"])
     pes, ws = phase.grid()
-    gg = g.require_group("grid")
-    put("pe", pes, ["pe"], gg)
-    put("w", ws, ["w"], gg)
-    put("mu_over_lz", phase.on_grid(phase.mu / lz), ["pe", "w"], gg)
-    put("alpha", phase.on_grid(phase.alpha), ["pe", "w"], gg)
-    put("regime", phase.regime_grid().astype(np.int32), ["pe", "w"], gg)
-    g.attrs.update({"regimes": list(REGIMES), "runs": runs, "config": phase.config.to_dict(),
-                    "sources": phase.sources, "missing_points": [list(p) for p in phase.missing],
-                    "missing_parts": phase.missing_parts})
-    consolidate(path)
-    return path
+    runs = {"pe": phase.pe, "w": phase.w, "seed": phase.seed, "mu_over_lz": phase.mu / lz, "alpha": phase.alpha,
+            "regime": phase.regime.astype(np.int32), "p_up_mean": phase.p_up, "n_z": phase.n_z.numpy(), "z": phase.z}
+    grid = {"pe": pes, "w": ws, "mu_over_lz": phase.on_grid(phase.mu / lz), "alpha": phase.on_grid(phase.alpha),
+            "regime": phase.regime_grid().astype(np.int32)}
+    return write_phase_store(out_dir, runs, grid, {
+        "regimes": list(REGIMES), "runs": len(phase.pe), "config": phase.config.to_dict(), "sources": phase.sources,
+        "missing_points": [list(p) for p in phase.missing], "missing_parts": phase.missing_parts})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -160,10 +160,10 @@ def summarize_species(store, written: int) -> list:
 
     names = store.species
     s = len(names)
-    time, z = store.read("time")[:written], store.read("z")
-    c = np.asarray(store.group["C_h"][..., :written, :], np.float64)
-    p = np.asarray(store.group["p_up_mean"][..., :written], np.float64)
-    active = np.asarray(store.group["n_active"][..., :written])
+    time, z = store.time()[:written], store.z()
+    c = np.asarray(store.c_h()[..., :written, :], np.float64)
+    p = np.asarray(store.p_up_mean()[..., :written], np.float64)
+    active = store.n_active()[..., :written]
     if not store.batched:
         c, p, active = c[None], p[None], active[None]
     r = c.shape[0]

@@ -87,6 +87,7 @@ from .store_files import (  # noqa: F401 - PARTIAL_SUFFIX and consolidate re-exp
     consolidated_root,
     write_file,
 )
+from .store_reads import StoreReads, Tracks  # noqa: F401 - Tracks re-exported: what tracks() gives
 from .store_verify import StoreVerification
 
 STORE_NAME = "run.zarr"
@@ -197,13 +198,15 @@ def _make_arrays(g: zarr.Group, config: Config, replicas) -> None:
             g[name].attrs.update(cf)
 
 
-class RunStore(CheckpointSlots, StoreVerification):
-    """A run's Zarr store. Make with :meth:`create`, open with :meth:`open`.
+class RunStore(StoreReads, CheckpointSlots, StoreVerification):
+    """A run's Zarr store, its only reader and writer. Make with :meth:`create`, open with :meth:`open`.
 
-    Here are the layout, the attributes and the frames; the checkpoint slots are
+    Here are the layout, the attributes and the writes of the frames; the typed reads (``c_h``,
+    ``tracks``, ...) are :class:`~warp_dvm.store_reads.StoreReads`, the checkpoint slots
     :class:`~warp_dvm.store_checkpoints.CheckpointSlots`, the check of the written chunks
     :class:`~warp_dvm.store_verify.StoreVerification`, and every write goes through the atomic
-    files of :mod:`warp_dvm.store_files`."""
+    files of :mod:`warp_dvm.store_files`. ``group``, the Zarr group itself, is the store's own:
+    what others read is what the reads give, so that the layout can change here alone."""
 
     def __init__(self, path: Path, group: zarr.Group, mode: str = "r"):
         self.path = Path(path)
@@ -445,14 +448,20 @@ class RunStore(CheckpointSlots, StoreVerification):
         self._commit()
 
     def read_organisms(self) -> dict | None:
-        """``{"depth", "in_column"}`` ([replica,] n) where the run wrote them, else None."""
-        if "organism_depth" not in self.group:
-            return None
-        return {"depth": self.read("organism_depth"), "in_column": self.read("organism_in_column")}
+        """:meth:`organisms`, by its former name."""
+        return self.organisms()
 
     # ------------------------------------------------------------------ reading
     def read(self, name: str) -> np.ndarray:
+        """The whole array at path ``name`` as stored, not cut at ``frames_written``: for checks of
+        the layout itself; the analysis and the figures read through the typed reads."""
         return np.asarray(self.group[name][...])
+
+    def with_config(self, config: Config) -> "RunStore":
+        """This store read with ``config`` in place of the run's own (keys that change only how it
+        is read: ``analysis.*``, :func:`warp_dvm.runner.read_with`); the store and its ``config``
+        attribute stay as the run left them."""
+        return _ReadWith(self, config)
 
     def array_names(self) -> list[str]:
         names = []
@@ -467,6 +476,29 @@ class RunStore(CheckpointSlots, StoreVerification):
 
         walk(self.group, "")
         return sorted(names)
+
+
+class _ReadWith(RunStore):
+    """A store read with a config of its own (:meth:`RunStore.with_config`). Its replicas' and
+    species' configs follow, as they derive from it. It shares the store's group, so that what
+    is written through either (the analysis) the other reads."""
+
+    def __init__(self, store: RunStore, config: Config):
+        # not RunStore.__init__: it would set ``group``, which here is the store's own
+        self._store, self._config = store, config
+        self.path, self.mode = store.path, store.mode
+
+    @property
+    def group(self) -> zarr.Group:
+        return self._store.group
+
+    @group.setter
+    def group(self, group: zarr.Group) -> None:
+        self._store.group = group
+
+    @property
+    def config(self) -> Config:
+        return self._config
 
 
 def _flow_attrs(config: Config) -> dict:

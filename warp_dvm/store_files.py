@@ -166,10 +166,11 @@ def consolidated_root(docs: dict[str, bytes], attrs: dict | None = None,
 
 
 def consolidate(path) -> None:
-    """Consolidated metadata (zarr-python's extension to format 3), so readers open it in one read."""
+    """Consolidated metadata (zarr-python's extension to format 3), so readers open it in one
+    read; the root ``zarr.json`` written atomically, as every key of a store is."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
-        zarr.consolidate_metadata(str(path))
+        zarr.consolidate_metadata(_AtomicLocalStore(Path(path)))
 
 
 # ---------------------------------------------------------------------- attributes as JSON
