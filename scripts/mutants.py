@@ -331,7 +331,7 @@ MUTATIONS = [
       "    if False:\n",
       [f"{CLUSTER}::test_a_lock_of_this_host_is_held_while_its_process_lives"],
       "a requeued cluster job finds its own earlier run's lock held and cannot resume"),
-    M("requeue-not-handed-over", "warp_dvm/runner.py",
+    M("requeue-not-handed-over", "warp_dvm/exits.py",
       "            hand_over(self.signum)\n",
       "            pass\n",
       [f"{CLUSTER}::test_time_limit_signals_requeue_plain_runs_and_batched_parts_which_finish_bit_for_bit"],

@@ -8,7 +8,6 @@ an experiment and the command-line overrides; this module turns the result into 
 from __future__ import annotations
 
 import logging
-import re
 import sys
 import textwrap
 from dataclasses import dataclass, field
@@ -23,17 +22,12 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, ConfigError
-from .lock import LockHeld, RunLock
-from .simulation import NumericalFault, resolve_device
-from .store_files import StoreError, StoreWriteError, write_file
+from .exits import KNOWN_ERRORS, RunInterrupted, end_job, exit_code, one_line  # noqa: F401 - re-exported
+from .lock import RunLock
+from .simulation import resolve_device
+from .store_files import StoreWriteError, write_file
 
 log = logging.getLogger("warp_dvm")
-
-#: Failures that end a run with a one-line message rather than a traceback.
-KNOWN_ERRORS = (ConfigError, StoreError, NumericalFault)
-#: Set once a Hydra job has started: an OSError before it is Hydra's, making the output folder.
-JOB_STARTED = False
-
 
 
 @dataclass
@@ -230,14 +224,11 @@ def _take_lock(cfg: DictConfig, run_dir: Path) -> RunLock:
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def hydra_main(cfg: DictConfig):
-    """One Hydra job. Known failures end in one line: a single run exits with the code of
-    :func:`exit_code`; in a multirun the job logs the line and returns it, and the sweep goes on.
+    """One Hydra job. Known failures end in one line (:func:`warp_dvm.exits.end_job`): a single run
+    exits with the code of :func:`~warp_dvm.exits.exit_code`; in a multirun the job logs the line
+    and returns it, and the sweep goes on.
 
     The job takes the run folder's lock first, before it logs or writes anything there."""
-    from .runner import RunInterrupted
-
-    global JOB_STARTED
-    JOB_STARTED = True
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
@@ -247,21 +238,7 @@ def hydra_main(cfg: DictConfig):
         lock = _take_lock(cfg, run_dir)
         return _run_job(cfg, hc, run_dir, multirun, lock, made)
     except KNOWN_ERRORS + (RunInterrupted,) as err:
-        message = one_line(err)
-        if isinstance(err, RunInterrupted) and err.requeue:
-            log.warning(message)
-            if lock is not None:
-                lock.release()
-            err.hand_over()  # submitit requeues the job and exits
-        if multirun and not isinstance(err, RunInterrupted):
-            if isinstance(err, LockHeld):  # the log file is the other run's
-                print(f"warp_dvm: error: {message}", file=sys.stderr)
-            else:
-                log.error(message)
-            return {"error": message}
-        logging.shutdown()
-        print(f"warp_dvm: {'' if isinstance(err, RunInterrupted) else 'error: '}{message}", file=sys.stderr)
-        sys.exit(exit_code(err))
+        return end_job(err, multirun, lock)
     finally:
         if lock is not None:
             lock.release()
@@ -324,8 +301,9 @@ _HYDRA_OWN_FLAGS = ("-m", "--multirun", "-cp", "--config-path", "-cn", "--config
 def show_config(argv: list[str]) -> int | None:
     """``--cfg job`` (or ``all``) of a single run: the config as :func:`config_record` gives it,
     after the scale is resolved on this machine, rather than Hydra's composition before it (which
-    shows N = 10^4 and lx = 200 where a CPU runs N = 400 in 40 x 40). Returns the exit status, or
-    None where Hydra is to answer itself (``--cfg hydra``, the flags of :data:`_HYDRA_OWN_FLAGS`)."""
+    shows N = 10^4 and lx = 200 where a CPU runs N = 400 in 40 x 40). Returns 0, or None where
+    Hydra is to answer itself (``--cfg hydra``, the flags of :data:`_HYDRA_OWN_FLAGS`); a config
+    that fails its checks raises its ConfigError, which the command ends with."""
     kind, overrides, k = None, [], 0
     while k < len(argv):
         word = argv[k]
@@ -349,43 +327,8 @@ def show_config(argv: list[str]) -> int | None:
         cfg = compose(config_name="config", overrides=overrides)
         hydra_node = compose(config_name="config", overrides=overrides, return_hydra_config=True).hydra \
             if kind == "all" else None
-    try:
-        config = config_from_hydra(cfg, overrides)
-    except ConfigError as err:
-        print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-        return 2
+    config = config_from_hydra(cfg, overrides)
     if hydra_node is not None:  # Hydra's own settings, as Hydra shows them (unresolved)
         sys.stdout.write(OmegaConf.to_yaml(OmegaConf.create({"hydra": hydra_node})))
     sys.stdout.write(config_record(config, cfg))
     return 0
-
-
-def one_line(err: BaseException) -> str:
-    """A one-line message that names the offending key where there is one."""
-    from omegaconf.errors import OmegaConfBaseException
-
-    if isinstance(err, OmegaConfBaseException) or type(err).__module__.startswith("hydra"):
-        cause = err.__cause__ if isinstance(err.__cause__, OmegaConfBaseException) else err
-        text = str(cause).strip()
-        first = text.splitlines()[0] if text else type(err).__name__
-        key = getattr(cause, "full_key", None)
-        if not key:
-            match = re.search(r"full_key: (\S+)", text) or re.search(r"override '?([\w.+~/]+)", str(err))
-            key = match.group(1) if match else None
-        return f"{key}: {first}" if key and not first.startswith(key) else first
-    return " ".join(str(err).split())
-
-
-def exit_code(err: BaseException) -> int:
-    """128 + signal for an interruption, 3 for a numerical fault, 4 for a failed write (a full
-    disk, an I/O error: the run resumes once it is fixed), 2 for bad input (and a folder that
-    another run writes into)."""
-    from .runner import RunInterrupted, RunWriteError
-
-    if isinstance(err, RunInterrupted):
-        return 128 + err.signum
-    if isinstance(err, NumericalFault):
-        return 3
-    if isinstance(err, RunWriteError):
-        return 4
-    return 2

@@ -1,41 +1,42 @@
 """Running an experiment into a folder: the store, checkpoints, signals, progress, analysis
 and figures. This is the edge of the package; the physics never sees any of it. Which store
-the run writes into, a new one or the one it resumes, is :mod:`warp_dvm.resume`.
+the run writes into, a new one or the one it resumes, is :mod:`warp_dvm.resume`; what it writes
+at which step, its writers on their triggers, :mod:`warp_dvm.writers`.
+
+The run opens its store once (:func:`~warp_dvm.resume.prepare_store` makes it or opens it to
+resume) and every part of the run, the stepping, the analysis and the figures, reads and writes
+it through that one :class:`~warp_dvm.store.RunStore`.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 import os
 import platform
-import signal
 import sys
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .analysis import summarize
-from .cluster import hand_over, job_identity, requeue_signal
+from .cluster import job_identity, requeue_signal
 from .config import Config, ConfigError
+from .exits import SIGNALS, RunInterrupted, RunWriteError  # noqa: F401 - re-exported: raised by the run
 from .lock import RunLock
 from .memory import check_resources
-from .observers import Frames
 from .parameters import Replica
 from .resume import prepare_store
 from .simulation import NumericalFault, Simulation, resolve_device
 from .store import STORE_NAME, RunStore, StoreError, StoreWriteError, write_file, writer_record
+from .writers import FLUSH_SECONDS, CheckpointWriter, FramesWriter, RunWriters  # noqa: F401 - FLUSH_SECONDS
 
 log = logging.getLogger("warp_dvm")
 
 #: Seconds of simulation between two looks at signals and the progress bar.
 BLOCK_SECONDS = 0.5
-#: Seconds between two writes of buffered frames (also written when a chunk is full).
-FLUSH_SECONDS = 10.0
 #: Seconds between two progress lines in the log when there is no progress bar (batch jobs, a
 #: stream that is not a terminal, a terminal too narrow for a bar).
 LOG_SECONDS = 30.0
@@ -57,56 +58,11 @@ def regime_text(regime: str, days: float) -> str:
     return regime
 
 
-class RunInterrupted(Exception):
-    """SIGINT, SIGTERM or a cluster's requeue signal stopped the run after a checkpoint; exit
-    with 128 + signal, or (``requeue``) hand the signal to the cluster job's own handler."""
-
-    def __init__(self, signum: int, requeue: bool = False):
-        self.signum = signum
-        self.requeue = requeue
-        then = "the job is requeued and resumes" if requeue else "continue with run.resume=true"
-        super().__init__(f"interrupted by {signal.Signals(signum).name}: checkpoint written, {then}")
-
-    def hand_over(self) -> None:
-        """Let the cluster job's handler requeue the job (it exits the process)."""
-        if self.requeue:
-            hand_over(self.signum)
-
-
-class RunWriteError(StoreError):
-    """A write failed (a full disk, an I/O error): the run stopped, its store readable and its
-    last checkpoint intact."""
-
-
 @dataclass
 class RunResult:
     store_path: Path
     summary: dict
     figures: list
-
-
-@contextmanager
-def _stop_on_signals():
-    """Turn SIGINT, SIGTERM and (in a submitit job) its requeue signal into a request to stop at
-    the next step boundary: submitit's own handler would exit wherever the signal lands, a
-    frame or a checkpoint half written."""
-    received: list[int] = []
-
-    def handler(signum, _frame):
-        received.append(signum)
-
-    previous = {}
-    requeue = requeue_signal()
-    for sig in (signal.SIGINT, signal.SIGTERM) + ((requeue,) if requeue else ()):
-        try:
-            previous[sig] = signal.signal(sig, handler)
-        except ValueError:  # not the main thread: leave signals alone
-            pass
-    try:
-        yield received
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 def terminal_columns(stream) -> int:
@@ -225,52 +181,61 @@ def _run_locked(config: Config, run_dir: Path, replicas, progress: bool, attrs: 
         raise RunWriteError(f"{err}; no step of the run is lost: once there is room, the same command "
                             f"(with run.resume=true, if it had it) goes on") from err
     if not complete:
-        import warp as wp
-
-        device = resolve_device(config.run.device)
-        try:
-            store.add_writer(writer_record(f"{device} ({wp.get_device(device).name})", device_kind(device),
-                                           state["step"] if state else 0, job_identity()))
-        except StoreWriteError as err:
-            raise _stopped_by_write(err, store, state["step"] if state else 0) from err
-        try:
-            sim = Simulation(config, replicas, state=state, keep_last_good=True)
-        except ConfigError:
-            store.set_attrs(status="failed")
-            raise
-        days = config.n_steps * config.run.dt / config.light.tau_day
-        log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
-                 sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
-        snapshots = None
-        try:
-            snapshots = _snapshot_writer(config, run_dir, sim, state)
-            _advance_into(sim, store, config, progress, lock, snapshots)
-            if snapshots is not None:
-                snapshots.close()
-            store.set_attrs(status="complete")
-        except StoreWriteError as err:
-            raise _stopped_by_write(err, store, sim.step) from err
-        finally:
-            if snapshots is not None:
-                try:
-                    snapshots.close()
-                except StoreWriteError:  # the error that stopped the run is the one to tell
-                    pass
+        _simulate(config, run_dir, replicas, store, state, progress, lock)
     try:
-        summary = analyze_run(run_dir)
+        summary = analyze_run(store)
         for note in summary.get("notes", []):
             log.warning("%s: %s", store.path, note)
         figures = []
         if config.output.figures:
             from .figures import make_run_figures
 
-            figures = make_run_figures(RunStore.open(run_dir / STORE_NAME), run_dir)
+            figures = make_run_figures(store, run_dir)
     except (OSError, StoreWriteError) as err:
         what = err.what if isinstance(err, StoreWriteError) else Path(err.filename or "a figure").name
         reason = str(err).split(": ", 1)[-1] if isinstance(err, StoreWriteError) else (err.strerror or str(err))
         raise RunWriteError(f"{what}: cannot write the analysis of the complete run ({reason}); once there is "
                             f"room, run.resume=true (or python -m warp_dvm.analyze {run_dir}) redoes it") from err
     return RunResult(store.path, summary, figures)
+
+
+def _simulate(config: Config, run_dir: Path, replicas, store: RunStore, state, progress: bool,
+              lock: RunLock) -> None:
+    """Step the run into ``store`` from ``state`` (its checkpoint, or None for step 0) to its end
+    and mark it complete; a failed write marks it failed (where the disk still takes that) and
+    stops the run in one line."""
+    import warp as wp
+
+    device = resolve_device(config.run.device)
+    first_step = state["step"] if state else 0
+    try:
+        store.add_writer(writer_record(f"{device} ({wp.get_device(device).name})", device_kind(device), first_step,
+                                       job_identity()))
+    except StoreWriteError as err:
+        raise _stopped_by_write(err, store, first_step) from err
+    try:
+        sim = Simulation(config, replicas, state=state, keep_last_good=True)
+    except ConfigError:
+        store.set_attrs(status="failed")
+        raise
+    days = config.n_steps * config.run.dt / config.light.tau_day
+    log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
+             sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
+    snapshots = None
+    try:
+        snapshots = _snapshot_writer(config, run_dir, sim, state)
+        _advance_into(sim, store, config, progress, lock, snapshots)
+        if snapshots is not None:
+            snapshots.close()
+        store.set_attrs(status="complete")
+    except StoreWriteError as err:
+        raise _stopped_by_write(err, store, sim.step) from err
+    finally:
+        if snapshots is not None:
+            try:
+                snapshots.close()
+            except StoreWriteError:  # the error that stopped the run is the one to tell
+                pass
 
 
 def _snapshot_writer(config: Config, run_dir: Path, sim: Simulation, state):
@@ -289,9 +254,9 @@ def _snapshot_writer(config: Config, run_dir: Path, sim: Simulation, state):
 
 def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWriteError:
     """The one line of a run stopped by a failed write, after marking the store failed where
-    the disk still takes that."""
+    the disk still takes that. The store's object holds the root as last written whole (a write
+    that failed left the one before), so its checkpoint is the one a resume finds."""
     try:
-        store = RunStore.open(store.path, mode="r+")
         checkpoint = store.checkpoint_step()
         store.set_attrs(status="failed")
     except (StoreError, OSError):  # the disk takes nothing more: the status stays running, as resumable
@@ -304,78 +269,37 @@ def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWr
 
 def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bool,
                   lock: RunLock | None = None, snapshots=None) -> None:
+    """Step ``sim`` to the run's end in blocks of about :data:`BLOCK_SECONDS`, each cut short at
+    the next step a writer of the state is due; after each, the writers whose trigger fires
+    write. Between blocks: the folder's lock (taken over, the run stops), and the signals, which
+    stop the run after a checkpoint."""
     total = config.n_steps
-    every = config.output.every
-    ckpt = config.output.checkpoint_every
-    ckpt_seconds = 60.0 * config.output.checkpoint_minutes
-    granule = min(every, config.performance.graph_steps or every)
-    pending: list[Frames] = [sim.frames()]
-    last_flush = -math.inf  # the first block's frames go out at once: the store shows the run started
-    chunk_frames = store.group["C_h"].chunks[-2]
-
-    def flush():
-        nonlocal pending, last_flush
-        if pending:
-            frames = Frames.concatenate(pending)
-            if len(frames):
-                store.write_frames(frames, config)
-        pending, last_flush = [], time.monotonic()
-
-    last_checkpoint = time.monotonic()
     clock = _SteppingClock.from_store(store, sim.step)
-
-    def checkpoint(state: dict):
-        nonlocal last_checkpoint
-        flush()
-        store.write_checkpoint(state, store.frames_written, **clock.attrs())
-        last_checkpoint = time.monotonic()
-
-    def checkpoint_due() -> bool:
-        return bool(ckpt_seconds) and time.monotonic() - last_checkpoint > ckpt_seconds
-
-    if snapshots is not None and snapshots.due(sim.step):  # step 0, or a resumed run's own step
-        snapshots.write(sim.state())
-    bar = _Progress(config, sim.step, progress, sim.n_slots)
+    frames = FramesWriter(store, config, sim.frames(), FLUSH_SECONDS)
+    checkpoint = CheckpointWriter(store, config, frames, sim.step, clock.attrs)
+    writers = RunWriters([snapshots, frames, checkpoint])
+    writers.start(sim)
+    granule = min(config.output.every, config.performance.graph_steps or config.output.every)
     block = granule
-    requeue = requeue_signal()
-    with _stop_on_signals() as signals, bar:
+    with SIGNALS.deferred() as signals, _Progress(config, sim.step, progress, sim.n_slots) as bar:
         while sim.step < total:
             if lock is not None:
                 lock.check()  # taken over as stale (a stalled writer): another run writes now
             if signals:
-                checkpoint(sim.state())
+                checkpoint.write_state(sim.state())
                 store.set_attrs(status="interrupted")
-                raise RunInterrupted(signals[0], requeue=signals[0] == requeue)
-            steps = min(block, total - sim.step)
-            if ckpt:
-                steps = min(steps, (sim.step // ckpt + 1) * ckpt - sim.step)
-            if checkpoint_due():  # stop at the next output, and checkpoint there
-                steps = min(steps, (sim.step // every + 1) * every - sim.step)
-            if snapshots is not None:  # stop at the next snapshot
-                steps = min(steps, snapshots.next_step(sim.step) - sim.step)
-            began = time.perf_counter()
-            try:
-                sim.advance(steps)
-            except NumericalFault:
-                sim.frames()  # recorded after the last good state: dropped
-                checkpoint(sim.last_good_state())
-                store.set_attrs(status="failed")
-                raise
-            elapsed = time.perf_counter() - began
+                raise RunInterrupted(signals[0], requeue=signals[0] == requeue_signal())
+            steps = writers.block(sim.step, min(block, total - sim.step))
+            elapsed = _timed_advance(sim, steps, store, checkpoint)
             clock.seconds += elapsed
-            pending.append(sim.frames())
-            if snapshots is not None and snapshots.due(sim.step):  # before a checkpoint of the same step
-                snapshots.write(sim.state())
+            frames.collect(sim.frames())
+            writers.after_block(sim)
             # aim each block at BLOCK_SECONDS of work, in whole granules
             block = int(max(granule, min(16 * block, steps * BLOCK_SECONDS / max(elapsed, 1e-9)) // granule * granule))
-            if sum(len(f) for f in pending) >= chunk_frames or time.monotonic() - last_flush > FLUSH_SECONDS:
-                flush()
-            if sim.step < total and ((ckpt and sim.step % ckpt == 0) or (checkpoint_due() and sim.step % every == 0)):
-                checkpoint(sim.state())
             bar.show(sim.step, _rate(sim.n_slots, steps, elapsed), sim.step - clock.process_step,
                      clock.seconds - clock.process_seconds)
         bar.finish(_rate(sim.n_slots, total - clock.from_step, clock.seconds))
-    checkpoint(sim.state())
+    checkpoint.write_state(sim.state())  # the run's last step, whatever the trigger
     if sim.recorder.organisms:
         store.write_organisms(**sim.organism_depths())
     timed_steps = total - clock.from_step
@@ -384,6 +308,20 @@ def _advance_into(sim: Simulation, store: RunStore, config: Config, progress: bo
                             "device": sim.device_name})
     log.info("%d steps of %d swimmers in %.1f s of stepping: %.3g particle-steps/s", timed_steps, sim.n_slots,
              clock.seconds, rate)
+
+
+def _timed_advance(sim: Simulation, steps: int, store: RunStore, checkpoint: CheckpointWriter) -> float:
+    """Advance ``steps`` and return the seconds it took. A numerical fault checkpoints the state
+    before the block (the frames recorded after it dropped) and marks the store failed."""
+    began = time.perf_counter()
+    try:
+        sim.advance(steps)
+    except NumericalFault:
+        sim.frames()  # recorded after the last good state: dropped
+        checkpoint.write_state(sim.last_good_state())
+        store.set_attrs(status="failed")
+        raise
+    return time.perf_counter() - began
 
 
 def _rate(swimmers: int, steps: int, seconds: float) -> float:
@@ -434,41 +372,40 @@ def store_notes(store: RunStore) -> list[str]:
     return notes
 
 
-class _ReadWith(RunStore):
-    """A store read with a config of its own: the run's, with keys that change only how it is
-    read (:func:`read_with`). Its replicas' and species' configs follow, as they derive from it."""
-
-    def __init__(self, store: RunStore, config: Config):
-        super().__init__(store.path, store.group, store.mode)
-        self._config = config
-
-    @property
-    def config(self) -> Config:
-        return self._config
-
-
 def read_with(store: RunStore, overrides: dict | None) -> RunStore:
     """``store`` as the analysis and the figures read it with ``overrides`` (dotted keys of
     ``analysis.*`` and the like, :data:`warp_dvm.analyze.ANALYSIS_KEYS`); the store itself and
     its ``config`` attribute stay as the run left them."""
     if not overrides:
         return store
-    return _ReadWith(store, store.config.replace(**overrides).validate())
+    return store.with_config(store.config.replace(**overrides).validate())
 
 
-def analyze_run(run_dir: str | Path, write: bool = True, overrides: dict | None = None) -> dict:
-    """Redo the analysis of a run: ``summary.json`` beside the store and, unless the run is
-    still going (its writer owns the attributes), the store's ``analysis`` attribute. With
-    ``write`` off (a run is writing the store) nothing is written: the summary is returned.
+def analyze_run(run: str | Path | RunStore, write: bool = True, overrides: dict | None = None) -> dict:
+    """Redo the analysis of a run (its folder, its store's path, or the open store itself):
+    ``summary.json`` beside the store and, unless the run is still going (its writer owns the
+    attributes), the store's ``analysis`` attribute. With ``write`` off (a run is writing the
+    store) nothing is written: the summary is returned.
 
     ``overrides`` (dotted keys of ``analysis.*``, as ``python -m warp_dvm.analyze`` takes them)
     change how the frames are analysed, not the record of what ran: the store's ``config`` stays
     the run's, and the summary lists them as ``analysed_with``."""
-    store = RunStore.open(run_dir)
+    store = run if isinstance(run, RunStore) else RunStore.open(run)
     running = store.status == "running"
-    if write and not running:
+    if write and not running and store.mode == "r":
         store = RunStore.open(store.path, mode="r+")
-    store = read_with(store, overrides)
+    result = _analysis(read_with(store, overrides), overrides)
+    if not write:
+        return result
+    if not running:
+        store.set_attrs(analysis=result)
+    write_file(store.path.parent / "summary.json", (json.dumps(result, indent=2, default=_plain) + "\n").encode())
+    return result
+
+
+def _analysis(store: RunStore, overrides: dict | None) -> dict:
+    """The summary of ``store``'s frames: each replica's (and species') mu, alpha and regime, and
+    what ran, as ``.hydra/config.yaml`` and the store's config have it (the scale resolved)."""
     config = store.config
     written = store.frames_written
     if store.species:
@@ -476,17 +413,13 @@ def analyze_run(run_dir: str | Path, write: bool = True, overrides: dict | None 
 
         replicas = summarize_species(store, written)
     else:
-        replicas = summarize(config, store.read("time")[:written], store.read("z"),
-                             store.group["C_h"][..., :written, :], store.group["p_up_mean"][..., :written],
-                             store.group["n_active"][..., :written], store.replica_configs(),
-                             organisms=store.read_organisms())
+        replicas = summarize(config, store.time(), store.z(), store.c_h(), store.p_up_mean(), store.n_active(),
+                             store.replica_configs(), organisms=store.organisms())
         replicas = [s.to_dict() for s in replicas]
     if store.batched:
-        result = {"replicas": [{"pe": float(pe), "w": float(w), "seed": int(seed), **s} for pe, w, seed, s
-                               in zip(store.read("pe"), store.read("w"), store.read("seed"), replicas)]}
+        result = {"replicas": [{"pe": r.pe, "w": r.w, "seed": r.seed, **s} for r, s in zip(store.replicas, replicas)]}
     else:
         result = {"pe": config.motility.pe, "w": config.motility.w, **replicas[0]}
-    # what ran, as .hydra/config.yaml and the store's config have it (the scale resolved)
     result.update({"frames": written, "status": store.status, "scale": store.attrs.get("scale"),
                    "n": config.swarm.n, "lx": config.domain.lx, "ly": config.domain.ly, "lz": config.domain.lz,
                    "dt": config.run.dt, "steps": config.n_steps})
@@ -500,11 +433,6 @@ def analyze_run(run_dir: str | Path, write: bool = True, overrides: dict | None 
     notes = store_notes(store)
     if notes:
         result["notes"] = notes
-    if not write:
-        return result
-    if not running:
-        store.set_attrs(analysis=result)
-    write_file(store.path.parent / "summary.json", (json.dumps(result, indent=2, default=_plain) + "\n").encode())
     return result
 
 

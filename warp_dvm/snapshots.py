@@ -42,6 +42,8 @@ import numpy as np
 
 from .config import Config
 from .store_files import PARTIAL_SUFFIX, StoreError, StoreWriteError
+from .triggers import After, And, Periodic
+from .writers import Writer
 
 log = logging.getLogger("warp_dvm")
 # gsd logs each open of a file at INFO ("opening HOOMDTrajectory", "found 0 frames"), lines that a
@@ -133,17 +135,18 @@ def snapshot_steps(path: Path) -> list[int]:
         raise StoreError(f"{path}: cannot read the snapshots: {err}") from None
 
 
-class SnapshotWriter:
+class SnapshotWriter(Writer):
     """Appends a frame at every step that is a multiple of ``output.snapshots_every`` and lies past
-    the file's last frame. Made by :meth:`open`, which starts the file or trims it for a resume."""
+    the file's last frame (its trigger). Made by :meth:`open`, which starts the file or trims it
+    for a resume."""
 
     def __init__(self, path: Path, config: Config, species_of: np.ndarray, n_replicas: int, last_step: int):
         import gsd.hoomd
 
         self.path, self.config = path, config
-        self.every = config.output.snapshots_every
         self.species_of, self.n_replicas = species_of, n_replicas
-        self.last_step = last_step
+        # past the last frame: a resumed run's first step may be one the file holds already
+        self.trigger = And([Periodic(config.output.snapshots_every), After(last_step)])
         self._file = self._guard("open the file", lambda: gsd.hoomd.open(str(path), "a"))
 
     @classmethod
@@ -172,14 +175,10 @@ class SnapshotWriter:
             last = kept[-1] if kept else -1
         return cls(path, config, np.asarray(species_of), n_replicas, last)
 
-    def due(self, step: int) -> bool:
-        return step % self.every == 0 and step > self.last_step
+    def write(self, sim) -> None:
+        self.write_state(sim.state())
 
-    def next_step(self, step: int) -> int:
-        """The first snapshot step after ``step``."""
-        return (step // self.every + 1) * self.every
-
-    def write(self, state) -> None:
+    def write_state(self, state) -> None:
         """Append the frame of ``state`` and flush it, so that a kill later loses none of it."""
         frame = make_frame(state, self.config, self.species_of, self.n_replicas)
 
@@ -188,7 +187,7 @@ class SnapshotWriter:
             self._file.flush()
 
         self._guard(f"the snapshot of step {state.step}", append)
-        self.last_step = int(state.step)
+        self.trigger.wrote(int(state.step))
 
     def close(self) -> None:
         if self._file is not None:

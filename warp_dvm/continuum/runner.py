@@ -202,12 +202,12 @@ def run_twin(config: Config, run_dir: str | Path, *, replicas=None, attrs: dict 
         store.write_organisms(depth, in_column)
     store.set_attrs(status="complete", timing={"steps": frames.steps, "stepping_seconds": seconds,
                                                "device": f"{device} (torch)"})
-    summary = analyze_run(run_dir)
+    summary = analyze_run(store)
     made = []
     if config.output.figures if figures is None else figures:
         from ..figures import make_run_figures
 
-        made = make_run_figures(RunStore.open(path), run_dir)
+        made = make_run_figures(store, run_dir)
     return TwinResult(path, summary, made, seconds)
 
 
