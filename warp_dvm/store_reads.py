@@ -25,9 +25,9 @@ import numpy as np
 
 
 class Tracks(NamedTuple):
-    """The tracked swimmers' frames: ``position`` and ``orientation`` ([replica,] [species,]
-    time, track, xyz) [sigma, unit vectors; x and y unwrapped, NaN once a swimmer has left
-    through the bottom], ``w`` ([replica,] [species,] time, track) [sigma / tau_G, positive up];
+    """The tracked swimmers' frames: ``position`` and ``orientation``, ``([replica,] [species,]
+    time, track, xyz)`` [sigma, unit vectors; x and y unwrapped, NaN once a swimmer has left
+    through the bottom], ``w``, ``([replica,] [species,] time, track)`` [sigma / tau_G, positive up];
     a track picked by its index drops the track axis."""
 
     position: np.ndarray
@@ -65,19 +65,19 @@ class StoreReads:
 
     # ------------------------------------------------------------------ frames
     def c_h(self, replica: int | None = None, species: int | None = None) -> np.ndarray:
-        """([replica,] [species,] time, z) C_h, swimmers per bin / (lx ly dz) [sigma^-3]."""
+        """C_h, swimmers per bin / (lx ly dz) [sigma^-3], ``([replica,] [species,] time, z)``."""
         return self._frames("C_h", replica, species)
 
     def z_star(self, replica: int | None = None, species: int | None = None) -> np.ndarray:
-        """([replica,] [species,] time) the target depth z_*(t) [sigma]."""
+        """The target depth z_*(t) [sigma], ``([replica,] [species,] time)``."""
         return self._frames("z_star", replica, species)
 
     def n_active(self, replica: int | None = None, species: int | None = None) -> np.ndarray:
-        """([replica,] [species,] time) swimmers still in the column."""
+        """Swimmers still in the column, ``([replica,] [species,] time)``."""
         return self._frames("n_active", replica, species)
 
     def p_up_mean(self, replica: int | None = None, species: int | None = None) -> np.ndarray:
-        """([replica,] [species,] time) the mean of up . p over the swimmers in the column."""
+        """The mean of up . p over the swimmers in the column, ``([replica,] [species,] time)``."""
         return self._frames("p_up_mean", replica, species)
 
     def tracks(self, replica: int | None = None, species: int | None = None, track: int | None = None) -> Tracks:
@@ -86,7 +86,7 @@ class StoreReads:
                         for name in ("position", "orientation", "w")))
 
     def organisms(self) -> dict | None:
-        """``{"depth", "in_column"}`` ([replica,] swimmer): each organism's time-averaged depth
+        """``{"depth", "in_column"}``, ``([replica,] swimmer)``: each organism's time-averaged depth
         over the analysis window [sigma] and its share of the window in the column, where the
         run wrote them (``analysis.profile=organism_mean``), else None."""
         if "organism_depth" not in self.group:
