@@ -52,6 +52,10 @@ DILUTE_RHO = 6.25 / 4000.0
 
 def peer_simulation(n: int, rho: float, steps_per_block: int, seed: int = 0):
     """gamdpy's AOUP with WCA at density rho, a cube of about n particles (its lattice rounds n)."""
+    import numpy as np
+
+    if not hasattr(np, "row_stack"):  # numba-cuda 0.30 registers np.row_stack, gone in numpy 2.5
+        np.row_stack = np.vstack
     import gamdpy as gp
 
     conf = gp.Configuration(D=3)
@@ -99,8 +103,10 @@ def engine_config(n: int):
 
 def time_engine(n: int, steps: int) -> dict:
     sys.path.insert(0, str(ROOT / "benchmarks"))
+    import warp as wp
     from scaling import measure
 
+    wp.init()
     out = measure(engine_config(n), "cuda", fixed_steps=steps)
     return {"code": "warp_dvm", **{k: out[k] for k in ("n", "steps", "seconds", "particle_steps_per_s",
                                                         "steps_per_s", "memory_per_swimmer", "mean_list")}}
