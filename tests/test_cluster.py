@@ -127,6 +127,23 @@ def test_runs_that_cannot_fit_are_refused_naming_their_key(tmp_path, overrides, 
     assert not (tmp_path / "run").exists()
 
 
+def test_a_swarm_too_large_for_the_memory_is_refused_with_the_largest_n_that_fits(monkeypatch):
+    """The refusal names the largest swarm.n whose estimate fits what is free: that N fits and one
+    more does not (the estimate is the allocation, test above), so a user can rerun at once."""
+    from warp_dvm import memory
+    from warp_dvm.config import ConfigError
+
+    cfg = Config.from_dict({"run": {"device": "cpu"}, "swarm": {"n": 1_000_000}})
+    estimate = lambda n: sum(p.device + p.host for p in device_parts(cfg.replace(**{"swarm.n": n})))  # noqa: E731
+    free = estimate(123_456) + 7
+    monkeypatch.setattr(memory, "available_device_bytes", lambda device: free)
+    with pytest.raises(ConfigError) as refused:
+        memory.check_memory(cfg, "cpu")
+    largest = int(str(refused.value).rsplit("swarm.n = ", 1)[1].split()[0])
+    assert estimate(largest) <= free < estimate(largest + 1)
+    assert largest >= 123_456
+
+
 def test_memory_estimate_of_the_issue_case():
     """output.bins = 10^8 held 64 frames of 10^8 int32 bins on the device (the allocation of
     25 600 000 000 bytes that failed) before the frames reached the host."""

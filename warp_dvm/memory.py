@@ -231,10 +231,36 @@ def check_memory(config: Config, device: str, n_replicas: int = 1) -> None:
         if have is None or need <= have:
             continue
         big = max(parts, key=size)
+        largest = largest_fitting_n(config, have, size, n_replicas)
         raise ConfigError(big.keys[0], f"the run needs about {size_text(need)} of memory on {where}, more than "
                                        f"the {size_text(have)} available; the largest part, the {big.name} "
                                        f"({size_text(size(big))}), grows with {', '.join(big.keys)}"
-                                       + (f" x {n_replicas} replicas" if n_replicas > 1 else ""))
+                                       + (f" x {n_replicas} replicas" if n_replicas > 1 else "")
+                                       + (f"; at most swarm.n = {largest} fits" if largest else ""))
+
+
+def largest_fitting_n(config: Config, have: int, size, n_replicas: int = 1) -> int | None:
+    """The largest ``swarm.n`` whose parts (each measured by ``size``) fit in ``have`` bytes, the rest
+    of the config as it is; None for a swarm of species (whose sizes are their own keys) or where
+    not even one swimmer fits (the other keys' parts alone are too large).
+
+    A bisection over the estimate itself, not a division by bytes a swimmer, so that the parts
+    that do not grow with N (frames, the grid's cells) are counted as the run would allocate them."""
+    if config.swarm.species:
+        return None
+
+    def fits(n: int) -> bool:
+        try:  # fewer swimmers than tracks is not a config; nor may others be at small N
+            smaller = config.replace(**{"swarm.n": n, "output.tracks": min(config.output.tracks, n)})
+        except ConfigError:
+            return False
+        return sum(size(p) for p in device_parts(smaller, n_replicas)) <= have
+
+    low, high = 0, max(config.swarm.n, 1)
+    while low + 1 < high:
+        mid = (low + high) // 2
+        low, high = (mid, high) if fits(mid) else (low, mid)
+    return low or None
 
 
 def check_disk(config: Config, run_dir: str | Path, n_replicas: int = 1) -> None:
