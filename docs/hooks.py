@@ -19,7 +19,9 @@ Two things the pages do not type but take from the code, so that they cannot go 
 
 - ``{{ default.run.dt }}``, ``{{ small.swarm.n }}``, ``{{ paper.domain.lx }}``: a value of the
   config's defaults (the shared set), of the small scale or of the paper scale, as conf/scale
-  resolves them; ``{{ small.areal_density }}`` (swimmers per sigma^2), ``{{ small.days }}``; and
+  resolves them; ``{{ small.areal_density }}`` (swimmers per sigma^2), ``{{ small.days }}``,
+  ``{{ default.z_star_below_h }}`` (the percentage of a day z_*(t) lies below H) and
+  ``{{ default.z_star_deepest }}`` (its deepest value); and
   ``{{ card.small.minutes }}`` (or ``card.paper.holds``, ``.partly``, ``.fails``, ``.device``,
   ``.tier1`` to ``.tier3``, ``.ours.CLAIM`` and ``.verdict.CLAIM``), from
   docs/reproduction_SCALE.json, the scorecard's last card. An unknown name fails the build.
@@ -161,10 +163,25 @@ def config_value(name: str) -> str:
         return f"{config.swarm.n / (config.domain.lx * config.domain.ly):g}"
     if rest == "days":
         return f"{config.n_steps * config.run.dt / config.light.tau_day:g}"
+    if rest in ("z_star_below_h", "z_star_deepest"):
+        below, deepest = _target_depth_over_a_day(config)
+        return f"{100 * below:.0f}" if rest == "z_star_below_h" else f"{deepest:.0f}"
     value = config
     for part in rest.split("."):
         value = getattr(value, part)
     return _number(value)
+
+
+def _target_depth_over_a_day(config) -> tuple:
+    """The share of a day the target depth z_*(t) lies below H, and its deepest value [sigma], on
+    a grid of 20001 times (Eq. 2 in the config's readings, through the continuum twin's day)."""
+    import torch
+
+    from warp_dvm.continuum.model import coefficients, day_at
+
+    t = torch.linspace(0.0, config.light.tau_day, 20001, dtype=torch.float64)
+    z_star = day_at(coefficients([config]), t).z_star
+    return float((z_star > config.strategy.h + 1e-6).double().mean()), float(z_star.max())
 
 
 @functools.lru_cache(maxsize=None)
