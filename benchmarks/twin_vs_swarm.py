@@ -146,15 +146,23 @@ def compare(swarm_dir: Path, twin_dir: Path, out: Path) -> dict:
     table = []
     for key, s in sw.items():
         t = tw[key]
-        a, b = np.asarray(s["n_z"]), np.asarray(t["n_z"])
-        l1 = float(np.abs(a / a.sum() - b / b.sum()).sum())
-        table.append({"name": s["name"], "pe": s["pe"], "w": s["w"], "wca": s["wca"], "l1": l1,
+        a, b = np.asarray(s["n_z"]) / np.sum(s["n_z"]), np.asarray(t["n_z"]) / np.sum(t["n_z"])
+        near_h = np.abs((np.arange(a.size) + 0.5) * cfg.domain.lz / a.size - cfg.strategy.h) < 2 * cfg.domain.lz / a.size
+        table.append({"name": s["name"], "pe": s["pe"], "w": s["w"], "wca": s["wca"],
+                      "l1": float(np.abs(a - b).sum()),
+                      # the layer at H: the swarm's straddles the jump of w there, the twin's sits on it
+                      "l1_near_h": float(np.abs(a - b)[near_h].sum()), "l1_away_from_h": float(np.abs(a - b)[~near_h].sum()),
+                      "below_h_swarm": float(a[near_h & (np.arange(a.size) * cfg.domain.lz / a.size >= cfg.strategy.h)].sum()),
+                      "below_h_twin": float(b[near_h & (np.arange(a.size) * cfg.domain.lz / a.size >= cfg.strategy.h)].sum()),
                       "mu_swarm": s["mu_over_lz"], "mu_twin": t["mu_over_lz"], "alpha_swarm": s["alpha"],
                       "alpha_twin": t["alpha"], "regime_swarm": s["regime"], "regime_twin": t["regime"],
                       "lost_swarm": s["lost"], "lost_twin": t["lost"]})
     grid = [r for r in table if not r["wca"] and "=" in r["name"]]
     same = float(np.mean([r["regime_swarm"] == r["regime_twin"] for r in grid]))
-    summary = {"grid_same_regime": same, "grid_points": len(grid), "rows": table}
+    meta = {"grid_same_regime": same, "grid_points": len(grid),
+            "grid_same_count": int(sum(r["regime_swarm"] == r["regime_twin"] for r in grid)),
+            "swarm": str(swarm_dir), "twin": str(twin_dir)}
+    summary = {"meta": meta, "results": table}
     out.mkdir(parents=True, exist_ok=True)
     (out / "comparison.json").write_text(json.dumps(summary, indent=1) + "\n")
     lines = ["| preset | WCA | L1 of n(z) | mu/Lz swarm | mu/Lz twin | alpha swarm | alpha twin | regime swarm | "
@@ -188,16 +196,19 @@ def _figure(swarm_dir: Path, twin_dir: Path, cfg: Config, out: Path) -> Path:
     h, lz = cfg.strategy.h, cfg.domain.lz
     fig, axes = plt.subplots(4, 2, figsize=(11, 10), sharex=True, sharey=True, constrained_layout=True)
     for row, (name, pe, w) in enumerate(PRESETS):
+        # one colour scale a row, four decades below the row's largest C_h: the twin's densities
+        # fall smoothly to 1e-40, which a scale from its smallest positive value would paint
+        vmax = max(float(s[f"{name}__ideal"].max()), float(t[f"{name}__ideal"].max()))
+        norm = matplotlib.colors.LogNorm(vmin=vmax * 1e-4, vmax=vmax)
         for col, (data, who) in enumerate(((s, "swarm"), (t, "twin"))):
             c = data[f"{name}__ideal"]
             time = data["time__ideal"] / cfg.light.tau_day
             ax = axes[row, col]
-            pos = c[c > 0]
-            vmin = float(np.quantile(pos, 0.01)) if pos.size else 1e-9
-            ax.pcolormesh(time, (np.arange(c.shape[1]) + 0.5) * lz / c.shape[1] / h, c.T, shading="nearest",
-                          norm=matplotlib.colors.LogNorm(vmin=vmin, vmax=max(float(c.max()), vmin * 10)))
+            mesh = ax.pcolormesh(time, (np.arange(c.shape[1]) + 0.5) * lz / c.shape[1] / h,
+                                 np.ma.masked_less(c.T, vmax * 1e-4), shading="nearest", norm=norm)
             ax.set_ylim(lz / h / 2, 0)
             ax.set_title(f"{name}, Pe = {pe:g}, W = {w:g}: {who}", fontsize=9)
+        fig.colorbar(mesh, ax=axes[row], label="C_h [1/sigma^3]", shrink=0.9)
     for ax in axes[-1]:
         ax.set_xlabel("t / tau_day")
     for ax in axes[:, 0]:
@@ -217,7 +228,7 @@ def main(argv=None) -> int:
     if args.what == "compare":
         summary = compare(Path(args.dirs[0]), Path(args.dirs[1]), args.out)
         print((args.out / "comparison.md").read_text())
-        print(f"grid: same regime at {100 * summary['grid_same_regime']:.0f} %")
+        print(f"grid: same regime at {100 * summary['meta']['grid_same_regime']:.0f} %")
         return 0
     from warp_dvm.warp_settings import configure_warp
 
