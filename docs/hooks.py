@@ -29,7 +29,7 @@ Two things the pages do not type but take from the code, so that they cannot go 
   of a measurement in benchmarks/results/ that has those values (numbers compared as numbers),
   formatted (``e+10`` written ``e10``); ``{{ results.NAME.card }}`` (or ``.commit``, ``.date``,
   ``.file``, any key of its meta, or of the file's top level where it has no meta) without the
-  brackets. The page names each file once, where it is used, in a line
+  brackets; a dotted FIELD walks a nested record (``printed.deep_dvm.alpha``). The page names each file once, where it is used, in a line
   ``<!-- results NAME: FILE -->``. A measurement is a JSON file of ``meta`` and ``results``
   (benchmarks/scaling.py's), or a text of ``## SECTION`` headings and JSON lines, each section's
   first line its meta (benchmarks/gpu_calibration.sh's ``check``). A record that is not there, or
@@ -112,7 +112,7 @@ ROOT = Path(__file__).resolve().parent.parent
 VALUE = re.compile(r"\{\{\s*([\w.]+)\s*\}\}")
 RESULTS = ROOT / "benchmarks" / "results"
 SOURCE = re.compile(r"^<!-- results (\w+): (\S+) -->$", re.M)
-RESULT = re.compile(r"\{\{\s*results\.(\w+)(?:\[([^\]]*)\])?\.(\w+)(?::([^\s}]+))?\s*\}\}")
+RESULT = re.compile(r"\{\{\s*results\.(\w+)(?:\[([^\]]*)\])?\.([\w.]+)(?::([^\s}]+))?\s*\}\}")
 EXAMPLE = re.compile(r"^<!-- example: (\w+) -->$", re.M)
 #: Where a built example's figure goes in the site (beside the pages' committed figures).
 BUILT = "examples/figures/built"
@@ -223,12 +223,16 @@ def result_value(name: str, selector, field: str, spec) -> str:
     """The text of ``{{ results.NAME[SELECTOR].FIELD:SPEC }}`` for the measurement in file NAME."""
     meta, records = measurement(name)
     if selector is None:
-        value = f"benchmarks/results/{name}" if field == "file" else meta[field]
+        if field == "file":
+            return f"benchmarks/results/{name}"
+        value = meta
     else:
         found = [r for r in records if _matches(r, selector)]
         if len(found) != 1:
             raise KeyError(f"{len(found)} records of {name} have {selector}")
-        value = found[0][field]
+        value = found[0]
+    for part in field.split("."):  # a field of a nested record: printed.deep_dvm.alpha
+        value = value[part]
     text = format(value, spec) if spec else _number(value)
     return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
 

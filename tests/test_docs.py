@@ -64,8 +64,9 @@ def test_site_builds_in_strict_mode(tmp_path):
 
 
 def test_the_reproduction_times_quoted_are_the_cards():
-    """reproduce's help and the README give the scorecard's times as the cards of docs/ have them
-    (docs/reproduction_SCALE.json, made by the last run of the scorecard at each scale)."""
+    """reproduce's help gives the scorecard's times, and the README its times and counts, as the
+    cards of docs/ have them (docs/reproduction_SCALE.json, made by the last run of the scorecard
+    at each scale)."""
     import json
     import re
 
@@ -77,8 +78,11 @@ def test_the_reproduction_times_quoted_are_the_cards():
         minutes = round(meta.get("seconds_over_calls", meta["seconds"]) / 60)
         quoted = re.search(rf"--scale {scale}.*# {where}, about (\d+) minutes", reproduce.__doc__)
         assert quoted and int(quoted.group(1)) == minutes, (scale, minutes)
-    minutes = round(json.loads((ROOT / "docs" / "reproduction_small.json").read_text())["meta"]["seconds"] / 60)
-    assert f"at the small scale ({minutes}\nminutes on two CPU cores)" in (ROOT / "README.md").read_text()
+    from warp_dvm.scorecard.report import readme_summary
+
+    cards = {scale: json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text()) for scale in ("small", "paper")}
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert readme_summary(cards) in readme, readme_summary(cards)
 
 
 def test_the_performance_numbers_are_read_from_their_results_files():

@@ -132,3 +132,32 @@ def test_the_single_swimmer_holds_its_niche_under_the_shared_set():
     night = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w * w_up * (np.tanh(a2) - 1)
     lam = runs.single_pe(cfg.motility.u0) / (cfg.motility.u0 * cfg.motility.tau_g)
     assert night + cfg.motility.u0 * (1 / np.tanh(lam) - 1 / lam) == pytest.approx(0.0, abs=1e-5)
+
+
+def test_a_complete_store_of_another_config_is_refused_not_reused(tmp_path, monkeypatch):
+    """A card reuses a complete batch only where it holds this card's runs: a store left by a card
+    of another shared set is refused with one line, where it was read as this card's; one made on
+    another device (how it ran, not what) is reused."""
+    from types import SimpleNamespace
+
+    from warp_dvm.config import ConfigError
+    from warp_dvm.parameters import Replica
+    from warp_dvm.scorecard import runs
+    from warp_dvm.store import STORE_NAME
+
+    cfg = Config()
+    batch = runs.Batch("presets", cfg, [Replica(10.0, 0.8, 0)], ["deep_dvm"])
+    (tmp_path / "presets" / STORE_NAME).mkdir(parents=True)
+    store = SimpleNamespace(status="complete", config=cfg.replace(**{"light.i_star": 0.5}), replicas=batch.replicas)
+    monkeypatch.setattr(runs.RunStore, "open", lambda path: store)
+    with pytest.raises(ConfigError, match="another config") as refused:
+        runs.is_complete(batch, tmp_path)
+    assert "\n" not in str(refused.value)
+    store.replicas = [Replica(10.0, 1.2, 0)]
+    store.config = cfg
+    with pytest.raises(ConfigError):
+        runs.is_complete(batch, tmp_path)
+    store.replicas, store.config = batch.replicas, cfg.replace(**{"run.device": "cuda"})
+    assert runs.is_complete(batch, tmp_path)
+    store.status = "running"
+    assert not runs.is_complete(batch, tmp_path)

@@ -1,7 +1,7 @@
 """``python -m warp_dvm.reproduce [key=value ...]``: the paper's claims, one by one, on the shared
 parameter set.
 
-    python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 6 minutes
+    python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 9 minutes
     python -m warp_dvm.reproduce --scale paper --device cuda   # one H200, about 8 minutes
     python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
     python -m warp_dvm.reproduce strategy.l=0.002              # a reading of the shared set tried
@@ -50,7 +50,9 @@ def parameter_text(config: Config) -> str:
     return ("The shared parameter set (only Pe and W vary between the presets and over the diagram): "
             f"k_d = {config.k_d:.4g} (light at the bottom {bottom:.0f} %), "
             f"I_* = {li.i_star:g} of {li.i_star_relative_to}, H = {st.h:g}, tau_day = {li.tau_day:g}, "
-            f"L = {st.l:g}, R = {st.r:g}, target `{st.target}`, branch `{st.branch}`, surface `{st.surface}`, "
+            f"Eq. 3's form `{st.form}`, L = {st.l:g}, R = {st.r:g}, target `{st.target}`, branch `{st.branch}`, "
+            f"surface `{st.surface}`, n(z) read as `{config.analysis.profile}` with the exits "
+            f"`{config.analysis.exits}`, "
             f"phenotype quantum {sw.phenotype_quantum:g} u0, dt = {config.run.dt:g}, "
             f"{config.swarm.n / (config.domain.lx * config.domain.ly):.3g} swimmers per sigma^2 of area, "
             f"Lz = {config.domain.lz:g}, initial layer sd {sw.layer_width:g} H, {config.run.days:g} days "
@@ -97,7 +99,11 @@ def main(argv: list[str] | None = None) -> int:
 
     device = resolve_device(config.run.device)
     workers = args.workers or ((os.cpu_count() or 1) if device == "cpu" else 1)
-    reused = [b.name for b in batches if is_complete(b, out / "runs")]
+    try:
+        reused = [b.name for b in batches if is_complete(b, out / "runs")]
+    except ConfigError as err:
+        print(f"warp_dvm: error: {err}", file=sys.stderr)
+        return 2
     began = time.monotonic()
     results = run_batches(batches, out / "runs", progress=not args.no_progress, workers=workers)
     seconds = time.monotonic() - began

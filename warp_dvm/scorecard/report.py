@@ -505,3 +505,24 @@ def write_markdown(docs: Path, parameter_text: str) -> Path:
     out = docs / "reproduction.md"
     out.write_text("\n".join(parts).rstrip() + "\n")
     return out
+
+
+def readme_summary(cards: dict) -> str:
+    """The README's paragraph on how much of the paper is reproduced, from the cards of each scale
+    (``{"small": card, "paper": card}``, as docs/reproduction_SCALE.json holds them), so that the
+    README's counts are the cards' (tests/test_docs.py holds the README to this text)."""
+    def counts(meta):
+        one, two = meta["score"]["tiers"]["1"], meta["score"]["tiers"]["2"]
+        return (f"tier 1 {one['holds']} of {one['total']}, tier 2 {two['holds']} hold, {two['partly']} partly "
+                f"and {two['fails']} fail of {two['total']}")
+
+    def minutes(meta):
+        return round(meta.get("seconds_over_calls", meta["seconds"]) / 60)
+
+    small, paper = cards["small"]["meta"], cards["paper"]["meta"]
+    card = paper["device"].split("(")[-1].rstrip(")")
+    return ("How much of the paper it reproduces: `python -m warp_dvm.reproduce` measures the paper's claims "
+            "on one shared parameter set, in tiers: tier 1 the headline (the four presets of Figs. 3 and 4 each "
+            "in its own regime, the Deep DVM band periodic over at least H), tier 2 the substantive claims. "
+            f"At the paper scale ({minutes(paper)} minutes on one {card}): {counts(paper)}; at the small scale "
+            f"({minutes(small)} minutes on two CPU cores): {counts(small)}.")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis import summarize
-from ..config import Config
+from ..config import Config, ConfigError
 from ..parameters import Replica
 from ..store import STORE_NAME, RunStore, StoreError
 
@@ -300,10 +300,30 @@ def _run_batch(batch: Batch, run_dir: Path, progress: bool) -> None:
     run_experiment(config, run_dir, replicas=batch.replicas, progress=progress)
 
 
+#: Keys that say how a batch ran, not what: a store made on another device, resumed, or
+#: checkpointed on another clock holds the same runs.
+_HOW_IT_RAN = {"run": ("device", "resume", "overwrite", "lock_stale_minutes", "allow_version_change"),
+               "output": ("checkpoint_minutes",)}
+
+
+def _what_ran(config: Config) -> dict:
+    data = config.to_dict()
+    for section, keys in _HOW_IT_RAN.items():
+        data[section] = {k: v for k, v in data[section].items() if k not in keys}
+    return data
+
+
 def is_complete(batch: Batch, out_dir: Path) -> bool:
-    """Whether ``batch`` has a complete store in ``out_dir`` (run_batches reuses it)."""
+    """Whether ``batch`` has a complete store in ``out_dir`` (run_batches reuses it). A complete
+    store of another config or other replicas (an earlier card's, before the shared set changed)
+    is refused with a line naming it, rather than read as this card's runs."""
     path = Path(out_dir) / batch.name / STORE_NAME
-    return path.exists() and RunStore.open(path).status == "complete"
+    if not (path.exists() and (store := RunStore.open(path)).status == "complete"):
+        return False
+    if _what_ran(store.config) != _what_ran(batch.config) or list(store.replicas) != list(batch.replicas):
+        raise ConfigError("--out", f"{path} holds the runs of another config or other replicas than this "
+                                   "card's; remove it, or give the card another --out")
+    return True
 
 
 def stepping_seconds(batches: list[Batch], out_dir: Path) -> dict:
