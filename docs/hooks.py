@@ -31,7 +31,7 @@ Two things the pages do not type but take from the code, so that they cannot go 
   ``.file``, any key of its meta, or of the file's top level where it has no meta) without the
   brackets; a dotted FIELD walks a nested record (``printed.deep_dvm.alpha``). The page names each file once, where it is used, in a line
   ``<!-- results NAME: FILE -->``. A measurement is a JSON file of ``meta`` and ``results``
-  (benchmarks/scaling.py's), or a text of ``## SECTION`` headings and JSON lines, each section's
+  (benchmarks/scaling.py's; a scorecard's card, whose records are its ``claims``), or a text of ``## SECTION`` headings and JSON lines, each section's
   first line its meta (benchmarks/gpu_calibration.sh's ``check``). A record that is not there, or
   is there twice, fails the build.
 - ``<!-- example: NAME -->`` on an example's page runs ``examples/NAME.py --quick`` while the
@@ -191,7 +191,10 @@ def measurement(name: str) -> tuple:
     path = RESULTS / name
     if path.suffix == ".json":
         data = json.loads(path.read_text())
-        return (data.get("meta", data), data.get("results", [])) if isinstance(data, dict) else ({}, data)
+        if not isinstance(data, dict):
+            return {}, data
+        # a scorecard's card keeps its records as "claims"
+        return data.get("meta", data), data.get("results", data.get("claims", []))
     meta, records, section, section_meta = {}, [], None, None
     for line in path.read_text().splitlines():
         if line.startswith("## "):

@@ -72,8 +72,9 @@ def test_the_reproduction_times_quoted_are_the_cards():
 
     from warp_dvm import reproduce
 
-    for scale, where in (("small", "two CPU cores"), ("paper", "one H200")):
+    for scale in ("small", "paper"):
         meta = json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())["meta"]
+        where = "two CPU cores" if scale == "small" else "one " + re.search(r"NVIDIA (\w+)", meta["device"]).group(1)
         # a card resumed over several calls records their total beside the last call's time
         minutes = round(meta.get("seconds_over_calls", meta["seconds"]) / 60)
         quoted = re.search(rf"--scale {scale}.*# {where}, about (\d+) minutes", reproduce.__doc__)

@@ -2,7 +2,7 @@
 parameter set.
 
     python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 9 minutes
-    python -m warp_dvm.reproduce --scale paper --device cuda   # one H200, about 8 minutes
+    python -m warp_dvm.reproduce --scale paper --device cuda   # one H100, about 10 minutes
     python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
     python -m warp_dvm.reproduce strategy.l=0.002              # a reading of the shared set tried
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -520,7 +521,7 @@ def readme_summary(cards: dict) -> str:
         return round(meta.get("seconds_over_calls", meta["seconds"]) / 60)
 
     small, paper = cards["small"]["meta"], cards["paper"]["meta"]
-    card = paper["device"].split("(")[-1].rstrip(")")
+    card = re.search(r"NVIDIA \w+", paper["device"]).group(0) if "NVIDIA" in paper["device"] else paper["device"]
     return ("How much of the paper it reproduces: `python -m warp_dvm.reproduce` measures the paper's claims "
             "on one shared parameter set, in tiers: tier 1 the headline (the four presets of Figs. 3 and 4 each "
             "in its own regime, the Deep DVM band periodic over at least H), tier 2 the substantive claims. "
