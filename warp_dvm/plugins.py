@@ -8,11 +8,13 @@ import importlib
 from dataclasses import dataclass
 
 from .config import ConfigError
+from .plugin_checks import check_plugin
 
 
 def load_plugin(key: str, name: str, builtins: dict, base: type):
     """The plug-in ``name`` for config key ``key``: one of ``builtins`` (name -> class) or
-    ``package.module:Name``, an instance of a subclass of ``base``. One-line errors name the key."""
+    ``package.module:Name``, an instance of a subclass of ``base``, checked against what ``base``
+    declares (:mod:`warp_dvm.plugin_checks`). One-line errors name the key."""
     if name in builtins:
         cls = builtins[name]
     elif ":" in name:
@@ -29,6 +31,7 @@ def load_plugin(key: str, name: str, builtins: dict, base: type):
     plugin = cls() if isinstance(cls, type) else cls
     if not isinstance(plugin, base):
         raise ConfigError(key, f"{name!r} is not a {base.__name__}")
+    check_plugin(key, name, plugin, base)
     return plugin
 
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
+from ..plugin_checks import PARAMS, PluginFunction, unimplemented
+
 
 @wp.struct
 class FlowSample:
@@ -111,17 +113,23 @@ class Flow:
     and implements ``device_params(config, section) -> Params`` and ``bounds(config, section) ->
     FlowBounds``. The bounds are declared once and used for the displacement budgets of the
     neighbour lists, the fault check and the checks of the time step; a test samples ``sample``
-    over the column and checks them.
+    over the column and checks them. :data:`FUNCTIONS` declares ``sample`` as the engine calls it;
+    a plug-in is checked against it as it loads.
     """
+
+    #: ``sample`` as the step and the flow's samples call it.
+    FUNCTIONS = (PluginFunction("sample", (("r", wp.vec3), ("t", float), ("params", PARAMS)), FlowSample),)
 
     key: str = "flow"
     Params: type
     sample: object
     Section: type | None = None
 
+    @unimplemented
     def device_params(self, config, section):
         raise NotImplementedError
 
+    @unimplemented
     def bounds(self, config, section) -> FlowBounds:
         raise NotImplementedError
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from ..plugin_checks import PARAMS, PluginFunction, unimplemented
+
 #: Fixed-point scale of the force sums: 2^32 units per unit force (resolution 2.3e-10,
 #: range +-2.1e9, far beyond any force a resolved step can have: a swimmer that moved
 #: dt F / gamma_T of more than sigma in one step stops the run as a numerical fault).
@@ -44,16 +46,22 @@ class PairForce:
     - ``Section``: a dataclass of its config parameters (``interaction.params``), or None;
 
     and implements ``cutoff(section)`` [sigma] and ``device_params(config, section)``. The cutoff
-    sets the hash grid's cell width and the neighbour lists' reach.
+    sets the hash grid's cell width and the neighbour lists' reach. :data:`FUNCTIONS` declares
+    ``force`` as the engine calls it; a plug-in is checked against it as it loads.
     """
+
+    #: ``force`` as the pair sum calls it.
+    FUNCTIONS = (PluginFunction("force", (("d", wp.vec3), ("r2", float), ("params", PARAMS)), wp.vec3),)
 
     key: str = "force"
     Params: type
     force: object
     Section: type | None = None
 
+    @unimplemented
     def cutoff(self, section) -> float:
         raise NotImplementedError
 
+    @unimplemented
     def device_params(self, config, section):
         raise NotImplementedError

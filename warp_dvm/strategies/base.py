@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import math
 
+from ..light import LocalLight
+from ..plugin_checks import PARAMS, PluginFunction, unimplemented
+
 
 class Strategy:
     """A swimming strategy (paper Eq. 3 for the default :class:`~warp_dvm.strategies.paper.Paper`).
@@ -27,8 +30,16 @@ class Strategy:
       so the neighbour lists stay correct; a test samples ``velocity`` and checks the bound;
     - ``Section``: a dataclass of its config parameters (``strategy.params``), or None;
 
-    and implements ``device_params(config, section) -> Params``.
+    and implements ``device_params(config, section) -> Params``. :data:`FUNCTIONS` declares the
+    two functions as the engine calls them; a plug-in is checked against it as it loads.
     """
+
+    #: ``velocity`` and ``top_speed`` as the step and the displacement budgets call them.
+    FUNCTIONS = (
+        PluginFunction("velocity", (("z", float), ("w_down", float), ("light", LocalLight), ("params", PARAMS)),
+                       float),
+        PluginFunction("top_speed", (("w_down", float), ("params", PARAMS)), float),
+    )
 
     key: str = "strategy"
     Params: type
@@ -36,14 +47,13 @@ class Strategy:
     top_speed: object
     Section: type | None = None
 
+    @unimplemented
     def device_params(self, config, section):
         raise NotImplementedError
 
     def night_velocity(self, config, params, w_down: float) -> float:
         """w of a swimmer just below the niche H in the dark (no light: I = dI/dt = 0, z_* = H),
         evaluated on the host: what the floating line of the phase diagram balances."""
-        from ..light import LocalLight
-
         light = LocalLight()
         light.intensity = light.rate = 0.0
         light.k_d = config.k_d
