@@ -1,7 +1,8 @@
 """A plug-in is checked as it loads: each mistake an author can make in what a plug-in sets ends
 in one line that names the config key, the plug-in and what is wrong, from Python and from
 ``python -m warp_dvm`` (exit status 2, no store left behind); what the checks hold a plug-in to
-is what the engine passes it."""
+is what the engine passes it; a failure once the store is made marks the store failed with its
+line."""
 
 import hashlib
 import os
@@ -16,6 +17,8 @@ import warp as wp
 from warp_dvm import Config, ConfigError, Simulation
 from warp_dvm.flows import Flow
 from warp_dvm.forces import PairForce
+from warp_dvm.runner import run_experiment
+from warp_dvm.store import RunStore
 from warp_dvm.strategies import Strategy
 
 #: A user's module of plug-ins, each with one mistake (a Glide is right; each subclass breaks it once).
@@ -342,3 +345,55 @@ def test_the_declared_functions_are_what_the_engine_passes(tmp_path, monkeypatch
             want = declared.argument_types(plugin.Params)
             assert len(passed) == len(want), declared.name
             assert all(wp.types.types_equal(a, b) for a, b in zip(passed, want)), (declared.name, passed, want)
+
+
+#: A strategy whose velocity compiles nowhere: it passes every check at load, and fails only as
+#: the engine's kernels compile, once the store is made.
+BODY_MISTAKE = '''
+import warp as wp
+
+from warp_dvm.light import LocalLight
+from warp_dvm.strategies import Strategy
+
+
+@wp.struct
+class DriftParams:
+    speed: float
+
+
+@wp.func
+def drift_velocity(z: float, w_down: float, light: LocalLight, p: DriftParams) -> float:
+    return p.speed * no_such_function(z)
+
+
+@wp.func
+def drift_top_speed(w_down: float, p: DriftParams) -> float:
+    return p.speed
+
+
+class Drift(Strategy):
+    key = "drift"
+    Params = DriftParams
+    velocity = drift_velocity
+    top_speed = drift_top_speed
+
+    def device_params(self, config, section):
+        p = DriftParams()
+        p.speed = 1.0
+        return p
+'''
+
+
+def test_a_failure_after_the_store_is_made_marks_it_failed_with_its_line(tmp_path, monkeypatch):
+    """A kernel that does not compile, met once run.zarr exists: the store's status is failed and
+    its ``failure`` the line of why, naming the plug-in's function, its file and line."""
+    name = module_named_by_its_text(BODY_MISTAKE, "user_drift", tmp_path, monkeypatch)
+    cfg = Config.from_dict({"swarm": {"n": 20}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 50.0},
+                            "strategy": {"kind": f"{name}:Drift", "h": 20.0}, "run": {"device": "cpu", "steps": 10},
+                            "output": {"every": 5, "tracks": 0, "figures": False}})
+    with pytest.raises(Exception, match="no_such_function"):
+        run_experiment(cfg, tmp_path / "run", progress=False)
+    store = RunStore.open(tmp_path / "run" / "run.zarr")
+    assert store.status == "failed"
+    assert store.attrs["failure"] == (f"WarpCodegenKeyError: Referencing undefined symbol: no_such_function "
+                                      f"(in drift_velocity, {name}.py:15)")

@@ -241,7 +241,7 @@ def test_numerical_fault_names_step_and_swimmer_and_checkpoints(tmp_path, device
     with pytest.raises(NumericalFault):
         run_experiment(bad, tmp_path / "fault", progress=False)
     store = RunStore.open(tmp_path / "fault" / "run.zarr")
-    assert store.status == "failed"
+    assert store.status == "failed" and store.attrs["failure"].startswith("numerical fault at step ")
     state, frames = store.read_checkpoint()
     assert np.isfinite(state["position"]).all() and frames == store.frames_written
 

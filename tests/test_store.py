@@ -135,3 +135,15 @@ def test_checkpoints_alternate_slots_and_a_write_that_dies_keeps_the_last(tmp_pa
     state, frames = RunStore.open(path).read_checkpoint()
     assert_state_equal(state, fourth)
     assert frames == 5
+
+
+def test_a_failed_store_says_why_until_it_resumes(tmp_path):
+    """``mark_failed`` writes ``failure`` beside ``status: failed``, as a reader reopening the store
+    sees it; the resume's ``mark_running`` leaves no failure of the run before."""
+    path = tmp_path / "run.zarr"
+    RunStore.create(path, Config.from_dict({"run": {"device": "cpu"}})).mark_failed("numerical fault at step 3")
+    store = RunStore.open(path, mode="r+")
+    assert (store.status, store.attrs["failure"]) == ("failed", "numerical fault at step 3")
+    store.mark_running()
+    again = RunStore.open(path)
+    assert again.status == "running" and again.attrs["failure"] is None

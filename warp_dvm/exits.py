@@ -81,6 +81,23 @@ def one_line(err: BaseException) -> str:
     return " ".join(str(err).split())
 
 
+def failure_line(err: BaseException) -> str:
+    """What stopped a run, in the one line its store records beside ``status: failed``: a known
+    failure's own line; for any other (a kernel that does not compile, a bug) its type and the
+    last line of its message, and for Warp's codegen errors the innermost function that failed
+    to compile, with its file and line (a plug-in's own, where the mistake is in its body)."""
+    if isinstance(err, KNOWN_ERRORS):
+        return one_line(err)
+    text = err.args[0] if len(err.args) == 1 and isinstance(err.args[0], str) else str(err)
+    lines = [part.strip(" ;") for part in text.splitlines() if part.strip(" ;")]
+    line = f"{type(err).__name__}: {lines[-1]}" if lines else type(err).__name__
+    compiling = re.findall(r'Error while parsing function "(\w+)" at (.+):(\d+):', text)
+    if compiling:
+        function, path, number = compiling[-1]
+        line += f" (in {function}, {Path(path).name}:{number})"
+    return line
+
+
 def exit_code(err: BaseException) -> int:
     """128 + signal for an interruption, 3 for a numerical fault, 4 for a failed write (a full
     disk, an I/O error: the run resumes once it is fixed), 2 for bad input (and a folder that

@@ -99,7 +99,7 @@ def prepare_store(config: Config, run_dir: Path, replicas=None,
                 log.info("no checkpoint in %s: starting over from step 0 (%d frames written again)", path,
                          old.frames_written)
             old.truncate(written)
-            old.set_attrs(status="running")
+            old.mark_running()
             return old, state, written, False
         elif not config.run.overwrite:
             resumable = status not in ("complete", "unreadable") and not config.run.resume

@@ -16,6 +16,7 @@ import os
 import platform
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,8 +24,8 @@ import numpy as np
 
 from .analysis import summarize
 from .cluster import job_identity, requeue_signal
-from .config import Config, ConfigError
-from .exits import SIGNALS, RunInterrupted, RunWriteError  # noqa: F401 - re-exported: raised by the run
+from .config import Config
+from .exits import SIGNALS, RunInterrupted, RunWriteError, failure_line  # noqa: F401 - re-exported: raised by the run
 from .lock import RunLock
 from .memory import check_resources
 from .parameters import Replica
@@ -203,7 +204,7 @@ def _simulate(config: Config, run_dir: Path, replicas, store: RunStore, state, p
               lock: RunLock) -> None:
     """Step the run into ``store`` from ``state`` (its checkpoint, or None for step 0) to its end
     and mark it complete; a failed write marks it failed (where the disk still takes that) and
-    stops the run in one line."""
+    stops the run in one line, and any other failure marks it failed with its line."""
     import warp as wp
 
     device = resolve_device(config.run.device)
@@ -213,14 +214,18 @@ def _simulate(config: Config, run_dir: Path, replicas, store: RunStore, state, p
                                        job_identity()))
     except StoreWriteError as err:
         raise _stopped_by_write(err, store, first_step) from err
-    try:
-        sim = Simulation(config, replicas, state=state, keep_last_good=True)
-    except ConfigError:
-        store.set_attrs(status="failed")
-        raise
-    days = config.n_steps * config.run.dt / config.light.tau_day
-    log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
-             sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
+    with _failure_recorded(store):
+        sim = Simulation(config, replicas, state=state, keep_last_good=True)  # compiles the kernels
+        days = config.n_steps * config.run.dt / config.light.tau_day
+        log.info("device %s, %d replica(s) of %d swimmers, %d steps of dt = %g (%g days)", sim.device,
+                 sim.n_replicas, sim.n, config.n_steps, config.run.dt, days)
+        _step_to_the_end(config, run_dir, sim, store, state, progress, lock)
+
+
+def _step_to_the_end(config: Config, run_dir: Path, sim: Simulation, store: RunStore, state, progress: bool,
+                     lock: RunLock) -> None:
+    """Step ``sim`` to the run's end with its writers (and the snapshots') and mark the store
+    complete; a failed write stops the run in one line."""
     snapshots = None
     try:
         snapshots = _snapshot_writer(config, run_dir, sim, state)
@@ -236,6 +241,25 @@ def _simulate(config: Config, run_dir: Path, replicas, store: RunStore, state, p
                 snapshots.close()
             except StoreWriteError:  # the error that stopped the run is the one to tell
                 pass
+
+
+@contextmanager
+def _failure_recorded(store: RunStore):
+    """Mark ``store`` failed, with the line of what stopped the run (:func:`exits.failure_line`),
+    when anything but an interruption or a failed write (each of which sets the status its own
+    way) ends the run once the store is made: a kernel that does not compile, a bad value met by
+    the engine, a numerical fault, a bug. A reader of the store then sees why it stopped rather
+    than a run that seems to be still going."""
+    try:
+        yield
+    except (RunInterrupted, RunWriteError, StoreWriteError):
+        raise
+    except Exception as err:
+        try:
+            store.mark_failed(failure_line(err))
+        except (StoreError, OSError):  # the disk takes nothing more: the error that stopped the run is the one to tell
+            pass
+        raise
 
 
 def _snapshot_writer(config: Config, run_dir: Path, sim: Simulation, state):
@@ -258,7 +282,7 @@ def _stopped_by_write(err: StoreWriteError, store: RunStore, step: int) -> RunWr
     that failed left the one before), so its checkpoint is the one a resume finds."""
     try:
         checkpoint = store.checkpoint_step()
-        store.set_attrs(status="failed")
+        store.mark_failed(f"{err} at step {step}")
     except (StoreError, OSError):  # the disk takes nothing more: the status stays running, as resumable
         checkpoint = None
     kept = (f"its last checkpoint (step {checkpoint}) is intact" if checkpoint is not None
@@ -318,8 +342,7 @@ def _timed_advance(sim: Simulation, steps: int, store: RunStore, checkpoint: Che
         sim.advance(steps)
     except NumericalFault:
         sim.frames()  # recorded after the last good state: dropped
-        checkpoint.write_state(sim.last_good_state())
-        store.set_attrs(status="failed")
+        checkpoint.write_state(sim.last_good_state())  # the store is marked failed by _failure_recorded
         raise
     return time.perf_counter() - began
 

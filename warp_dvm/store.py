@@ -50,7 +50,8 @@ the sigma and tau_G of the organism at hand. :mod:`warp_dvm.dataset` reads the s
 xarray Dataset and presents the tracks in the CF trajectory layout.
 
 Attributes: ``config`` (the resolved config), ``status`` (``running``, ``complete``,
-``interrupted``, ``failed``), ``warp_dvm_version``, ``warp_version``, ``frames_written``,
+``interrupted``, ``failed``), beside a failed status ``failure`` (the one line of what stopped
+the run, null again once it resumes), ``warp_dvm_version``, ``warp_version``, ``frames_written``,
 in a background flow ``flow`` (its kind and bounds, and for a gridded field its file, grid and
 sha256: what the config's path alone does not pin down),
 ``writers`` (one record per process that ran the store: host, pid, device, versions, the
@@ -308,6 +309,15 @@ class RunStore(StoreReads, CheckpointSlots, StoreVerification):
 
     def set_attrs(self, **attrs) -> None:
         self._commit(**attrs)
+
+    def mark_failed(self, failure: str) -> None:
+        """Status ``failed``, with ``failure`` the one line of what stopped the run."""
+        self._commit(status="failed", failure=failure)
+
+    def mark_running(self) -> None:
+        """Status ``running`` again, as a resume begins: a failure before it is no longer the
+        store's (``failure`` null)."""
+        self._commit(status="running", **({"failure": None} if self.attrs.get("failure") else {}))
 
     @property
     def replicas(self) -> list:
