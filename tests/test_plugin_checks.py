@@ -2,7 +2,7 @@
 in one line that names the config key, the plug-in and what is wrong, from Python and from
 ``python -m warp_dvm`` (exit status 2, no store left behind); what the checks hold a plug-in to
 is what the engine passes it; a failure once the store is made marks the store failed with its
-line."""
+line; ``check_top_speed`` catches a top speed that under-reports."""
 
 import hashlib
 import os
@@ -20,6 +20,7 @@ from warp_dvm.forces import PairForce
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore
 from warp_dvm.strategies import Strategy
+from warp_dvm.testing import check_top_speed
 
 #: A user's module of plug-ins, each with one mistake (a Glide is right; each subclass breaks it once).
 MISTAKES = '''
@@ -397,3 +398,54 @@ def test_a_failure_after_the_store_is_made_marks_it_failed_with_its_line(tmp_pat
     assert store.status == "failed"
     assert store.attrs["failure"] == (f"WarpCodegenKeyError: Referencing undefined symbol: no_such_function "
                                       f"(in drift_velocity, {name}.py:15)")
+
+
+HALF = '''
+import warp as wp
+
+from warp_dvm.light import LocalLight
+from warp_dvm.strategies import Strategy
+
+
+@wp.struct
+class GlideParams:
+    speed: float
+    scale: float
+
+
+@wp.func
+def glide_velocity(z: float, w_down: float, light: LocalLight, p: GlideParams) -> float:
+    return p.speed * wp.tanh((z - light.z_star) / p.scale)
+
+
+@wp.func
+def glide_top_speed(w_down: float, p: GlideParams) -> float:
+    return 0.5 * p.speed  # under-reports by half
+
+
+class HalfGlide(Strategy):
+    key = "half_glide"
+    Params = GlideParams
+    velocity = glide_velocity
+    top_speed = glide_top_speed
+
+    def device_params(self, config, section):
+        p = GlideParams()
+        p.speed, p.scale = 2.0, 20.0
+        return p
+'''
+
+
+def test_check_top_speed_catches_a_bound_that_under_reports_by_half(tmp_path, monkeypatch):
+    """A glide whose top_speed says half of its largest |w|: check_top_speed names the strategy and
+    a point where |w| exceeds it; the glide of examples/glide.py, whose bound is right, passes
+    with its bound reached (tanh saturates a few scales from the target depth)."""
+    import importlib
+
+    monkeypatch.syspath_prepend(os.path.join(os.path.dirname(__file__), "..", "examples"))
+    found = check_top_speed(importlib.import_module("glide").Glide, {"strategy": {"params": {"speed": 2.0}}})
+    assert found.ratio > 0.999 and found.samples == 201 * 97 * 17
+    half = importlib.import_module(module_named_by_its_text(HALF, "user_half", tmp_path, monkeypatch)).HalfGlide
+    with pytest.raises(AssertionError, match=r"^user_half_\w+:HalfGlide: top_speed\(.*\) = 1 is below \|w\| = "
+                                             r"[12][.0-9]* of velocity at z = "):
+        check_top_speed(half)

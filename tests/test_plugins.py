@@ -16,6 +16,8 @@ import reference as ref
 
 from warp_dvm import Config, ConfigError, Replica, Simulation
 from warp_dvm.store import RunStore
+from warp_dvm.strategies import BUILTIN
+from warp_dvm.testing import check_top_speed
 
 USER_MODULE = '''
 """A user's own behaviour: a strategy and a pair force, outside warp_dvm."""
@@ -186,28 +188,20 @@ PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surf
 
 @pytest.mark.parametrize("kind", ["paper", "target_depth"])
 def test_strategies_keep_within_their_top_speed(device, kind):
-    """Each built-in strategy, sampled over depth (the surface included), four days of time and
-    the phenotypes, in every reading (as replicas of one batch, each its own parameter set):
-    |w| never exceeds the top speed it declares, which the displacement budgets use, and comes
-    within 5 % of it somewhere (the bound is not loose)."""
+    """Each built-in strategy, over depth (the surface included), four days of time and the
+    phenotypes, in every reading: |w| never exceeds the top speed it declares, which the
+    displacement budgets use (``check_top_speed``, as a plug-in's author would check theirs), and
+    comes within 5 % of it somewhere (the bound is not loose)."""
+    strategy = BUILTIN[kind]
     readings = PAPER_READINGS if kind == "paper" else [{"strategy.params": {"speed": 1.3, "dead_band": 5.0}}]
     # I_* = 0.5 keeps the isolume in the column (at k_d = 2e-4 it reaches z = 3466 at midday), so that
     # the tanh branch below it sees the morning's brightening
     extra = {"strategy.l": 2e-4, "strategy.r": 1e-4, "light.k_d": 2e-4, "light.i_star": 0.5} if kind == "paper" else {}
-    replicas = [Replica(1.0, 1.0, 0, {**reading, **extra}) for reading in readings]
-    cfg = Config.from_dict({"swarm": {"n": 1}, "strategy": {"kind": kind}, "light": {"tau_day": 1500.0},
-                            "run": {"device": device}, "output": {"tracks": 0}})
-    sim = Simulation(cfg, replicas)
-    rng = np.random.default_rng(3)
-    k = 20000
-    steps = rng.integers(0, int(4 * 1500 / cfg.run.dt), k)
-    z = np.where(rng.random(k) < 0.1, 0.0, rng.uniform(0, 4000, k))
-    w_down = rng.poisson(2.0, k).astype(float)
-    for r in range(len(replicas)):
-        sample = sim.sample_strategy(steps, z, w_down, replica=r)
-        w, top = sample["w"], sample["top"]
-        assert np.all(np.abs(w) <= top * (1 + 1e-6) + 1e-7), replicas[r].overrides
-        assert (np.abs(w) >= 0.95 * top).any()
+    base = Config.from_dict({"strategy": {"kind": kind}, "light": {"tau_day": 1500.0}})
+    for reading in readings:
+        found = check_top_speed(strategy, base.replace(**reading, **extra), depths=np.linspace(0.0, 4000.0, 201),
+                                times=np.linspace(0.0, 4 * 1500.0, 97), phenotypes=np.arange(11.0), device=device)
+        assert found.ratio >= 0.95, reading
 
 
 def test_harmonic_force_matches_reference(device):

@@ -27,7 +27,8 @@ class Strategy:
     - ``top_speed``: a ``wp.func`` ``(w_down: float, params: Params) -> float``, the largest |w| a
       swimmer of phenotype w_down can reach. The engine uses this one function on the device (each
       swimmer's displacement budget) and on the host (the largest budget, the time step's bound),
-      so the neighbour lists stay correct; a test samples ``velocity`` and checks the bound;
+      so the neighbour lists stay correct; :func:`warp_dvm.testing.check_top_speed` samples
+      ``velocity`` and checks the bound;
     - ``Section``: a dataclass of its config parameters (``strategy.params``), or None;
 
     and implements ``device_params(config, section) -> Params``. :data:`FUNCTIONS` declares the
