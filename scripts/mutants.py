@@ -54,6 +54,7 @@ FORCES = "tests/test_forces.py"
 DYNAMICS = "tests/test_dynamics.py"
 STORE = "tests/test_store.py"
 PLUGINS = "tests/test_plugins.py"
+PLUGIN_CHECKS = "tests/test_plugin_checks.py"
 RELIABILITY = "tests/test_reliability.py"
 FLOW = "tests/test_flow.py"
 SPECIES = "tests/test_species.py"
@@ -131,6 +132,16 @@ MUTATIONS = [
       "            speed += 0.0",
       [f"{FORCES}::test_neighbour_lists_hold_exactly_the_pairs_within_reach"],
       "the displacement budgets leave out the strategy's speed"),
+    M("plugin-check-counts-arguments-only", "warp_dvm/plugin_checks.py",
+      "if len(declared) != len(passed) or not all(_accepts(t, p) for (_, t), p in zip(declared, passed)):",
+      "if len(declared) != len(passed):",
+      [f"{PLUGIN_CHECKS}::test_each_mistake_is_one_line_naming_the_plugin"],
+      "a plug-in's Warp function of the right arity and the wrong types loads, to fail as the kernels compile"),
+    M("failed-store-left-running", "warp_dvm/runner.py",
+      "            store.mark_failed(failure_line(err))",
+      "            pass",
+      [f"{PLUGIN_CHECKS}::test_a_failure_after_the_store_is_made_marks_it_failed_with_its_line"],
+      "a run that fails once its store is made leaves it running"),
     M("every-replica-in-the-first-set", "warp_dvm/variants.py",
       "            return replicas.classes[c].parameter_set",
       "            return 0",
