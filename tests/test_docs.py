@@ -105,8 +105,11 @@ def test_the_performance_numbers_are_read_from_their_results_files():
     filled = hooks.fill_values(hooks.fill_results(page, "performance.md"), "performance.md")
     assert "{{" not in filled
     sweep = json.loads((ROOT / "benchmarks" / "results" / sources["sweep"]).read_text())
-    layer = next(r for r in sweep["results"] if r["n"] == 1_000_000 and r["layout"] == "layer")
-    assert f"| {layer['particle_steps_per_s']:.3g} |".replace("e+", "e") in filled
+    crowded = next(r for r in sweep["results"] if r["n"] == 100_000_000 and r["layout"] == "layer")
+    assert re.sub(r"e\+0*", "e", f"| {crowded['particle_steps_per_s']:.3g} |") in filled
+    newest = json.loads((ROOT / "benchmarks" / "results" / sources["new1"]).read_text())
+    layer = next(r for r in newest["results"] if r["n"] == 1_000_000 and r["layout"] == "layer")
+    assert re.sub(r"e\+0*", "e", f"| {layer['particle_steps_per_s']:.3g}, ") in filled
     # the page's own dated notes went to the results folder, not to the page
     assert not re.search(r"\b20\d\d-\d\d-\d\d\b", re.sub(r"\{\{.*?\}\}|`[^`]*`|<!--.*?-->|\(\d{4}-\d\d-\d\d, ", "",
                                                          page.split("## The current numbers")[0]))
