@@ -18,6 +18,7 @@ import warp as wp
 
 from warp_dvm import Config, ConfigError, Replica, Simulation
 from warp_dvm.flows import BUILTIN, resolved_flow
+from warp_dvm.resolve import resolve
 
 
 def digest(sim) -> str:
@@ -420,7 +421,7 @@ def test_gridded_file_errors_are_one_line_naming_what_is_wrong(tmp_path):
         path = tmp_path / f"case{len(list(tmp_path.iterdir()))}.nc"
         dataset.to_netcdf(path, engine="scipy")
         with pytest.raises(ConfigError, match=f"^{key}: {match}") as err:
-            gridded_config(path, **extra).validate()
+            resolve(gridded_config(path, **extra))
         assert "\n" not in str(err.value)
 
     check(ds.drop_vars("w"), r"case\d+.nc has no variable 'w' \(it has u, v\)")
@@ -439,24 +440,24 @@ def test_gridded_file_errors_are_one_line_naming_what_is_wrong(tmp_path):
     si["v"].attrs["units"] = "m/s"
     check(si, "v is in 'm/s'", key="flow.params.sigma_m")
     with pytest.raises(ConfigError, match="^flow.params.path: .* does not exist"):
-        gridded_config(tmp_path / "nowhere.zarr").validate()
+        resolve(gridded_config(tmp_path / "nowhere.zarr"))
     with pytest.raises(ConfigError, match="^flow.params.path: a gridded flow needs the path"):
-        Config.from_dict({"flow": {"kind": "gridded"}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "gridded"}}))
 
 
 def test_flow_config_errors_name_the_key():
     with pytest.raises(ConfigError, match="^flow.kind: unknown 'vortex': use one of none, uniform"):
-        Config.from_dict({"flow": {"kind": "vortex"}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "vortex"}}))
     with pytest.raises(ConfigError, match="^flow.params.shear: must be a number"):
-        Config.from_dict({"flow": {"kind": "shear_layer", "params": {"shear": "strong"}}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "shear_layer", "params": {"shear": "strong"}}}))
     with pytest.raises(ConfigError, match="^flow.params.u_x: flow.kind=none takes no flow.params"):
-        Config.from_dict({"flow": {"params": {"u_x": 1.0}}}).validate()
+        resolve(Config.from_dict({"flow": {"params": {"u_x": 1.0}}}))
     with pytest.raises(ConfigError, match="^flow.params.depth: must lie in the column"):
-        Config.from_dict({"flow": {"kind": "shear_layer", "params": {"depth": -5.0}}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "shear_layer", "params": {"depth": -5.0}}}))
     with pytest.raises(ConfigError, match="^run.dt: too large for flow.kind=uniform: a swimmer is carried"):
-        Config.from_dict({"flow": {"kind": "uniform", "params": {"u_x": 400.0}}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "uniform", "params": {"u_x": 400.0}}}))
     with pytest.raises(ConfigError, match="^run.dt: too large for stability in flow.kind=shear_layer"):
-        Config.from_dict({"flow": {"kind": "shear_layer", "params": {"shear": 30.0, "thickness": 0.5}}}).validate()
+        resolve(Config.from_dict({"flow": {"kind": "shear_layer", "params": {"shear": 30.0, "thickness": 0.5}}}))
     with pytest.raises(ConfigError, match=r"^motility.shape_factor: must lie in \[-1, 1\]"):
         Config.from_dict({"motility": {"shape_factor": 1.5}}).validate()
 

@@ -67,7 +67,7 @@ def test_neighbour_lists_hold_exactly_the_pairs_within_reach(device, n, lx, ly, 
     # the engine's own lists and parameters; the budgets b_i = min(top speed x budget per speed, cap),
     # the top speed as the strategy defines it, evaluated on the host
     p = sim.parameters.model
-    speed = np.array([sim.config.top_speed(float(w)) for w in w_down])
+    speed = np.array([sim.parameters.plugins.top_speed(float(w)) for w in w_down])
     budget = np.minimum(p.budget_per_speed * speed, p.budget_cap)
     np.testing.assert_allclose(lists.budgets(), budget, rtol=1e-5)  # the device's, from the same function
     budget = lists.budgets().astype(np.float64)

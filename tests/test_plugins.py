@@ -15,6 +15,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, ConfigError, Replica, Simulation
+from warp_dvm.resolve import resolve
 from warp_dvm.store import RunStore
 
 USER_MODULE = '''
@@ -165,17 +166,17 @@ def test_user_strategy_and_force_run_from_the_command_line(tmp_path, user_module
 def test_plugin_errors_are_one_line_naming_the_key(user_module):
     name, _ = user_module
     with pytest.raises(ConfigError, match="^strategy.kind: cannot import"):
-        Config.from_dict({"strategy": {"kind": "no_such_module_xyz:Nope"}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": "no_such_module_xyz:Nope"}}))
     with pytest.raises(ConfigError, match="^strategy.kind: .* has no 'Nope'"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Nope"}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Nope"}}))
     with pytest.raises(ConfigError, match="^strategy.params.speed: must be a number"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"speed": "fast"}}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"speed": "fast"}}}))
     with pytest.raises(ConfigError, match="^strategy.params.sped: unknown key"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"sped": 1.0}}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"sped": 1.0}}}))
     with pytest.raises(ConfigError, match="^strategy.params.l: Paper takes no strategy.params"):
-        Config.from_dict({"strategy": {"params": {"l": 1.0}}}).validate()
+        resolve(Config.from_dict({"strategy": {"params": {"l": 1.0}}}))
     with pytest.raises(ConfigError, match="^interaction.kind: unknown 'lj'"):
-        Config.from_dict({"interaction": {"kind": "lj"}}).validate()
+        resolve(Config.from_dict({"interaction": {"kind": "lj"}}))
 
 
 PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surface", "light.i_star_relative_to",

@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from warp_dvm import Config, ConfigError, NumericalFault, Simulation
 from warp_dvm.lock import LOCK_NAME, read_holder
+from warp_dvm.resolve import resolve
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore, StoreError
 
@@ -295,7 +296,7 @@ KEYS = {
 def test_fuzzed_configs_validate_and_run_or_name_their_key(values):
     base = {"swarm.n": 50, "domain.lx": 10.0, "domain.ly": 10.0, "run.device": "cpu", "output.tracks": 4}
     try:
-        cfg = Config().replace(**{**base, **values}).validate()
+        cfg = resolve(Config().replace(**{**base, **values})).config
         sim = Simulation(cfg)
     except ConfigError as err:
         assert err.key in {*values, *base} or err.key.split(".")[0] in {k.split(".")[0] for k in values}, err

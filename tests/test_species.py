@@ -11,6 +11,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, ConfigError, Replica, Simulation
+from warp_dvm.resolve import resolve
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore
 
@@ -270,7 +271,7 @@ def test_the_store_and_the_analysis_give_each_species_its_own(tmp_path):
 def test_species_config_errors_name_the_key():
     def check(swarm, match, **extra):
         with pytest.raises(ConfigError, match=match) as err:
-            Config.from_dict({"swarm": swarm, **extra}).validate()
+            resolve(Config.from_dict({"swarm": swarm, **extra}))
         assert "\n" not in str(err.value)
 
     two = [{"name": "a", "n": 50}, {"name": "b", "n": 50}]

@@ -6,8 +6,6 @@ gyrotaxis, rotational noise and WCA excluded volume in a periodic water column u
 day-night light cycle.
 """
 
-__version__ = "0.2.0"
-
 from .config import Config, ConfigError  # noqa: E402
 from .flows import Flow  # noqa: E402
 from .forces import PairForce  # noqa: E402
@@ -16,6 +14,7 @@ from .parameters import Replica  # noqa: E402
 from .simulation import NumericalFault, Simulation  # noqa: E402
 from .state import SwarmState  # noqa: E402
 from .strategies import Strategy  # noqa: E402
+from .version import __version__  # noqa: E402
 
 __all__ = ["Config", "ConfigError", "Flow", "Frames", "NumericalFault", "PairForce", "Replica", "Simulation",
            "Strategy", "SwarmState", "__version__", "decoded_attrs", "open_run", "trajectories"]

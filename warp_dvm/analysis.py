@@ -26,6 +26,18 @@ from .config import AnalysisConfig, Config, ConfigError
 REGIMES = ("surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "transitional")
 SURFACE_ACCUMULATION, SHALLOW_DVM, DEEP_DVM, SINKING, TRANSITIONAL = range(5)
 
+#: Days a run must span before its regime means anything: the regimes are patterns of the daily
+#: migration, and a run shorter than one day and night has not shown one (the analysis still
+#: computes mu, alpha and a class from what there is; the figures and the log say this instead).
+CLASSIFY_DAYS = 1.0
+
+
+def regime_text(regime: str, days: float) -> str:
+    """``regime``, or "too short to classify" for a run of fewer than :data:`CLASSIFY_DAYS` days."""
+    if days < CLASSIFY_DAYS * (1 - 1e-9):
+        return f"too short to classify ({days:.3g} of the {CLASSIFY_DAYS:g} day a regime needs)"
+    return regime
+
 
 def window_mask(time: torch.Tensor, tau_day: float, start_days: float | None, end_days: float | None) -> torch.Tensor:
     """Frames with start <= t < end (in days); an open end takes every frame from start on."""
@@ -206,4 +218,33 @@ def summarize(config: Config, time: np.ndarray, z: np.ndarray, c_h: np.ndarray, 
             window_days=(float(sel.min()) / cfg.light.tau_day, float(sel.max()) / cfg.light.tau_day),
             mean_p_up=float(torch.nanmean(p)) if p.numel() else math.nan,
             final_active_fraction=float(last) / cfg.swarm.n, profile=a.profile, exits=a.exits))
+    return out
+
+
+def summarize_species(store, written: int) -> list:
+    """The analysis of a mixed swarm's store, per replica: the whole column's (every species
+    pooled, by the replica's config) and, under ``species``, each species' own mu, mu / Lz, alpha
+    and regime (by its own config: its niche H), as plain dicts."""
+    names = store.species
+    s = len(names)
+    time, z = store.time()[:written], store.z()
+    c = np.asarray(store.c_h()[..., :written, :], np.float64)
+    p = np.asarray(store.p_up_mean()[..., :written], np.float64)
+    active = store.n_active()[..., :written]
+    if not store.batched:
+        c, p, active = c[None], p[None], active[None]
+    r = c.shape[0]
+    classes = store.class_configs()
+    own = summarize(store.config, time, z, c.reshape(r * s, *c.shape[2:]), p.reshape(r * s, -1),
+                    active.reshape(r * s, -1), classes)
+    total = active.sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p_all = np.where(total > 0, (np.nan_to_num(p) * active).sum(1) / np.maximum(total, 1), np.nan)
+    pooled = summarize(store.config, time, z, c.sum(1), p_all, total, store.replica_configs())
+    out = []
+    for k in range(r):
+        entry = pooled[k].to_dict()
+        entry["species"] = [{"name": names[j], "n": classes[k * s + j].swarm.n, **own[k * s + j].to_dict()}
+                            for j in range(s)]
+        out.append(entry)
     return out

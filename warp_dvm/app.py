@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from .config import Config, ConfigError
 from .exits import KNOWN_ERRORS, RunInterrupted, end_job, exit_code, one_line  # noqa: F401 - re-exported
 from .lock import RunLock
+from .resolve import resolve
 from .simulation import resolve_device
 from .store_files import StoreWriteError, write_file
 
@@ -133,7 +134,7 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     overridden = {o.lstrip("+~").split("=", 1)[0] for o in (overrides or [])}
     config = species_share_n(Config.from_dict(data), overridden)
     config = config.validate()  # the values as given are named in any error
-    return resolve_scale(config, overridden).validate()
+    return resolve(resolve_scale(config, overridden)).config
 
 
 def species_share_n(config: Config, overridden: set[str]) -> Config:

@@ -37,14 +37,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config_sections import (  # noqa: F401 - re-exported: the package and its users import them from here
-    BRANCH_RULES,
-    EXITS,
-    FORMS,
-    I_STAR_REFERENCES,
-    PROFILES,
-    SURFACE_RULES,
-    TARGET_RULES,
+from .config_sections import (  # noqa: F401 - re-exported: users import the schema from here
     AnalysisConfig,
     DomainConfig,
     FlowConfig,
@@ -58,25 +51,21 @@ from .config_sections import (  # noqa: F401 - re-exported: the package and its 
     StrategyConfig,
     SwarmConfig,
 )
-
-#: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
-#: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
-MAX_ROTATIONAL_STEP = 0.1
-#: Bound on the deterministic displacement per step, in sigma: the WCA force is stiff and an
-#: explicit step that moves a swimmer a good part of its cutoff is not resolved.
-MAX_DISPLACEMENT_STEP = 0.05
-#: Diameter of the swimmers: the unit of length.
-SIGMA = 1.0
-
-
-class ConfigError(ValueError):
-    """A config value that cannot run. ``str()`` is one line that starts with the key."""
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        self.message = message
-        super().__init__(f"{key}: {message}")
-
+from .config_validation import validate
+from .rules import (  # noqa: F401 - re-exported: users import the error and the readings from here
+    BRANCH_RULES,
+    DEPTH_AXES,
+    EXITS,
+    FORMS,
+    I_STAR_REFERENCES,
+    MAX_DISPLACEMENT_STEP,
+    MAX_ROTATIONAL_STEP,
+    PROFILES,
+    SIGMA,
+    SURFACE_RULES,
+    TARGET_RULES,
+    ConfigError,
+)
 
 
 @dataclass
@@ -148,23 +137,6 @@ class Config:
         """Mean downward strategy speed w_down = W w_up."""
         return self.motility.w * self.w_up
 
-    def top_speed(self, w_down: float) -> float:
-        """Fastest a swimmer of phenotype w_down swims: u0 plus its strategy's top speed (for Eq. 3
-        max(1.5 w_down, w_up + w_down / 2)), as the strategy defines it."""
-        if not self.strategy.enabled:
-            return self.motility.u0
-        from .plugins import resolved_plugins
-
-        plugins = resolved_plugins(self)
-        return self.motility.u0 + plugins.strategy.host_top_speed(w_down, plugins.strategy_params)
-
-    @property
-    def cutoff(self) -> float:
-        """The pair force's cutoff [sigma] (2^(1/6) for WCA)."""
-        from .plugins import resolved_plugins
-
-        return resolved_plugins(self).cutoff
-
     @property
     def k_d(self) -> float:
         """Light attenuation k_d: ln(20) / lz unless set."""
@@ -184,10 +156,10 @@ class Config:
 
     # ------------------------------------------------------------------ validation
     def validate(self) -> "Config":
-        """Check every value; raise :class:`ConfigError` naming the first bad key
-        (:func:`warp_dvm.config_validation.validate`)."""
-        from .config_validation import validate  # here: that module imports this one (ConfigError, the bounds)
-
+        """Check every value the config alone decides; raise :class:`ConfigError` naming the
+        first bad key (:func:`warp_dvm.config_validation.validate`). What needs the plug-ins (their
+        parameters, the time step's bound by the fastest swimmer, the flow's) is checked by
+        :func:`warp_dvm.resolve.resolve`, which runs this first."""
         return validate(self)
 
 

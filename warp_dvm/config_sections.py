@@ -15,16 +15,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
-#: The readings of the paper's ambiguous formulas (docs/model.md), in the order of their codes
-#: on the device.
-TARGET_RULES = ("niche_floor", "isolume", "printed")
-BRANCH_RULES = ("target", "light")
-SURFACE_RULES = ("clamp", "dirichlet")
-FORMS = ("printed", "richards")
-PROFILES = ("concentration", "organism_mean")
-EXITS = ("removed", "at_bottom")
-I_STAR_REFERENCES = ("i0", "surface_now")
-
 
 @dataclass
 class SpeciesConfig:
@@ -228,10 +218,6 @@ class RunConfig:
     lock_stale_minutes: float = 5.0
     #: Resume a store last written by another warp_dvm or Warp version (then not bit for bit).
     allow_version_change: bool = False
-
-
-#: The choices of ``output.depth_axis``.
-DEPTH_AXES = ("swarm", "full", "log")
 
 
 @dataclass

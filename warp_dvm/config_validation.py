@@ -1,26 +1,39 @@
-"""The checks of a config's values: :meth:`warp_dvm.config.Config.validate` runs :func:`validate`.
+"""The checks of a config's values that the config alone decides:
+:meth:`warp_dvm.config.Config.validate` runs :func:`validate`.
 
 Each key is checked for its type's range (finite, positive, one of its choices), and the keys
-together for what the model can run: a box wide enough for the pair force's cutoff and the
-Verlet skin, a time step small enough for the rotational noise, the stiff pair force and the
-flow, a niche inside the column, swimmers not too dense to place. The first bad key raises a
-:class:`~warp_dvm.config.ConfigError` whose one line starts with that key.
+together for what the model can run: a time step small enough for the rotational noise, a niche
+inside the column, outputs that fit the run. The first bad key raises a
+:class:`~warp_dvm.rules.ConfigError` whose one line starts with that key. The checks that need
+the plug-ins (a strategy's top speed, a force's cutoff, a flow's bounds) are
+:func:`warp_dvm.resolve.resolve`'s.
 
-The checks are apart from the schema (:mod:`warp_dvm.config_sections`) because they reach
-across its sections and into the plug-ins (a strategy's top speed, a force's cutoff, a flow's
-bounds), where the schema is plain data.
+The checks are apart from the schema (:mod:`warp_dvm.config_sections`) because they reach across
+its sections, where the schema is each key alone.
 """
 
 from __future__ import annotations
 
 import math
 
-from .config import MAX_DISPLACEMENT_STEP, MAX_ROTATIONAL_STEP, SIGMA, Config, ConfigError
-from .config_sections import BRANCH_RULES, EXITS, FORMS, I_STAR_REFERENCES, PROFILES, SURFACE_RULES, TARGET_RULES
+from .rules import (
+    BRANCH_RULES,
+    DEPTH_AXES,
+    EXITS,
+    FORMS,
+    I_STAR_REFERENCES,
+    MAX_ROTATIONAL_STEP,
+    PROFILES,
+    SURFACE_RULES,
+    TARGET_RULES,
+    ConfigError,
+)
+from .species import validate_species
 
 
-def validate(config: Config) -> Config:
-    """Check every value; raise :class:`ConfigError` naming the first bad key."""
+def validate(config):
+    """Check every value of the :class:`~warp_dvm.config.Config` ``config``; raise
+    :class:`ConfigError` naming the first bad key. Returns ``config``."""
     s, d, m, li, st, it, r, o, a, pf = (
         config.swarm, config.domain, config.motility, config.light, config.strategy,
         config.interaction, config.run, config.output, config.analysis, config.performance,
@@ -30,15 +43,8 @@ def validate(config: Config) -> Config:
     _positive("swarm.phenotype_quantum", s.phenotype_quantum)
     _choice("swarm.initial", s.initial, ("layer", "uniform"))
     _positive("swarm.layer_width", s.layer_width)
-    from .plugins import resolved_plugins
-
-    plugins = resolved_plugins(config)  # the strategy and force named, their parameter sections checked
-    cutoff = plugins.cutoff * max((sp.diameter for sp in s.species), default=1.0)  # the largest pair's
-    for key, value in (("domain.lx", d.lx), ("domain.ly", d.ly)):
-        _finite(key, value)
-        if value < 2.0 * (cutoff + pf.skin):
-            raise ConfigError(key, f"must be at least 2 (cutoff + skin) = "
-                                   f"{2 * (cutoff + pf.skin):.3g} sigma, got {value}")
+    _finite("domain.lx", d.lx)
+    _finite("domain.ly", d.ly)
     _positive("domain.lz", d.lz)
     _positive("motility.u0", m.u0)
     _positive("motility.pe", m.pe)
@@ -78,11 +84,6 @@ def validate(config: Config) -> Config:
         raise ConfigError("run.dt", f"too large for stability: 2 D_R dt = {rot:.3g} > "
                                     f"{MAX_ROTATIONAL_STEP} (D_R = {config.rotational_diffusion:.3g}); "
                                     f"use run.dt <= {MAX_ROTATIONAL_STEP / (2 * config.rotational_diffusion):.3g}")
-    speed = config.top_speed(config.w_down)
-    if speed * r.dt > MAX_DISPLACEMENT_STEP:
-        raise ConfigError("run.dt", f"too large for stability: a swimmer moves up to "
-                                    f"{speed * r.dt:.3g} sigma per step (> {MAX_DISPLACEMENT_STEP})")
-    _validate_flow(config, speed, plugins.cutoff)
     if r.steps is not None:
         _non_negative("run.steps", r.steps)
     _positive("run.days", r.days)
@@ -98,16 +99,12 @@ def validate(config: Config) -> Config:
     if o.tracks > s.n:
         raise ConfigError("output.tracks", f"cannot track {o.tracks} of {s.n} swimmers")
     if s.species:
-        from .species import validate_species
-
         validate_species(config)
     _non_negative("output.checkpoint_every", o.checkpoint_every)
     _non_negative("output.checkpoint_minutes", o.checkpoint_minutes)
     if o.checkpoint_every and o.checkpoint_every % o.every:
         raise ConfigError("output.checkpoint_every", f"must be a multiple of output.every = {o.every}")
     _non_negative("output.snapshots_every", o.snapshots_every)
-    from .config_sections import DEPTH_AXES
-
     _choice("output.depth_axis", o.depth_axis, DEPTH_AXES)
     for key, value in (("output.sigma_m", o.sigma_m), ("output.tau_g_s", o.tau_g_s)):
         if value is not None:
@@ -126,13 +123,6 @@ def validate(config: Config) -> Config:
     run_days = config.n_steps * r.dt / li.tau_day
     if a.window_start is not None and a.window_start > run_days:
         raise ConfigError("analysis.window_start", f"starts after the end of the run ({run_days:.3g} days)")
-    if it.enabled and it.epsilon > 0 and not s.species:  # (species: species.validate_species)
-        layer = s.initial == "layer"
-        spread = math.sqrt(2 * math.pi) * s.layer_width * st.h if layer else d.lz
-        density = s.n / (d.lx * d.ly * max(spread, SIGMA))
-        if density > 1.0:  # beyond random close packing of unit spheres (~1.2 per sigma^3)
-            raise ConfigError("swarm.n", f"{s.n} swimmers are too dense to place: {density:.2f} "
-                                         f"per sigma^3 at the start (enlarge domain.lx, domain.ly)")
     for key in ("surface_mu", "deep_mu", "sinking_mu", "niche_tolerance"):
         _positive(f"analysis.{key}", getattr(a, key))
     _finite("analysis.thin_layer_alpha", a.thin_layer_alpha)
@@ -148,30 +138,6 @@ def validate(config: Config) -> Config:
     if config.n_steps >= 2**31 - 1:
         raise ConfigError("run.steps", f"{config.n_steps} steps exceed the 32-bit step counter")
     return config
-
-
-def _validate_flow(config: Config, speed: float, cutoff: float) -> None:
-    """The flow named and its parameters (one-line errors under ``flow.``), and the time step
-    in it: neighbours drift apart by up to |grad u| cutoff dt a step, which adds to the swimming
-    displacement that the stiff pair force must resolve; the whole drift u dt must stay well
-    within the fault distance (sigma); and the flow turns a swimmer by up to |grad u| dt a step,
-    which must stay a small rotation like the noise's."""
-    from .flows import resolved_flow
-
-    flow = resolved_flow(config)
-    if flow is None:
-        return
-    b, dt = flow.bounds, config.run.dt
-    relative = (speed + b.max_gradient * cutoff) * dt
-    if relative > MAX_DISPLACEMENT_STEP:
-        raise ConfigError("run.dt", f"too large for stability in flow.kind={config.flow.kind}: neighbours move up to "
-                                    f"{relative:.3g} sigma apart per step (> {MAX_DISPLACEMENT_STEP})")
-    if (speed + b.max_speed) * dt > 0.5 * SIGMA:
-        raise ConfigError("run.dt", f"too large for flow.kind={config.flow.kind}: a swimmer is carried up to "
-                                    f"{(speed + b.max_speed) * dt:.3g} sigma per step (> {0.5 * SIGMA})")
-    if b.max_gradient * dt > MAX_ROTATIONAL_STEP:
-        raise ConfigError("run.dt", f"too large for flow.kind={config.flow.kind}: the flow turns a swimmer by up to "
-                                    f"{b.max_gradient * dt:.3g} rad per step (> {MAX_ROTATIONAL_STEP})")
 
 
 def _is_cuda_ordinal(device: str) -> bool:

@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from .analysis import depth_profile, smoothed_profile, window_mask  # noqa: E402
+from .analysis import depth_profile, regime_text, smoothed_profile, window_mask  # noqa: E402
 from .store import RunStore  # noqa: E402
 
 REGIME_TITLES = {"surface_accumulation": "Surface Accumulation", "shallow_dvm": "Shallow DVM",
@@ -74,9 +74,7 @@ def stored_days(store: RunStore) -> float:
 
 def regime_title(regime: str, days: float) -> str:
     """The regime as a title names it, or "too short to classify" for a run shorter than
-    :data:`~warp_dvm.runner.CLASSIFY_DAYS` (the analysis still names one, from too little)."""
-    from .runner import regime_text
-
+    :data:`~warp_dvm.analysis.CLASSIFY_DAYS` (the analysis still names one, from too little)."""
     text = regime_text(regime, days)
     return REGIME_TITLES.get(text, text)
 

@@ -5,7 +5,7 @@ Depth z is positive downward from the surface z = 0; time t is in tau_G.
 
 import warp as wp
 
-from .config import I_STAR_REFERENCES, TARGET_RULES
+from .rules import I_STAR_REFERENCES, TARGET_RULES
 
 
 @wp.func

@@ -18,12 +18,12 @@ from typing import Sequence
 import numpy as np
 import warp as wp
 
-from .config import I_STAR_REFERENCES, SIGMA, TARGET_RULES, Config, ConfigError
-from .flows import resolved_flow as resolved_flows
+from .config import Config
 from .light import Environment
 from .neighbour_grid import GridGeometry, grid_geometry
-from .plugins import ResolvedPlugins, resolved_plugins
-from .species import diameters, species_configs, species_starts
+from .resolve import Resolved, resolve
+from .rules import I_STAR_REFERENCES, SIGMA, TARGET_RULES, ConfigError
+from .species import diameters, species_starts
 from .strategies.composite import mixed_strategy
 
 #: Config keys that a replica may set for itself (``Replica.overrides``): those of the light, the
@@ -127,7 +127,7 @@ class EngineParameters:
     """Everything :func:`build_parameters` derives: device structs (host copies) and host arrays."""
 
     model: ModelParams
-    plugins: ResolvedPlugins  # of the base config
+    plugins: Resolved  # the base config, its plug-ins resolved
     strategy: object  # the strategy the engine compiles: the classes' kind, or their kinds together
     replica_configs: list  # each replica's own config
     class_configs: list  # each class's own config (one species alone, its replica's values)
@@ -220,13 +220,13 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     """The kernel parameters of ``config`` with ``replicas`` (validated first): the replicas' and
     their species' configs, the strategy the engine compiles, the parameter sets, the budgets, the
     grid and the scalars every swimmer shares."""
-    config.validate()
-    plugins = resolved_plugins(config)
-    flow = resolved_flows(config)
-    configs = replica_configs(config, replicas)
+    plugins = resolve(config)
+    flow = plugins.flow
+    resolved = resolved_replicas(plugins, replicas)
+    configs = [r.config for r in resolved]
     # the classes: each replica's species, in order (a replica of one species is one class)
-    classes = [c for own in configs for c in species_configs(own)]
-    class_plugins = [resolved_plugins(own) for own in classes]
+    class_plugins = [c for r in resolved for c in r.classes]
+    classes = [c.config for c in class_plugins]
     strategy, kinds = compiled_strategy(class_plugins)
     environments, strategy_params, set_of = parameter_sets(classes, class_plugins, strategy, kinds)
     budgets = Budgets.of(config.performance, classes, class_plugins, flow)
@@ -235,8 +235,7 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
     cutoff = plugins.cutoff * float(diameter.max())
     grid = grid_geometry(config.domain.lx, config.domain.ly, config.domain.lz,
                          cutoff + budgets.budget + budgets.split, config.swarm.n, len(replicas))
-    interacting = config.interaction.enabled and not (config.interaction.kind == "wca"
-                                                       and config.interaction.epsilon <= 0)
+    interacting = plugins.interacting
     model = model_params(config, plugins, flow, grid, budgets, cutoff, interacting, len(classes) // len(replicas))
     return EngineParameters(
         model=model, plugins=plugins, strategy=strategy, replica_configs=configs, class_configs=classes,
@@ -245,18 +244,25 @@ def build_parameters(config: Config, replicas: Sequence[Replica]) -> EngineParam
         grid=grid, budget_split=budgets.split, interacting=interacting, flow=flow)
 
 
-def replica_configs(config: Config, replicas: Sequence[Replica]) -> list:
-    """Each replica's own config, validated, its errors named by the replica."""
-    configs = []
+def resolved_replicas(base: Resolved, replicas: Sequence[Replica]) -> list:
+    """Each replica's own config, resolved, its errors named by the replica; a replica whose
+    config is another's (the base's, for a replica of the config's own Pe, W and seed) shares its
+    resolution, so that each distinct config is checked once."""
+    config, done = base.config, [base]
+    out = []
     for r, rep in enumerate(replicas):
         try:
-            own = rep.config(config).validate()
+            own = rep.config(config)
+            same = [d for d in done if d.config == own]
+            if not same:
+                same = [resolve(own)]
+                done.append(same[0])
         except ConfigError as err:
             raise ConfigError(f"replicas[{r}].{err.key}", err.message) from None
         if own.strategy.kind != config.strategy.kind:
             raise ConfigError(f"replicas[{r}].strategy.kind", "every replica runs the strategy of the config")
-        configs.append(own)
-    return configs
+        out.append(same[0])
+    return out
 
 
 def compiled_strategy(class_plugins: list) -> tuple:
@@ -312,7 +318,7 @@ class Budgets:
                    per_speed=budget / (swim_speed + flow_speed))
 
 
-def model_params(config: Config, plugins: ResolvedPlugins, flow, grid: GridGeometry, budgets: Budgets,
+def model_params(config: Config, plugins: Resolved, flow, grid: GridGeometry, budgets: Budgets,
                  cutoff: float, interacting: bool, n_species: int) -> ModelParams:
     """The scalars every swimmer shares."""
     p = ModelParams()

@@ -21,7 +21,6 @@ import logging
 import math
 import sys
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,7 @@ import torch
 from .analysis import REGIMES, classify, profile_moments, profile_of, window_mask
 from .config import Config, ConfigError, first_difference
 from .parameters import Replica
+from .phase_data import PhaseData  # noqa: F401 - re-exported: users import it from here
 from .phase_figures import (  # noqa: F401 - re-exported: the package and its users import them from here
     floating_w,
     langevin,
@@ -108,47 +108,6 @@ def run_batched_sweep(config: Config, sweep: dict, run_dir: Path, progress: bool
 
 
 # ---------------------------------------------------------------------------- aggregation
-@dataclass
-class PhaseData:
-    """Every run of a sweep, one row per run (or replica)."""
-
-    pe: np.ndarray
-    w: np.ndarray
-    seed: np.ndarray
-    n_z: torch.Tensor  # (run, z) time-averaged C_h over the analysis window
-    z: np.ndarray
-    p_up: np.ndarray  # mean up.p over the window
-    mu: np.ndarray
-    alpha: np.ndarray
-    regime: np.ndarray  # codes into REGIMES
-    config: Config
-    sources: list
-    #: (pe, w) points of the sweep's grid with fewer runs than its replicates (empty when the
-    #: grid is unknown: runs without the sweep's record), and the batched parts that hold them
-    missing: list
-    missing_parts: list
-    grid_points: int | None  # (pe, w) points of the sweep's grid, if known
-
-    def grid(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.unique(self.pe), np.unique(self.w)
-
-    def regime_grid(self) -> np.ndarray:
-        """(pe, w) regime codes of the replicate-averaged mu and alpha."""
-        return classify(torch.as_tensor(self.on_grid(self.mu)), torch.as_tensor(self.on_grid(self.alpha)),
-                        self.config.domain.lz, self.config.strategy.h, self.config.analysis).numpy()
-
-    def on_grid(self, values: np.ndarray) -> np.ndarray:
-        """(pe, w) array of ``values`` averaged over the replicates of each point (NaN if none)."""
-        pes, ws = self.grid()
-        out = np.full((len(pes), len(ws)), np.nan)
-        for i, pe in enumerate(pes):
-            for j, w in enumerate(ws):
-                sel = (self.pe == pe) & (self.w == w)
-                if sel.any():
-                    out[i, j] = np.nanmean(values[sel])
-        return out
-
-
 def find_stores(sweep_dir: Path) -> list[Path]:
     sweep_dir = Path(sweep_dir)
     if (sweep_dir / STORE_NAME / "zarr.json").exists():

@@ -1,4 +1,4 @@
-"""Fig. 5 of the paper from an aggregated sweep (:class:`~warp_dvm.phase_diagram.PhaseData`),
+"""Fig. 5 of the paper from an aggregated sweep (:class:`~warp_dvm.phase_data.PhaseData`),
 and the theory drawn on it: the gyrotactic alignment <up.p>(Pe) of the stationary law (the
 Langevin function) and the floating line W(Pe) (paper Eq. 9), with the Sinking boundary measured
 on the grid to compare it with.
@@ -13,15 +13,13 @@ the measured diagram against (``warp_dvm.scorecard``), and are importable from
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .analysis import REGIMES
 from .config import Config
-
-if TYPE_CHECKING:
-    from .phase_diagram import PhaseData
+from .phase_data import PhaseData
+from .resolve import resolve
 
 
 # ---------------------------------------------------------------------------- theory
@@ -40,11 +38,9 @@ def floating_w(pe, tau_g: float, config: Config, sharp: bool = False) -> np.ndar
     (tanh A1 = tanh A2 = 0), where W = 1 + 2 u0 <up.p> / w_up; other strategies have no such limit.
     NaN where no W in [0, 5] floats.
     """
-    from .plugins import resolved_plugins
-
     if sharp and config.strategy.kind == "paper":
         config = config.replace(**{"strategy.l": 1e30, "strategy.r": 0.0})
-    plugins = resolved_plugins(config)
+    plugins = resolve(config)
     ws = np.linspace(0.0, 5.0, 2001)
     night = np.array([plugins.strategy.night_velocity(config, plugins.strategy_params, w * config.w_up)
                       for w in ws])
@@ -72,7 +68,8 @@ def sinking_boundary(phase: PhaseData) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------------------- figures
 def phase_label(phase: PhaseData) -> str:
     """What sweep a figure shows: its runs, their N, box, days and scale, and what is missing."""
-    from .figures import days_text
+    from .figures import days_text  # matplotlib (the figures module) loads only where a figure is drawn
+
     cfg = phase.config
     days = cfg.n_steps * cfg.run.dt / cfg.light.tau_day
     scale = f", {cfg.run.scale} scale" if cfg.run.scale in ("paper", "small") else ""

@@ -5,9 +5,9 @@ without editing the library)."""
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
 
-from .config import ConfigError
+from .config import _from_mapping
+from .rules import ConfigError
 
 
 def load_plugin(key: str, name: str, builtins: dict, base: type):
@@ -32,24 +32,8 @@ def load_plugin(key: str, name: str, builtins: dict, base: type):
     return plugin
 
 
-@dataclass(frozen=True)
-class ResolvedPlugins:
-    """The strategy and the pair force a config names, their checked parameter sections, and the
-    values the engine and the checks need from them."""
-
-    strategy: object  # strategies.Strategy
-    strategy_section: object
-    strategy_params: object  # the strategy's device parameters (its Params struct)
-    force: object  # forces.PairForce
-    force_section: object
-    force_params: object
-    cutoff: float  # the pair force's cutoff [sigma]
-
-
 def plugin_section(plugin, params: dict, key: str):
     """The plug-in's typed parameter section from ``params`` (config key ``key``), checked."""
-    from .config import _from_mapping
-
     if plugin.Section is None:
         if params:
             raise ConfigError(f"{key}.{next(iter(params))}", f"{type(plugin).__name__} takes no {key}")
@@ -58,20 +42,3 @@ def plugin_section(plugin, params: dict, key: str):
     if hasattr(section, "validate"):
         section.validate(f"{key}.")
     return section
-
-
-def resolved_plugins(config) -> ResolvedPlugins:
-    """Resolve and check ``strategy.kind`` and ``interaction.kind`` of ``config``."""
-    from .forces import resolve_force
-    from .strategies import resolve_strategy
-    from .warp_settings import configure_warp
-
-    configure_warp()  # the plug-ins' host evaluations start Warp
-
-    strategy = resolve_strategy(config.strategy.kind)
-    strategy_section = plugin_section(strategy, config.strategy.params, "strategy.params")
-    force = resolve_force(config.interaction.kind)
-    force_section = plugin_section(force, config.interaction.params, "interaction.params")
-    return ResolvedPlugins(strategy, strategy_section, strategy.device_params(config, strategy_section),
-                           force, force_section, force.device_params(config, force_section),
-                           float(force.cutoff(force_section)))

@@ -28,12 +28,13 @@ from pathlib import Path
 
 from .command_line import parse_overrides, plain_text
 from .config import Config, ConfigError
+from .resolve import resolve
 
 
 def base_config(device: str, settings: list[str]) -> Config:
     """The shared parameter set (the config's defaults, docs/calibration.md) with ``settings``,
     ``key=value`` overrides in Hydra's syntax, as the main command takes them."""
-    return Config().replace(**{"run.device": device, **parse_overrides(settings, what="reproduce")}).validate()
+    return resolve(Config().replace(**{"run.device": device, **parse_overrides(settings, what="reproduce")})).config
 
 
 def commit() -> str:

@@ -17,10 +17,10 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from . import __version__
 from .cluster import job_identity
 from .config import Config, first_difference
 from .store import FORMAT_VERSION, RESUMABLE_FORMATS, STORE_NAME, RunStore, StoreError
+from .version import __version__
 
 log = logging.getLogger("warp_dvm")
 

@@ -21,13 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import summarize
+from .analysis import CLASSIFY_DAYS, regime_text, summarize, summarize_species  # noqa: F401 - regime_text re-exported
 from .cluster import job_identity, requeue_signal
 from .config import Config, ConfigError
 from .exits import SIGNALS, RunInterrupted, RunWriteError  # noqa: F401 - re-exported: raised by the run
 from .lock import RunLock
 from .memory import check_resources
 from .parameters import Replica
+from .resolve import resolve
 from .resume import prepare_store
 from .simulation import NumericalFault, Simulation, resolve_device
 from .store import STORE_NAME, RunStore, StoreError, StoreWriteError, write_file, writer_record
@@ -43,19 +44,6 @@ LOG_SECONDS = 30.0
 #: Fewest columns a terminal needs for the bar; a narrower one (a pseudo-terminal of 0 columns,
 #: as some job runners give) gets the log lines instead of a bar squeezed to nothing.
 BAR_COLUMNS = 40
-
-
-#: Days a run must span before its regime means anything: the regimes are patterns of the daily
-#: migration, and a run shorter than one day and night has not shown one (the analysis still
-#: computes mu, alpha and a class from what there is; the figures and the log say this instead).
-CLASSIFY_DAYS = 1.0
-
-
-def regime_text(regime: str, days: float) -> str:
-    """``regime``, or "too short to classify" for a run of fewer than :data:`CLASSIFY_DAYS` days."""
-    if days < CLASSIFY_DAYS * (1 - 1e-9):
-        return f"too short to classify ({days:.3g} of the {CLASSIFY_DAYS:g} day a regime needs)"
-    return regime
 
 
 @dataclass
@@ -153,7 +141,7 @@ def run_experiment(config: Config, run_dir: str | Path, *, replicas=None, progre
     ``summary.json`` and the figures. The run holds the folder's lock throughout (``lock``, if
     the caller took it already, else its own); its memory, disk and array sizes are checked
     before anything is allocated."""
-    config.validate()
+    resolve(config)
     run_dir = Path(run_dir)
     replicas = [Replica(**r) if isinstance(r, dict) else r for r in replicas] if replicas else None
     check_resources(config, resolve_device(config.run.device), run_dir, len(replicas) if replicas else 1)
@@ -409,8 +397,6 @@ def _analysis(store: RunStore, overrides: dict | None) -> dict:
     config = store.config
     written = store.frames_written
     if store.species:
-        from .species import summarize_species
-
         replicas = summarize_species(store, written)
     else:
         replicas = summarize(config, store.time(), store.z(), store.c_h(), store.p_up_mean(), store.n_active(),

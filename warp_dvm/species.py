@@ -17,7 +17,7 @@ import math
 import numpy as np
 import warp as wp
 
-from .config import SIGMA, Config, ConfigError
+from .rules import SIGMA, ConfigError
 
 #: The motility and strategy keys a species may set for itself; the rest of the config is shared.
 SPECIES_MOTILITY = ("u0", "pe", "w", "w_up", "tau_g", "shape_factor")
@@ -44,7 +44,7 @@ def species_overrides(species, prefix: str = "") -> dict:
     return out
 
 
-def species_config(config: Config, k: int) -> Config:
+def species_config(config, k: int):
     """Species k's own config: the config with the species' keys, its N, and no species list
     (what a run of that species alone in the column would be)."""
     species = config.swarm.species[k]
@@ -57,33 +57,34 @@ def species_config(config: Config, k: int) -> Config:
         raise ConfigError(f"{prefix}{err.key}", err.message) from None
 
 
-def species_configs(config: Config) -> list:
+def species_configs(config) -> list:
     """Each species' own config, in order; ``[config]`` for a swarm of one species."""
     if not config.swarm.species:
         return [config]
     return [species_config(config, k) for k in range(len(config.swarm.species))]
 
 
-def species_names(config: Config) -> list:
+def species_names(config) -> list:
     return [sp.name for sp in config.swarm.species] or ["swimmers"]
 
 
-def species_counts(config: Config) -> list:
+def species_counts(config) -> list:
     return [sp.n for sp in config.swarm.species] or [config.swarm.n]
 
 
-def species_starts(config: Config) -> np.ndarray:
+def species_starts(config) -> np.ndarray:
     """The first local id of each species, and N: (n_species + 1,) int32."""
     return np.concatenate([[0], np.cumsum(species_counts(config))]).astype(np.int32)
 
 
-def diameters(config: Config) -> list:
+def diameters(config) -> list:
     return [sp.diameter for sp in config.swarm.species] or [SIGMA]
 
 
-def validate_species(config: Config) -> None:
+def validate_species(config) -> None:
     """Check ``swarm.species`` (one-line errors naming the key): names, counts that sum to
-    ``swarm.n``, diameters, each species' own config, and that the swarm can be placed."""
+    ``swarm.n``, diameters and each species' own config (its plug-ins and the room to place
+    the swarm are :func:`warp_dvm.resolve.resolve`'s)."""
     species = config.swarm.species
     names = [sp.name for sp in species]
     for k, sp in enumerate(species):
@@ -101,39 +102,12 @@ def validate_species(config: Config) -> None:
     if config.output.tracks > min(sp.n for sp in species):
         raise ConfigError("output.tracks", f"cannot track {config.output.tracks} swimmers of each species: "
                                            f"the smallest has {min(sp.n for sp in species)}")
-    own = []
     for k in range(len(species)):
         cfg = species_config(config, k)
         try:
             cfg.validate()
         except ConfigError as err:
             raise ConfigError(f"swarm.species[{k}].{err.key}", err.message) from None
-        own.append(cfg)
-    _check_density(config, own)
-
-
-def _check_density(config: Config, own: list) -> None:
-    """The initial layers, each Normal(H_s, width_s H_s) or uniform over the column, must leave
-    room to place every swimmer: where species k's layer lies, the species whose layers overlap
-    it hold sum_s n_s sigma_s^3 / (lx ly spread_s) of volume per sigma^3, which must stay below 1
-    (random close packing of unit spheres holds about 1.2 per sigma^3; the single-species check
-    in Config.validate is this one with sigma = 1)."""
-    it, d = config.interaction, config.domain
-    if not it.enabled or it.epsilon <= 0:
-        return
-    layers = []
-    for cfg, sp in zip(own, config.swarm.species):
-        if cfg.swarm.initial == "layer":
-            spread, centre = math.sqrt(2 * math.pi) * cfg.swarm.layer_width * cfg.strategy.h, cfg.strategy.h
-        else:
-            spread, centre = d.lz, d.lz / 2
-        layers.append((centre, max(spread, SIGMA), sp.n * sp.diameter**3))
-    for k, (centre, spread, _) in enumerate(layers):
-        density = sum(volume / (d.lx * d.ly * s) for c, s, volume in layers if abs(c - centre) < (s + spread) / 2)
-        if density > 1.0:
-            raise ConfigError("swarm.n", f"the species are too dense to place: {density:.2f} sigma^3 of swimmers "
-                                         f"per sigma^3 at the start in the layer of "
-                                         f"{config.swarm.species[k].name!r} (enlarge domain.lx, domain.ly)")
 
 
 @wp.func
@@ -150,34 +124,3 @@ def class_of_swimmer(swimmer: int, n_per_replica: int, n_species: int, starts: w
     """The class replica * n_species + species of the swimmer of global id ``swimmer``."""
     r = swimmer / n_per_replica
     return r * n_species + species_of(swimmer - r * n_per_replica, starts, n_species)
-
-
-def summarize_species(store, written: int) -> list:
-    """The analysis of a mixed swarm's store, per replica: the whole column's (every species
-    pooled, by the replica's config) and, under ``species``, each species' own mu, mu / Lz, alpha
-    and regime (by its own config: its niche H), as plain dicts."""
-    from .analysis import summarize
-
-    names = store.species
-    s = len(names)
-    time, z = store.time()[:written], store.z()
-    c = np.asarray(store.c_h()[..., :written, :], np.float64)
-    p = np.asarray(store.p_up_mean()[..., :written], np.float64)
-    active = store.n_active()[..., :written]
-    if not store.batched:
-        c, p, active = c[None], p[None], active[None]
-    r = c.shape[0]
-    classes = store.class_configs()
-    own = summarize(store.config, time, z, c.reshape(r * s, *c.shape[2:]), p.reshape(r * s, -1),
-                    active.reshape(r * s, -1), classes)
-    total = active.sum(1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p_all = np.where(total > 0, (np.nan_to_num(p) * active).sum(1) / np.maximum(total, 1), np.nan)
-    pooled = summarize(store.config, time, z, c.sum(1), p_all, total, store.replica_configs())
-    out = []
-    for k in range(r):
-        entry = pooled[k].to_dict()
-        entry["species"] = [{"name": names[j], "n": classes[k * s + j].swarm.n, **own[k * s + j].to_dict()}
-                            for j in range(s)]
-        out.append(entry)
-    return out

@@ -72,7 +72,6 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from . import __version__
 from .config import Config
 from .store_checkpoints import CheckpointSlots
 from .store_files import (  # noqa: F401 - PARTIAL_SUFFIX and consolidate re-exported from here
@@ -89,6 +88,7 @@ from .store_files import (  # noqa: F401 - PARTIAL_SUFFIX and consolidate re-exp
 )
 from .store_reads import StoreReads, Tracks  # noqa: F401 - Tracks re-exported: what tracks() gives
 from .store_verify import StoreVerification
+from .version import __version__
 
 STORE_NAME = "run.zarr"
 #: Store format: 2 grows its arrays frame by frame (1 made them at full length).

@@ -3,8 +3,8 @@
 
 from dataclasses import dataclass
 
-from ..config import ConfigError
 from ..plugins import load_plugin, plugin_section
+from ..rules import ConfigError
 from .analytic import LinearShear, ShearLayer, TaylorGreen, Uniform
 from .base import Flow, FlowBounds, FlowSample, NoFlowParams, flow_reorientation, sample_from_gradient
 from .gridded import Gridded

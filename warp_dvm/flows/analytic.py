@@ -8,7 +8,7 @@ from typing import Optional
 
 import warp as wp
 
-from ..config import ConfigError
+from ..rules import ConfigError
 from .base import Flow, FlowBounds, FlowSample, sample_from_gradient
 
 

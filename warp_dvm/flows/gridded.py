@@ -34,7 +34,7 @@ from typing import Optional
 import numpy as np
 import warp as wp
 
-from ..config import ConfigError
+from ..rules import ConfigError
 from .base import Flow, FlowBounds, FlowSample, sample_from_gradient
 
 #: Relative tolerance on the evenness of a grid's spacing and on its periodic span.

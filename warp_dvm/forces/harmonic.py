@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from ..config import ConfigError
+from ..rules import ConfigError
 from .base import PairForce
 
 

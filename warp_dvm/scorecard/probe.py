@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..parameters import Replica
+from ..resolve import resolve
 from . import measures as M
 
 #: The sensitivity factors of Fig. S1's strategies (L / 2, L, 2 L), and the rheobase the paper
@@ -71,11 +72,9 @@ class StrategyProbe:
 
     def night_velocity_vs_w(self) -> tuple[np.ndarray, np.ndarray]:
         """The strategy's w / w_up just below H in the dark (Fig. 5d), against W in [0.1, 1.5]."""
-        from ..plugins import resolved_plugins
-
         ws = np.linspace(0.1, 1.5, 15)
         cfg = self.config
-        pl = resolved_plugins(cfg)
+        pl = resolve(cfg)
         return ws, np.array([pl.strategy.night_velocity(cfg, pl.strategy_params, w * cfg.w_up) for w in ws]) / cfg.w_up
 
     def largest_speed_at_rheobase(self, r: float) -> float:

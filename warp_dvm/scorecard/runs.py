@@ -20,6 +20,7 @@ import numpy as np
 from ..analysis import summarize
 from ..config import Config
 from ..parameters import Replica
+from ..resolve import resolve
 from ..store import STORE_NAME, RunStore, StoreError
 
 #: The four presets of the paper (Figs. 3-4): name, Pe, W.
@@ -110,7 +111,7 @@ def box_for(base: Config, n: int) -> tuple[float, float]:
     """lx = ly keeping the base config's swimmers per unit area (so that a layer packs alike), and
     never narrower than the neighbour lists allow (a single swimmer meets no one anyway)."""
     density = base.swarm.n / (base.domain.lx * base.domain.ly)
-    side = max(math.sqrt(n / density), 2.0 * (base.cutoff + base.performance.skin) + 1.0)
+    side = max(math.sqrt(n / density), 2.0 * (resolve(base).cutoff + base.performance.skin) + 1.0)
     return side, side
 
 

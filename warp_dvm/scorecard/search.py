@@ -28,6 +28,7 @@ from pathlib import Path
 
 from ..config import Config, ConfigError
 from ..parameters import REPLICA_KEYS
+from ..resolve import resolve
 from ..simulation import NumericalFault
 from . import contexts, evaluate, score
 from .runs import add_scale_arguments, night_neutral_w, plan, run_in_memory, scale_of
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_warp()
     space = json.loads(args.space.read_text())
     scale = scale_of(args)
-    base = Config().replace(**{"run.device": args.device, **space.get("fixed", {})}).validate()
+    base = resolve(Config().replace(**{"run.device": args.device, **space.get("fixed", {})})).config
     todo = candidates(space)
     args.out.mkdir(parents=True, exist_ok=True)
     log = args.out / "candidates.jsonl"

@@ -3,8 +3,8 @@ branch and surface condition (docs/model.md)."""
 
 import warp as wp
 
-from ..config import BRANCH_RULES, FORMS, SURFACE_RULES
 from ..light import LocalLight
+from ..rules import BRANCH_RULES, FORMS, SURFACE_RULES
 from .base import Strategy
 
 #: Device codes of the branch and surface rules and of Eq. 3's forms: their places in the

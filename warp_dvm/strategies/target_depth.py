@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from ..config import ConfigError
 from ..light import LocalLight
+from ..rules import ConfigError
 from .base import Strategy
 
 
