@@ -1,5 +1,10 @@
-# warp_dvm: every key of the model, with its default. Units: sigma = 1 (diameter), tau_G = 1.
-# Experiments in conf/experiment/ override a few of these; see README.md for their meaning.
+# warp_dvm: the composition of a run. It holds no key of the model: every key and its default
+# (the calibrated shared set) is the structured schema warp_dvm_schema, the dataclasses of
+# warp_dvm/config_sections.py; a plug-in's params default to its own Section (interaction.params
+# of wca in warp_dvm/forces/wca.py, strategy.params of target_depth in
+# warp_dvm/strategies/target_depth.py; the flows' also in conf/flow/KIND.yaml). `python -m warp_dvm --cfg job` prints them all, docs/parameters.md
+# lists them. Units: sigma = 1 (diameter), tau_G = 1. Experiments in conf/experiment/ override a
+# few of them; see README.md for their meaning.
 defaults:
   - warp_dvm_schema
   - flow: none   # the background flow: none, uniform, linear_shear, shear_layer, taylor_green, gridded

@@ -9,31 +9,23 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from warp_dvm.config import ConfigError
 from warp_dvm.light import LocalLight
+from warp_dvm.param_structs import params_struct
+from warp_dvm.rules import param, positive
 from warp_dvm.strategies import Strategy
 
 
 @dataclass
 class GlideSection:
-    """``strategy.params``: the config side, checked before anything runs."""
+    """``strategy.params``: the config side, each key checked by what it declares before anything runs."""
 
-    speed: float = 2.0  # largest |w| [sigma / tau_G]
-    scale: float = 10.0  # depth over which w turns [sigma]
-
-    def validate(self, prefix: str) -> None:
-        for key in ("speed", "scale"):
-            if not getattr(self, key) > 0:
-                raise ConfigError(prefix + key, f"must be > 0, got {getattr(self, key)}")
+    speed: float = param(2.0, positive)  # largest |w| [sigma / tau_G]
+    scale: float = param(10.0, positive)  # depth over which w turns [sigma]
 
 
 # --8<-- [start:plugin]
-@wp.struct
-class GlideParams:
-    """The device side: what the step kernel gets."""
-
-    speed: float
-    scale: float
+#: The device side, what the step kernel gets: the section's fields, as a wp.struct.
+GlideParams = params_struct(GlideSection)
 
 
 @wp.func
@@ -53,9 +45,5 @@ class Glide(Strategy):
     Section = GlideSection
     velocity = glide_velocity
     top_speed = glide_top_speed
-
-    def device_params(self, config, section: GlideSection) -> GlideParams:
-        p = GlideParams()
-        p.speed, p.scale = section.speed, section.scale
-        return p
+    # device_params: Params filled from the section's fields of the same names (the default)
 # --8<-- [end:plugin]

@@ -11,7 +11,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app
-from warp_dvm.config import Config, ConfigError
+from warp_dvm.config import Config, ConfigError, first_difference
 from warp_dvm.store import RunStore
 
 #: The paper's experiments; those beyond it (two_species, gyrotactic_trapping) have their own
@@ -228,6 +228,25 @@ def test_bad_input_fails_in_one_line_naming_the_key(tmp_path, override, key):
     assert not run_dir.exists()  # nothing left behind: no store, no Hydra folder
 
 
+@pytest.mark.parametrize("plus", ["", "+"])
+def test_plugin_params_take_new_keys_with_or_without_a_plus(plus):
+    """The documented command line, ``strategy.params.speed=2``, works as printed and with
+    Hydra's ``+``: a plug-in's params are open to its own keys, which its Section then checks."""
+    args = ["strategy.kind=target_depth", f"{plus}strategy.params.speed=2", f"{plus}interaction.params.epsilon=0.5",
+            "run.device=cpu"]
+    shown = subprocess.run([sys.executable, "-m", "warp_dvm", "--cfg", "job", *args], capture_output=True,
+                           text=True, timeout=600)
+    assert shown.returncode == 0, shown.stderr
+    assert "speed: 2" in shown.stdout and "epsilon: 0.5" in shown.stdout
+    cfg = app.config_from_hydra(compose_config(*args), args)
+    assert cfg.strategy.params == {"speed": 2} and cfg.interaction.params == {"epsilon": 0.5}
+    res = subprocess.run([sys.executable, "-m", "warp_dvm", "--cfg", "job", "strategy.kind=target_depth",
+                          "strategy.params.sped=2"], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2 and "strategy.params.sped: unknown key" in res.stderr  # the Section checks it
+    with pytest.raises(ConfigError, match="strategy.params.sped: unknown key"):
+        app.config_from_hydra(compose_config("strategy.kind=target_depth", "strategy.params.sped=2"), [])
+
+
 @pytest.mark.parametrize("folder", ["/proc/nope", "/proc"])  # cannot be made; cannot be written
 def test_an_output_folder_that_cannot_be_made_or_written_is_one_line(tmp_path, folder):
     """Hydra makes the folder and its log file before the job starts: their OSError is named
@@ -239,6 +258,34 @@ def test_an_output_folder_that_cannot_be_made_or_written_is_one_line(tmp_path, f
     lines = [line for line in res.stderr.strip().splitlines() if not line.startswith("Warp CUDA warning")]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     assert lines[0].startswith(f"warp_dvm: error: hydra.run.dir: the output folder {folder} cannot be")
+
+
+def test_renamed_keys_are_read_for_one_version_with_a_warning_naming_the_new_key():
+    """``interaction.epsilon`` (0.2) is ``interaction.params.epsilon`` now: a dict, a dotted
+    replace and the command line with the old key warn and mean the new one; a store's config
+    written with it reads as the config it was (no warning: the store is as it was written)."""
+    new = Config().replace(**{"interaction.params.epsilon": 0.5})
+    with pytest.warns(FutureWarning, match="interaction.epsilon is deprecated: use interaction.params.epsilon"):
+        assert Config.from_dict({"interaction": {"epsilon": 0.5}}) == new
+    with pytest.warns(FutureWarning, match="use interaction.params.epsilon"):
+        assert Config().replace(**{"interaction.epsilon": 0.5}) == new
+    with pytest.warns(FutureWarning):  # for another force it meant nothing
+        assert Config.from_dict({"interaction": {"kind": "harmonic", "epsilon": 0.5}}).interaction.params == {}
+    shown = subprocess.run([sys.executable, "-m", "warp_dvm", "--cfg", "job", "interaction.epsilon=0.5",
+                            "run.device=cpu"], capture_output=True, text=True, timeout=600)
+    assert shown.returncode == 0 and "epsilon: 0.5" in shown.stdout
+    assert "use interaction.params.epsilon" in shown.stderr
+    stored = Config().to_dict()
+    stored["interaction"]["epsilon"] = 1.0  # as 0.2 wrote every config
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert Config.from_stored(stored) == Config()
+        assert first_difference(stored, Config().to_dict()) is None  # it resumes
+        stored["interaction"]["epsilon"] = 0.5
+        assert Config.from_stored(stored) == new
+        assert first_difference(stored, new.to_dict()) is None
 
 
 def test_stored_configs_of_older_versions_load():

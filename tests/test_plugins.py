@@ -255,3 +255,30 @@ def test_replicas_of_their_own_parameters_equal_their_solo_runs(device, graph_st
             np.testing.assert_array_equal(state[key][r * n:(r + 1) * n], s[key], err_msg=f"{r} {key}")
     assert not np.array_equal(frames.z_star[0], frames.z_star[1])  # their days differ
     assert batch.rebuild_count() > 5
+
+
+def test_a_simulation_resolves_and_validates_its_config_once(monkeypatch):
+    """One replica of the config's own Pe, W and seed: its plug-ins are resolved once and its
+    values validated once (each replica of its own values would be resolved once more)."""
+    import warp_dvm.config as config_module
+    import warp_dvm.resolve as resolve_module
+    from warp_dvm.parameters import build_parameters
+
+    calls = {"resolve": 0, "validate": 0}
+
+    def counted(name, real):
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(resolve_module, "_plugins", counted("resolve", resolve_module._plugins))
+    monkeypatch.setattr(config_module, "validate", counted("validate", config_module.validate))
+    cfg = Config().replace(**{"swarm.n": 20, "domain.lx": 20.0, "domain.ly": 20.0, "run.device": "cpu"})
+    params = build_parameters(cfg, [Replica(cfg.motility.pe, cfg.motility.w, cfg.run.seed)])
+    assert calls == {"resolve": 1, "validate": 1}
+    assert params.plugins.top_speed(0.0) == params.plugins.config.motility.u0 + params.plugins.strategy.host_top_speed(
+        0.0, params.plugins.strategy_params)
+    build_parameters(cfg, [Replica(cfg.motility.pe, w, cfg.run.seed) for w in (0.5, 0.5, 0.9)])
+    assert calls == {"resolve": 1 + 3, "validate": 1 + 3}  # the base, then each distinct replica once
+

@@ -14,8 +14,9 @@ def main(argv: list[str] | None = None) -> int:
     from .warp_settings import configure_warp
 
     configure_warp()  # before anything starts Warp: no banner, no driver warnings in the one-line errors
-    if argv is not None:
-        sys.argv = [sys.argv[0], *argv]
+    from .command_line import renamed_overrides
+
+    sys.argv = [sys.argv[0], *renamed_overrides(sys.argv[1:] if argv is None else argv)]
     from .app import hydra_main, show_config
     from .exits import SIGNALS, end_command
 

@@ -40,7 +40,17 @@ class AppConfig(Config):
     sweep: Dict[str, Any] = field(default_factory=dict)
 
 
-ConfigStore.instance().store(name="warp_dvm_schema", node=AppConfig)
+def hydra_schema():
+    """The Hydra schema: :class:`AppConfig`, with each plug-in's ``params`` open to new keys, so
+    that ``strategy.params.speed=2`` works on the command line as ``+strategy.params.speed=2``
+    does (the plug-in's own Section checks the keys once the plug-in is known)."""
+    schema = OmegaConf.structured(AppConfig)
+    for section in ("strategy", "interaction", "flow"):
+        OmegaConf.set_struct(schema[section].params, False)
+    return schema
+
+
+ConfigStore.instance().store(name="warp_dvm_schema", node=hydra_schema())
 # a YAML list as the comma-separated values of a Hydra sweep (conf/sweep/phase_diagram.yaml)
 OmegaConf.register_new_resolver("sweep_values", lambda values: ",".join(str(v) for v in values), replace=True)
 OmegaConf.register_new_resolver("sweep_range", lambda n: f"range(0,{int(n)})", replace=True)

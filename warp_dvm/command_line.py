@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from typing import Any, Iterable
 
-from .config import ConfigError
+from .config import ConfigError, renamed_key
 
 
 def parse_overrides(items: Iterable[str], allowed: tuple[str, ...] | None = None,
@@ -43,6 +43,19 @@ def parse_overrides(items: Iterable[str], allowed: tuple[str, ...] | None = None
             raise ConfigError(key, f"{what} takes only {names}: keys of how a run is read, not of what it ran with")
         changes[key] = override.value()
     return changes
+
+
+def renamed_overrides(argv: list[str]) -> list[str]:
+    """The command line ``argv`` with each renamed key (:data:`warp_dvm.config.RENAMED_KEYS`) of an
+    override at its new name, with a FutureWarning naming it, so that Hydra composes it against
+    the schema of this version (``interaction.epsilon=0.5`` reads as
+    ``interaction.params.epsilon=0.5``)."""
+    out = []
+    for word in argv:
+        prefix = word[:len(word) - len(word.lstrip("+~"))]
+        key, eq, value = word[len(prefix):].partition("=")
+        out.append(f"{prefix}{renamed_key(key)}{eq}{value}" if eq and not word.startswith("-") else word)
+    return out
 
 
 def plain_text(doc: str) -> str:

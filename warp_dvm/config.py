@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -87,15 +88,17 @@ class Config:
     def from_dict(cls, data: dict | None = None) -> "Config":
         """Build a config from nested mappings, checking every key and type.
 
-        Unknown keys and wrong types raise :class:`ConfigError` naming the key.
+        Unknown keys and wrong types raise :class:`ConfigError` naming the key; a renamed key
+        (:data:`RENAMED_KEYS`) is read at its new place, with a FutureWarning naming it.
         """
-        return _from_mapping(cls, data or {}, "")
+        return _from_mapping(cls, upgraded(data or {}), "")
 
     @classmethod
     def from_stored(cls, data: dict) -> "Config":
-        """A config saved by this or an older version: keys of the result-free sections that
-        this version no longer has (retired engine settings) are dropped, the rest checked."""
-        data = dict(data)
+        """A config saved by this or an older version: renamed keys read at their new places
+        (without a warning: the store is as it was written), keys of the result-free sections
+        that this version no longer has (retired engine settings) dropped, the rest checked."""
+        data = upgraded(data, stored=True)
         for f in dataclasses.fields(cls):
             if f.name in RESULT_FREE_SECTIONS and isinstance(data.get(f.name), dict):
                 known = {g.name for g in dataclasses.fields(f.default_factory)}
@@ -109,13 +112,14 @@ class Config:
         """A copy with dotted keys replaced: ``cfg.replace(**{"swarm.n": 10})``."""
         data = self.to_dict()
         for key, value in dotted.items():
+            key = renamed_key(key)
             node = data
             *parents, leaf = key.split(".")
             for p in parents:
                 if p not in node or not isinstance(node[p], dict):
                     raise ConfigError(key, "unknown key")
                 node = node[p]
-            if leaf not in node:
+            if leaf not in node and parents[-1:] != ["params"]:  # a plug-in's params take its own keys
                 raise ConfigError(key, "unknown key")
             node[leaf] = value
         return Config.from_dict(data)
@@ -163,6 +167,57 @@ class Config:
         return validate(self)
 
 
+# ---------------------------------------------------------------------- renamed keys
+@dataclasses.dataclass(frozen=True)
+class Renamed:
+    """A key that moved into its plug-in's ``params``: read at its old place for one version."""
+
+    new: str  # its dotted key now
+    owner: str  # the plug-in kind it belongs to: for another kind it meant nothing
+    old_default: Any  # its default then (the plug-in's Section holds the same now)
+
+
+#: The keys renamed in 0.3, by their old dotted names (docs/changelog.md).
+RENAMED_KEYS = {
+    "interaction.epsilon": Renamed("interaction.params.epsilon", "wca", 1.0),
+}
+#: The kind a section names when it names none (the sections' defaults).
+_DEFAULT_KINDS = {"strategy": "paper", "interaction": "wca"}
+
+
+def renamed_key(key: str, warn: bool = True) -> str:
+    """The dotted key ``key`` names now: itself, or its new name (with a FutureWarning)."""
+    if key not in RENAMED_KEYS:
+        return key
+    new = RENAMED_KEYS[key].new
+    if warn:
+        warnings.warn(f"config key {key} is deprecated: use {new} (the old key is read until the next version)",
+                      FutureWarning, stacklevel=3)
+    return new
+
+
+def upgraded(data, stored: bool = False):
+    """Nested config ``data`` with each renamed key moved into its plug-in's params (a key given
+    at both places keeps the new one). For another plug-in kind the old key meant nothing and is
+    dropped; a ``stored`` config (every key written out, silently upgraded) drops it also at its
+    old default, which is the plug-in's default now, so that it reads as a new config does."""
+    if dataclasses.is_dataclass(data) or not hasattr(data, "keys"):
+        return data
+    out = {k: dict(v) if hasattr(v, "keys") else v for k, v in data.items()}
+    for old, rename in RENAMED_KEYS.items():
+        section, key = old.split(".")
+        if not isinstance(out.get(section), dict) or key not in out[section]:
+            continue
+        value = out[section].pop(key)
+        renamed_key(old, warn=not stored)
+        owned = out[section].get("kind", _DEFAULT_KINDS[section]) == rename.owner
+        if owned and not (stored and value == rename.old_default):
+            params = dict(out[section].get("params") or {})
+            params.setdefault(rename.new.rsplit(".", 1)[1], value)
+            out[section]["params"] = params
+    return out
+
+
 # ---------------------------------------------------------------------- helpers
 #: Keys that change no result: a run may resume, or be aggregated with others, across them
 #: (a resume on another device continues the run, but not bit for bit).
@@ -176,7 +231,9 @@ RESULT_FREE_SECTIONS = frozenset({"performance"})
 
 def first_difference(stored: dict, current: dict, ignore: frozenset = frozenset()) -> tuple | None:
     """The first ``(key, stored value, current value)`` at which two ``Config.to_dict()`` differ,
-    leaving out the keys that change no result and those in ``ignore``; None if none."""
+    leaving out the keys that change no result and those in ``ignore``; None if none. The stored
+    one may hold renamed keys (:func:`upgraded`)."""
+    stored = upgraded(stored, stored=True)
     for section, values in current.items():
         if section in RESULT_FREE_SECTIONS:
             continue

@@ -171,10 +171,9 @@ class InteractionConfig:
     #: The pair force: ``wca`` (the paper's, of strength ``epsilon``), ``harmonic`` (a soft
     #: repulsion), or ``package.module:Name``, a :class:`warp_dvm.forces.PairForce` of the user's own.
     kind: str = "wca"
-    #: The parameters of a force other than ``wca`` (its own typed section).
+    #: The force's own typed parameters (its ``Section``: for ``wca``, ``epsilon``, the strength
+    #: [energy], 1 by default, warp_dvm/forces/wca.py).
     params: Dict[str, Any] = field(default_factory=dict)
-    #: WCA strength epsilon [energy].
-    epsilon: float = 1.0
     #: Translational friction gamma_T.
     gamma_t: float = 1.0
 

@@ -76,7 +76,6 @@ def validate(config):
     _choice("strategy.target", st.target, TARGET_RULES)
     _choice("strategy.branch", st.branch, BRANCH_RULES)
     _choice("strategy.surface", st.surface, SURFACE_RULES)
-    _non_negative("interaction.epsilon", it.epsilon)
     _positive("interaction.gamma_t", it.gamma_t)
     _positive("run.dt", r.dt)
     rot = 2.0 * config.rotational_diffusion * r.dt

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .config import Config, ConfigError
+from .resolve import resolve
 
 #: Warp indexes arrays with 32-bit byte strides and dimensions.
 WARP_LIMIT = 2**31 - 1
@@ -41,7 +42,8 @@ def _struct_bytes(struct) -> int:
 
 
 def interacting(config: Config) -> bool:
-    return config.interaction.enabled and not (config.interaction.kind == "wca" and config.interaction.epsilon <= 0)
+    """Whether the swimmers feel a pair force (the lists then exist)."""
+    return resolve(config).interacting
 
 
 def some_fast_possible(config: Config) -> bool:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import importlib
 
 from .config import _from_mapping
-from .rules import ConfigError
+from .rules import ConfigError, check_fields
 
 
 def load_plugin(key: str, name: str, builtins: dict, base: type):
@@ -39,6 +39,7 @@ def plugin_section(plugin, params: dict, key: str):
             raise ConfigError(f"{key}.{next(iter(params))}", f"{type(plugin).__name__} takes no {key}")
         return None
     section = _from_mapping(plugin.Section, params, f"{key}.")
+    check_fields(section, f"{key}.")  # the checks its fields declare (rules.param)
     if hasattr(section, "validate"):
         section.validate(f"{key}.")
     return section

@@ -49,8 +49,7 @@ class Resolved:
     @property
     def interacting(self) -> bool:
         """Whether the swimmers feel the pair force: it is on and not null (WCA at epsilon 0)."""
-        it = self.config.interaction
-        return it.enabled and not (it.kind == "wca" and it.epsilon <= 0)
+        return self.config.interaction.enabled and not self.force.vanishes(self.force_section)
 
     def top_speed(self, w_down: float) -> float:
         """Fastest a swimmer of phenotype w_down swims: u0 plus its strategy's top speed (for Eq. 3

@@ -1,3 +1,3 @@
-# The calibrated paper scale (docs/calibration.md) is what conf/config.yaml holds: no change.
+# The calibrated paper scale (docs/calibration.md) is the schema's defaults: no change.
 swimmers: 1.0
 side: 1.0

@@ -8,19 +8,9 @@ from typing import Optional
 
 import warp as wp
 
-from ..rules import ConfigError
+from ..param_structs import device_struct, params_struct
+from ..rules import ConfigError, at_least, finite, param, positive
 from .base import Flow, FlowBounds, FlowSample, sample_from_gradient
-
-
-def _finite(prefix: str, name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ConfigError(f"{prefix}{name}", f"must be finite, got {value}")
-
-
-def _positive(prefix: str, name: str, value: float) -> None:
-    _finite(prefix, name, value)
-    if value <= 0:
-        raise ConfigError(f"{prefix}{name}", f"must be > 0, got {value}")
 
 
 def _depth(section, config, prefix: str) -> float:
@@ -36,14 +26,10 @@ def _depth(section, config, prefix: str) -> float:
 class UniformSection:
     """``flow.params`` of ``flow.kind=uniform``: the current u = (u_x, u_y, u_z) [sigma / tau_G]."""
 
-    u_x: float = 0.5
-    u_y: float = 0.0
+    u_x: float = param(0.5, finite)
+    u_y: float = param(0.0, finite)
     #: positive downward (a downwelling); the surface still stops swimmers at z = 0
-    u_z: float = 0.0
-
-    def validate(self, prefix: str) -> None:
-        for name in ("u_x", "u_y", "u_z"):
-            _finite(prefix, name, getattr(self, name))
+    u_z: float = param(0.0, finite)
 
 
 @wp.struct
@@ -82,20 +68,12 @@ class LinearShearSection:
     """``flow.params`` of ``flow.kind=linear_shear``: u_x(z) = S (z - z0)."""
 
     #: S = du_x/dz [1 / tau_G]
-    shear: float = 0.01
+    shear: float = param(0.01, finite)
     #: z0, the depth at rest [sigma]; null = mid-column
-    depth: Optional[float] = None
-
-    def validate(self, prefix: str) -> None:
-        _finite(prefix, "shear", self.shear)
-        if self.depth is not None:
-            _finite(prefix, "depth", self.depth)
+    depth: Optional[float] = param(None, finite)
 
 
-@wp.struct
-class LinearShearParams:
-    shear: float
-    depth: float
+LinearShearParams = params_struct(LinearShearSection)
 
 
 @wp.func
@@ -115,9 +93,7 @@ class LinearShear(Flow):
     Section = LinearShearSection
 
     def device_params(self, config, section: LinearShearSection) -> LinearShearParams:
-        p = LinearShearParams()
-        p.shear, p.depth = section.shear, _depth(section, config, "flow.params.")
-        return p
+        return device_struct(self.Params, section, depth=_depth(section, config, "flow.params."))
 
     def bounds(self, config, s: LinearShearSection) -> FlowBounds:
         z0 = _depth(s, config, "flow.params.")
@@ -132,24 +108,14 @@ class ShearLayerSection:
     """``flow.params`` of ``flow.kind=shear_layer``: u_x(z) = S delta tanh((z - z0) / delta)."""
 
     #: the peak shear S = du_x/dz at z0 [1 / tau_G]
-    shear: float = 4.0
+    shear: float = param(4.0, finite)
     #: z0, the depth of the layer [sigma]; null = mid-column
-    depth: Optional[float] = None
+    depth: Optional[float] = param(None, finite)
     #: delta, its half-thickness [sigma]: the shear is S sech^2((z - z0) / delta)
-    thickness: float = 5.0
-
-    def validate(self, prefix: str) -> None:
-        _finite(prefix, "shear", self.shear)
-        if self.depth is not None:
-            _finite(prefix, "depth", self.depth)
-        _positive(prefix, "thickness", self.thickness)
+    thickness: float = param(5.0, positive)
 
 
-@wp.struct
-class ShearLayerParams:
-    shear: float
-    depth: float
-    thickness: float
+ShearLayerParams = params_struct(ShearLayerSection)
 
 
 @wp.func
@@ -185,9 +151,7 @@ class ShearLayer(Flow):
     Section = ShearLayerSection
 
     def device_params(self, config, section: ShearLayerSection) -> ShearLayerParams:
-        p = ShearLayerParams()
-        p.shear, p.depth, p.thickness = section.shear, _depth(section, config, "flow.params."), section.thickness
-        return p
+        return device_struct(self.Params, section, depth=_depth(section, config, "flow.params."))
 
     def bounds(self, config, s: ShearLayerSection) -> FlowBounds:
         z0 = _depth(s, config, "flow.params.")
@@ -203,18 +167,11 @@ class TaylorGreenSection:
     u_x = U sin(k_x x) cos(k_z z), u_z = -U (k_x / k_z) cos(k_x x) sin(k_z z)."""
 
     #: U [sigma / tau_G]
-    speed: float = 1.0
+    speed: float = param(1.0, finite)
     #: periods across lx (two counter-rotating cells each): k_x = 2 pi cells_x / lx
-    cells_x: int = 1
+    cells_x: int = param(1, at_least(1))
     #: the cells' height [sigma], k_z = pi / height; null = their width, lx / (2 cells_x)
-    cell_height: Optional[float] = None
-
-    def validate(self, prefix: str) -> None:
-        _finite(prefix, "speed", self.speed)
-        if self.cells_x < 1:
-            raise ConfigError(f"{prefix}cells_x", f"must be >= 1, got {self.cells_x}")
-        if self.cell_height is not None:
-            _positive(prefix, "cell_height", self.cell_height)
+    cell_height: Optional[float] = param(None, positive)
 
 
 @wp.struct

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
+from ..param_structs import device_struct
+
 
 @wp.struct
 class FlowSample:
@@ -106,12 +108,14 @@ class Flow:
     - ``sample``: a ``wp.func`` ``(r: wp.vec3, t: float, params: Params) -> FlowSample``, the
       velocity, vorticity and strain rate at position r (x, y in the box, z depth, positive down)
       and time t [tau_G]. The flow must be periodic in x and y with the box's sides;
-    - ``Section``: a dataclass of its config parameters (``flow.params``), or None;
+    - ``Section``: a dataclass of its config parameters (``flow.params``), each field with its
+      default and its checks (:func:`warp_dvm.rules.param`), or None;
 
-    and implements ``device_params(config, section) -> Params`` and ``bounds(config, section) ->
-    FlowBounds``. The bounds are declared once and used for the displacement budgets of the
-    neighbour lists, the fault check and the checks of the time step; a test samples ``sample``
-    over the column and checks them.
+    and implements ``bounds(config, section) -> FlowBounds`` (and ``device_params(config, section)
+    -> Params`` where ``Params`` is not the section's fields, :mod:`warp_dvm.param_structs`). The
+    bounds are declared once and used for the displacement budgets of the neighbour lists, the
+    fault check and the checks of the time step; a test samples ``sample`` over the column and
+    checks them.
     """
 
     key: str = "flow"
@@ -120,7 +124,10 @@ class Flow:
     Section: type | None = None
 
     def device_params(self, config, section):
-        raise NotImplementedError
+        """The device parameters: ``Params`` filled from the section's fields of the same names
+        (:func:`warp_dvm.param_structs.device_struct`); a plug-in whose device values are computed
+        from its section says how."""
+        return device_struct(self.Params, section)
 
     def bounds(self, config, section) -> FlowBounds:
         raise NotImplementedError

@@ -24,7 +24,6 @@ the velocity and h/2 |u''| for the gradient (h the spacing), which the tests che
 """
 
 import hashlib
-import math
 import re
 import warnings
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ from typing import Optional
 import numpy as np
 import warp as wp
 
-from ..rules import ConfigError
+from ..rules import ConfigError, param, positive
 from .base import Flow, FlowBounds, FlowSample, sample_from_gradient
 
 #: Relative tolerance on the evenness of a grid's spacing and on its periodic span.
@@ -58,17 +57,13 @@ class GriddedSection:
     v: str = "v"
     w: str = "w"
     #: The swimmer diameter sigma in metres, for a file in SI units.
-    sigma_m: Optional[float] = None
+    sigma_m: Optional[float] = param(None, positive)
     #: tau_G in seconds, for a file in SI units.
-    tau_g_s: Optional[float] = None
+    tau_g_s: Optional[float] = param(None, positive)
 
     def validate(self, prefix: str) -> None:
         if not self.path or self.path == "???":  # (Hydra's mark of a value still to give)
             raise ConfigError(f"{prefix}path", "a gridded flow needs the path of a Zarr store or a NetCDF file")
-        for name in ("sigma_m", "tau_g_s"):
-            value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"{prefix}{name}", f"must be > 0, got {value}")
 
 
 @dataclass

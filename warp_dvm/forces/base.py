@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from ..param_structs import device_struct
+
 #: Fixed-point scale of the force sums: 2^32 units per unit force (resolution 2.3e-10,
 #: range +-2.1e9, far beyond any force a resolved step can have: a swimmer that moved
 #: dt F / gamma_T of more than sigma in one step stops the run as a numerical fault).
@@ -37,14 +39,17 @@ class PairForce:
     A subclass sets:
 
     - ``key``: a short name (it names the compiled engine module);
-    - ``Params``: a ``wp.struct`` of the force's device parameters;
+    - ``Params``: a ``wp.struct`` of the force's device parameters, usually
+      ``params_struct(Section)`` (:mod:`warp_dvm.param_structs`);
     - ``force``: a ``wp.func`` ``(d: wp.vec3, r2: float, params: Params) -> wp.vec3``, the force on
       swimmer i from swimmer j at separation d = r_i - r_j (minimum image), with r2 = |d|^2 below
       the cutoff squared; the step never calls it beyond the cutoff;
-    - ``Section``: a dataclass of its config parameters (``interaction.params``), or None;
+    - ``Section``: a dataclass of its config parameters (``interaction.params``), each field with
+      its default and its checks (:func:`warp_dvm.rules.param`), or None;
 
-    and implements ``cutoff(section)`` [sigma] and ``device_params(config, section)``. The cutoff
-    sets the hash grid's cell width and the neighbour lists' reach.
+    and implements ``cutoff(section)`` [sigma] (and ``device_params(config, section)`` where
+    ``Params`` is not the section's fields). The cutoff sets the hash grid's cell width and the
+    neighbour lists' reach.
     """
 
     key: str = "force"
@@ -55,5 +60,13 @@ class PairForce:
     def cutoff(self, section) -> float:
         raise NotImplementedError
 
+    def vanishes(self, section) -> bool:
+        """Whether the force is zero at every distance with these parameters (WCA at epsilon = 0):
+        the engine then builds no neighbour lists, as for ``interaction.enabled=false``."""
+        return False
+
     def device_params(self, config, section):
-        raise NotImplementedError
+        """The device parameters: ``Params`` filled from the section's fields of the same names
+        (:func:`warp_dvm.param_structs.device_struct`); a plug-in whose device values are computed
+        from its section says how."""
+        return device_struct(self.Params, section)

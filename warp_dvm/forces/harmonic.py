@@ -5,7 +5,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from ..rules import ConfigError
+from ..param_structs import params_struct
+from ..rules import param, positive
 from .base import PairForce
 
 
@@ -14,20 +15,12 @@ class HarmonicSection:
     """``interaction.params`` of ``interaction.kind=harmonic``."""
 
     #: Spring constant k [energy / sigma^2].
-    stiffness: float = 100.0
+    stiffness: float = param(100.0, positive)
     #: Contact distance d [sigma]: the force acts for r < d.
-    diameter: float = 1.0
-
-    def validate(self, prefix: str) -> None:
-        for name in ("stiffness", "diameter"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{prefix}{name}", f"must be > 0, got {getattr(self, name)}")
+    diameter: float = param(1.0, positive)
 
 
-@wp.struct
-class HarmonicParams:
-    stiffness: float
-    diameter: float
+HarmonicParams = params_struct(HarmonicSection)
 
 
 @wp.func
@@ -50,8 +43,3 @@ class Harmonic(PairForce):
 
     def cutoff(self, section: HarmonicSection) -> float:
         return section.diameter
-
-    def device_params(self, config, section: HarmonicSection) -> HarmonicParams:
-        p = HarmonicParams()
-        p.stiffness, p.diameter = section.stiffness, section.diameter
-        return p

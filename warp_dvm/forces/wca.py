@@ -1,16 +1,26 @@
 """The Weeks-Chandler-Andersen excluded volume of the paper (Eqs. 6-7)."""
 
+from dataclasses import dataclass
+
 import warp as wp
 
+from ..param_structs import params_struct
+from ..rules import non_negative, param
 from .base import PairForce
 
 #: WCA cutoff 2^(1/6) sigma (sigma = 1, the swimmer diameter).
 WCA_CUTOFF = 2.0 ** (1.0 / 6.0)
 
 
-@wp.struct
-class WCAParams:
-    epsilon: float  # interaction strength [energy]
+@dataclass
+class WCASection:
+    """``interaction.params`` of ``interaction.kind=wca``, the default."""
+
+    #: Interaction strength epsilon [energy]; 0 = no force (ideal swimmers).
+    epsilon: float = param(1.0, non_negative)
+
+
+WCAParams = params_struct(WCASection)
 
 
 @wp.func
@@ -27,16 +37,15 @@ def wca_force(d: wp.vec3, r2: float, params: WCAParams) -> wp.vec3:
 
 class WCA(PairForce):
     """U = 4 eps [(sigma/r)^12 - (sigma/r)^6] + eps for r < 2^(1/6) sigma: purely repulsive hard
-    cores (``interaction.epsilon``)."""
+    cores (``interaction.params.epsilon``)."""
 
     key = "wca"
     Params = WCAParams
     force = wca_force
+    Section = WCASection
 
     def cutoff(self, section) -> float:
         return WCA_CUTOFF
 
-    def device_params(self, config, section) -> WCAParams:
-        p = WCAParams()
-        p.epsilon = config.interaction.epsilon
-        return p
+    def vanishes(self, section: WCASection) -> bool:
+        return section.epsilon <= 0

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import math
 
+from ..light import LocalLight
+from ..param_structs import device_struct
+
 
 class Strategy:
     """A swimming strategy (paper Eq. 3 for the default :class:`~warp_dvm.strategies.paper.Paper`).
@@ -18,16 +21,19 @@ class Strategy:
     A subclass sets:
 
     - ``key``: a short name (it names the compiled engine module);
-    - ``Params``: a ``wp.struct`` of its device parameters (one per parameter set of a batch);
+    - ``Params``: a ``wp.struct`` of its device parameters (one per parameter set of a batch),
+      usually ``params_struct(Section)`` (:mod:`warp_dvm.param_structs`);
     - ``velocity``: a ``wp.func`` ``(z: float, w_down: float, light: LocalLight, params: Params)
       -> float``, w positive upward;
     - ``top_speed``: a ``wp.func`` ``(w_down: float, params: Params) -> float``, the largest |w| a
       swimmer of phenotype w_down can reach. The engine uses this one function on the device (each
       swimmer's displacement budget) and on the host (the largest budget, the time step's bound),
       so the neighbour lists stay correct; a test samples ``velocity`` and checks the bound;
-    - ``Section``: a dataclass of its config parameters (``strategy.params``), or None;
+    - ``Section``: a dataclass of its config parameters (``strategy.params``), each field with its
+      default and its checks (``param(1.0, positive)``, :mod:`warp_dvm.rules`), or None;
 
-    and implements ``device_params(config, section) -> Params``.
+    and, where ``Params`` is not the section's fields, implements ``device_params(config, section)
+    -> Params``.
     """
 
     key: str = "strategy"
@@ -37,13 +43,14 @@ class Strategy:
     Section: type | None = None
 
     def device_params(self, config, section):
-        raise NotImplementedError
+        """The device parameters: ``Params`` filled from the section's fields of the same names
+        (:func:`warp_dvm.param_structs.device_struct`); a plug-in whose device values are computed
+        from its section says how."""
+        return device_struct(self.Params, section)
 
     def night_velocity(self, config, params, w_down: float) -> float:
         """w of a swimmer just below the niche H in the dark (no light: I = dI/dt = 0, z_* = H),
         evaluated on the host: what the floating line of the phase diagram balances."""
-        from ..light import LocalLight
-
         light = LocalLight()
         light.intensity = light.rate = 0.0
         light.k_d = config.k_d

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import warp as wp
 
 from ..light import LocalLight
-from ..rules import ConfigError
+from ..param_structs import params_struct
+from ..rules import non_negative, param, positive
 from .base import Strategy
 
 
@@ -16,21 +17,12 @@ class TargetDepthSection:
     """``strategy.params`` of ``strategy.kind=target_depth``."""
 
     #: Swimming speed toward z_*(t) [sigma / tau_G].
-    speed: float = 1.0
+    speed: float = param(1.0, positive)
     #: Half-width of the band around z_*(t) in which w = 0 [sigma].
-    dead_band: float = 10.0
-
-    def validate(self, prefix: str) -> None:
-        if not self.speed > 0:
-            raise ConfigError(f"{prefix}speed", f"must be > 0, got {self.speed}")
-        if not self.dead_band >= 0:
-            raise ConfigError(f"{prefix}dead_band", f"must be >= 0, got {self.dead_band}")
+    dead_band: float = param(10.0, non_negative)
 
 
-@wp.struct
-class TargetDepthParams:
-    speed: float
-    dead_band: float
+TargetDepthParams = params_struct(TargetDepthSection)
 
 
 @wp.func
@@ -56,8 +48,3 @@ class TargetDepth(Strategy):
     velocity = target_depth_velocity
     top_speed = target_depth_top_speed
     Section = TargetDepthSection
-
-    def device_params(self, config, section: TargetDepthSection) -> TargetDepthParams:
-        p = TargetDepthParams()
-        p.speed, p.dead_band = section.speed, section.dead_band
-        return p
