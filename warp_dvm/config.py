@@ -181,8 +181,8 @@ class Renamed:
 RENAMED_KEYS = {
     "interaction.epsilon": Renamed("interaction.params.epsilon", "wca", 1.0),
 }
-#: The kind a section names when it names none (the sections' defaults).
-_DEFAULT_KINDS = {"strategy": "paper", "interaction": "wca"}
+#: The kind a section names when it names none (its default).
+_DEFAULT_KINDS = {"strategy": StrategyConfig().kind, "interaction": InteractionConfig().kind}
 
 
 def renamed_key(key: str, warn: bool = True) -> str:
