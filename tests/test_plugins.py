@@ -15,6 +15,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, ConfigError, Replica, Simulation
+from warp_dvm.resolve import resolve
 from warp_dvm.store import RunStore
 from warp_dvm.strategies import BUILTIN
 from warp_dvm.testing import check_top_speed
@@ -167,17 +168,17 @@ def test_user_strategy_and_force_run_from_the_command_line(tmp_path, user_module
 def test_plugin_errors_are_one_line_naming_the_key(user_module):
     name, _ = user_module
     with pytest.raises(ConfigError, match="^strategy.kind: cannot import"):
-        Config.from_dict({"strategy": {"kind": "no_such_module_xyz:Nope"}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": "no_such_module_xyz:Nope"}}))
     with pytest.raises(ConfigError, match="^strategy.kind: .* has no 'Nope'"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Nope"}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Nope"}}))
     with pytest.raises(ConfigError, match="^strategy.params.speed: must be a number"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"speed": "fast"}}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"speed": "fast"}}}))
     with pytest.raises(ConfigError, match="^strategy.params.sped: unknown key"):
-        Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"sped": 1.0}}}).validate()
+        resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"sped": 1.0}}}))
     with pytest.raises(ConfigError, match="^strategy.params.l: Paper takes no strategy.params"):
-        Config.from_dict({"strategy": {"params": {"l": 1.0}}}).validate()
+        resolve(Config.from_dict({"strategy": {"params": {"l": 1.0}}}))
     with pytest.raises(ConfigError, match="^interaction.kind: unknown 'lj'"):
-        Config.from_dict({"interaction": {"kind": "lj"}}).validate()
+        resolve(Config.from_dict({"interaction": {"kind": "lj"}}))
 
 
 PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surface", "light.i_star_relative_to",
@@ -248,3 +249,30 @@ def test_replicas_of_their_own_parameters_equal_their_solo_runs(device, graph_st
             np.testing.assert_array_equal(state[key][r * n:(r + 1) * n], s[key], err_msg=f"{r} {key}")
     assert not np.array_equal(frames.z_star[0], frames.z_star[1])  # their days differ
     assert batch.rebuild_count() > 5
+
+
+def test_a_simulation_resolves_and_validates_its_config_once(monkeypatch):
+    """One replica of the config's own Pe, W and seed: its plug-ins are resolved once and its
+    values validated once (each replica of its own values would be resolved once more)."""
+    import warp_dvm.config as config_module
+    import warp_dvm.resolve as resolve_module
+    from warp_dvm.parameters import build_parameters
+
+    calls = {"resolve": 0, "validate": 0}
+
+    def counted(name, real):
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+        return call
+
+    monkeypatch.setattr(resolve_module, "_plugins", counted("resolve", resolve_module._plugins))
+    monkeypatch.setattr(config_module, "validate", counted("validate", config_module.validate))
+    cfg = Config().replace(**{"swarm.n": 20, "domain.lx": 20.0, "domain.ly": 20.0, "run.device": "cpu"})
+    params = build_parameters(cfg, [Replica(cfg.motility.pe, cfg.motility.w, cfg.run.seed)])
+    assert calls == {"resolve": 1, "validate": 1}
+    assert params.plugins.top_speed(0.0) == params.plugins.config.motility.u0 + params.plugins.strategy.host_top_speed(
+        0.0, params.plugins.strategy_params)
+    build_parameters(cfg, [Replica(cfg.motility.pe, w, cfg.run.seed) for w in (0.5, 0.5, 0.9)])
+    assert calls == {"resolve": 1 + 3, "validate": 1 + 3}  # the base, then each distinct replica once
+

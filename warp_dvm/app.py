@@ -24,6 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from .config import Config, ConfigError
 from .exits import KNOWN_ERRORS, RunInterrupted, end_job, exit_code, one_line  # noqa: F401 - re-exported
 from .lock import RunLock
+from .resolve import resolve
 from .simulation import resolve_device
 from .store_files import StoreWriteError, write_file
 
@@ -39,7 +40,17 @@ class AppConfig(Config):
     sweep: Dict[str, Any] = field(default_factory=dict)
 
 
-ConfigStore.instance().store(name="warp_dvm_schema", node=AppConfig)
+def hydra_schema():
+    """The Hydra schema: :class:`AppConfig`, with each plug-in's ``params`` open to new keys, so
+    that ``strategy.params.speed=2`` works on the command line as ``+strategy.params.speed=2``
+    does (the plug-in's own Section checks the keys once the plug-in is known)."""
+    schema = OmegaConf.structured(AppConfig)
+    for section in ("strategy", "interaction", "flow"):
+        OmegaConf.set_struct(schema[section].params, False)
+    return schema
+
+
+ConfigStore.instance().store(name="warp_dvm_schema", node=hydra_schema())
 # a YAML list as the comma-separated values of a Hydra sweep (conf/sweep/phase_diagram.yaml)
 OmegaConf.register_new_resolver("sweep_values", lambda values: ",".join(str(v) for v in values), replace=True)
 OmegaConf.register_new_resolver("sweep_range", lambda n: f"range(0,{int(n)})", replace=True)
@@ -133,7 +144,7 @@ def config_from_hydra(cfg: DictConfig, overrides: list[str] | None = None) -> Co
     overridden = {o.lstrip("+~").split("=", 1)[0] for o in (overrides or [])}
     config = species_share_n(Config.from_dict(data), overridden)
     config = config.validate()  # the values as given are named in any error
-    return resolve_scale(config, overridden).validate()
+    return resolve(resolve_scale(config, overridden)).config
 
 
 def species_share_n(config: Config, overridden: set[str]) -> Config:

@@ -34,17 +34,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
-from .config_sections import (  # noqa: F401 - re-exported: the package and its users import them from here
-    BRANCH_RULES,
-    EXITS,
-    FORMS,
-    I_STAR_REFERENCES,
-    PROFILES,
-    SURFACE_RULES,
-    TARGET_RULES,
+from .config_sections import (  # noqa: F401 - re-exported: users import the schema from here
     AnalysisConfig,
     DomainConfig,
     FlowConfig,
@@ -58,25 +52,21 @@ from .config_sections import (  # noqa: F401 - re-exported: the package and its 
     StrategyConfig,
     SwarmConfig,
 )
-
-#: Bound on the rotational-noise increment per step, ``2 D_R dt``. Above it the
-#: Euler-Maruyama orientation update is no longer a small rotation (docs/model.md).
-MAX_ROTATIONAL_STEP = 0.1
-#: Bound on the deterministic displacement per step, in sigma: the WCA force is stiff and an
-#: explicit step that moves a swimmer a good part of its cutoff is not resolved.
-MAX_DISPLACEMENT_STEP = 0.05
-#: Diameter of the swimmers: the unit of length.
-SIGMA = 1.0
-
-
-class ConfigError(ValueError):
-    """A config value that cannot run. ``str()`` is one line that starts with the key."""
-
-    def __init__(self, key: str, message: str):
-        self.key = key
-        self.message = message
-        super().__init__(f"{key}: {message}")
-
+from .config_validation import validate
+from .rules import (  # noqa: F401 - re-exported: users import the error and the readings from here
+    BRANCH_RULES,
+    DEPTH_AXES,
+    EXITS,
+    FORMS,
+    I_STAR_REFERENCES,
+    MAX_DISPLACEMENT_STEP,
+    MAX_ROTATIONAL_STEP,
+    PROFILES,
+    SIGMA,
+    SURFACE_RULES,
+    TARGET_RULES,
+    ConfigError,
+)
 
 
 @dataclass
@@ -98,15 +88,17 @@ class Config:
     def from_dict(cls, data: dict | None = None) -> "Config":
         """Build a config from nested mappings, checking every key and type.
 
-        Unknown keys and wrong types raise :class:`ConfigError` naming the key.
+        Unknown keys and wrong types raise :class:`ConfigError` naming the key; a renamed key
+        (:data:`RENAMED_KEYS`) is read at its new place, with a FutureWarning naming it.
         """
-        return _from_mapping(cls, data or {}, "")
+        return _from_mapping(cls, upgraded(data or {}), "")
 
     @classmethod
     def from_stored(cls, data: dict) -> "Config":
-        """A config saved by this or an older version: keys of the result-free sections that
-        this version no longer has (retired engine settings) are dropped, the rest checked."""
-        data = dict(data)
+        """A config saved by this or an older version: renamed keys read at their new places
+        (without a warning: the store is as it was written), keys of the result-free sections
+        that this version no longer has (retired engine settings) dropped, the rest checked."""
+        data = upgraded(data, stored=True)
         for f in dataclasses.fields(cls):
             if f.name in RESULT_FREE_SECTIONS and isinstance(data.get(f.name), dict):
                 known = {g.name for g in dataclasses.fields(f.default_factory)}
@@ -120,13 +112,14 @@ class Config:
         """A copy with dotted keys replaced: ``cfg.replace(**{"swarm.n": 10})``."""
         data = self.to_dict()
         for key, value in dotted.items():
+            key = renamed_key(key)
             node = data
             *parents, leaf = key.split(".")
             for p in parents:
                 if p not in node or not isinstance(node[p], dict):
                     raise ConfigError(key, "unknown key")
                 node = node[p]
-            if leaf not in node:
+            if leaf not in node and parents[-1:] != ["params"]:  # a plug-in's params take its own keys
                 raise ConfigError(key, "unknown key")
             node[leaf] = value
         return Config.from_dict(data)
@@ -148,23 +141,6 @@ class Config:
         """Mean downward strategy speed w_down = W w_up."""
         return self.motility.w * self.w_up
 
-    def top_speed(self, w_down: float) -> float:
-        """Fastest a swimmer of phenotype w_down swims: u0 plus its strategy's top speed (for Eq. 3
-        max(1.5 w_down, w_up + w_down / 2)), as the strategy defines it."""
-        if not self.strategy.enabled:
-            return self.motility.u0
-        from .plugins import resolved_plugins
-
-        plugins = resolved_plugins(self)
-        return self.motility.u0 + plugins.strategy.host_top_speed(w_down, plugins.strategy_params)
-
-    @property
-    def cutoff(self) -> float:
-        """The pair force's cutoff [sigma] (2^(1/6) for WCA)."""
-        from .plugins import resolved_plugins
-
-        return resolved_plugins(self).cutoff
-
     @property
     def k_d(self) -> float:
         """Light attenuation k_d: ln(20) / lz unless set."""
@@ -184,11 +160,62 @@ class Config:
 
     # ------------------------------------------------------------------ validation
     def validate(self) -> "Config":
-        """Check every value; raise :class:`ConfigError` naming the first bad key
-        (:func:`warp_dvm.config_validation.validate`)."""
-        from .config_validation import validate  # here: that module imports this one (ConfigError, the bounds)
-
+        """Check every value the config alone decides; raise :class:`ConfigError` naming the
+        first bad key (:func:`warp_dvm.config_validation.validate`). What needs the plug-ins (their
+        parameters, the time step's bound by the fastest swimmer, the flow's) is checked by
+        :func:`warp_dvm.resolve.resolve`, which runs this first."""
         return validate(self)
+
+
+# ---------------------------------------------------------------------- renamed keys
+@dataclasses.dataclass(frozen=True)
+class Renamed:
+    """A key that moved into its plug-in's ``params``: read at its old place for one version."""
+
+    new: str  # its dotted key now
+    owner: str  # the plug-in kind it belongs to: for another kind it meant nothing
+    old_default: Any  # its default then (the plug-in's Section holds the same now)
+
+
+#: The keys renamed in 0.3, by their old dotted names (docs/changelog.md).
+RENAMED_KEYS = {
+    "interaction.epsilon": Renamed("interaction.params.epsilon", "wca", 1.0),
+}
+#: The kind a section names when it names none (its default).
+_DEFAULT_KINDS = {"strategy": StrategyConfig().kind, "interaction": InteractionConfig().kind}
+
+
+def renamed_key(key: str, warn: bool = True) -> str:
+    """The dotted key ``key`` names now: itself, or its new name (with a FutureWarning)."""
+    if key not in RENAMED_KEYS:
+        return key
+    new = RENAMED_KEYS[key].new
+    if warn:
+        warnings.warn(f"config key {key} is deprecated: use {new} (the old key is read until the next version)",
+                      FutureWarning, stacklevel=3)
+    return new
+
+
+def upgraded(data, stored: bool = False):
+    """Nested config ``data`` with each renamed key moved into its plug-in's params (a key given
+    at both places keeps the new one). For another plug-in kind the old key meant nothing and is
+    dropped; a ``stored`` config (every key written out, silently upgraded) drops it also at its
+    old default, which is the plug-in's default now, so that it reads as a new config does."""
+    if dataclasses.is_dataclass(data) or not hasattr(data, "keys"):
+        return data
+    out = {k: dict(v) if hasattr(v, "keys") else v for k, v in data.items()}
+    for old, rename in RENAMED_KEYS.items():
+        section, key = old.split(".")
+        if not isinstance(out.get(section), dict) or key not in out[section]:
+            continue
+        value = out[section].pop(key)
+        renamed_key(old, warn=not stored)
+        owned = out[section].get("kind", _DEFAULT_KINDS[section]) == rename.owner
+        if owned and not (stored and value == rename.old_default):
+            params = dict(out[section].get("params") or {})
+            params.setdefault(rename.new.rsplit(".", 1)[1], value)
+            out[section]["params"] = params
+    return out
 
 
 # ---------------------------------------------------------------------- helpers
@@ -204,7 +231,9 @@ RESULT_FREE_SECTIONS = frozenset({"performance"})
 
 def first_difference(stored: dict, current: dict, ignore: frozenset = frozenset()) -> tuple | None:
     """The first ``(key, stored value, current value)`` at which two ``Config.to_dict()`` differ,
-    leaving out the keys that change no result and those in ``ignore``; None if none."""
+    leaving out the keys that change no result and those in ``ignore``; None if none. The stored
+    one may hold renamed keys (:func:`upgraded`)."""
+    stored = upgraded(stored, stored=True)
     for section, values in current.items():
         if section in RESULT_FREE_SECTIONS:
             continue

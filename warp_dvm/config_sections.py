@@ -15,16 +15,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
-#: The readings of the paper's ambiguous formulas (docs/model.md), in the order of their codes
-#: on the device.
-TARGET_RULES = ("niche_floor", "isolume", "printed")
-BRANCH_RULES = ("target", "light")
-SURFACE_RULES = ("clamp", "dirichlet")
-FORMS = ("printed", "richards")
-PROFILES = ("concentration", "organism_mean")
-EXITS = ("removed", "at_bottom")
-I_STAR_REFERENCES = ("i0", "surface_now")
-
 
 @dataclass
 class SpeciesConfig:
@@ -181,10 +171,9 @@ class InteractionConfig:
     #: The pair force: ``wca`` (the paper's, of strength ``epsilon``), ``harmonic`` (a soft
     #: repulsion), or ``package.module:Name``, a :class:`warp_dvm.forces.PairForce` of the user's own.
     kind: str = "wca"
-    #: The parameters of a force other than ``wca`` (its own typed section).
+    #: The force's own typed parameters (its ``Section``: for ``wca``, ``epsilon``, the strength
+    #: [energy], 1 by default, warp_dvm/forces/wca.py).
     params: Dict[str, Any] = field(default_factory=dict)
-    #: WCA strength epsilon [energy].
-    epsilon: float = 1.0
     #: Translational friction gamma_T.
     gamma_t: float = 1.0
 
@@ -228,10 +217,6 @@ class RunConfig:
     lock_stale_minutes: float = 5.0
     #: Resume a store last written by another warp_dvm or Warp version (then not bit for bit).
     allow_version_change: bool = False
-
-
-#: The choices of ``output.depth_axis``.
-DEPTH_AXES = ("swarm", "full", "log")
 
 
 @dataclass

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from .config import ConfigError
+from .rules import ConfigError
 
 #: In a :class:`PluginFunction`'s arguments: the plug-in's own ``Params`` struct.
 PARAMS = "Params"

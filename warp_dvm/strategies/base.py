@@ -13,6 +13,7 @@ import math
 
 from ..light import LocalLight
 from ..plugin_checks import PARAMS, PluginFunction, unimplemented
+from ..param_structs import device_struct
 
 
 class Strategy:
@@ -21,7 +22,8 @@ class Strategy:
     A subclass sets:
 
     - ``key``: a short name (it names the compiled engine module);
-    - ``Params``: a ``wp.struct`` of its device parameters (one per parameter set of a batch);
+    - ``Params``: a ``wp.struct`` of its device parameters (one per parameter set of a batch),
+      usually ``params_struct(Section)`` (:mod:`warp_dvm.param_structs`);
     - ``velocity``: a ``wp.func`` ``(z: float, w_down: float, light: LocalLight, params: Params)
       -> float``, w positive upward;
     - ``top_speed``: a ``wp.func`` ``(w_down: float, params: Params) -> float``, the largest |w| a
@@ -29,10 +31,13 @@ class Strategy:
       swimmer's displacement budget) and on the host (the largest budget, the time step's bound),
       so the neighbour lists stay correct; :func:`warp_dvm.testing.check_top_speed` samples
       ``velocity`` and checks the bound;
-    - ``Section``: a dataclass of its config parameters (``strategy.params``), or None;
+    - ``Section``: a dataclass of its config parameters (``strategy.params``), each field with its
+      default and its checks (``param(1.0, positive)``, :mod:`warp_dvm.rules`), or None;
 
-    and implements ``device_params(config, section) -> Params``. :data:`FUNCTIONS` declares the
-    two functions as the engine calls them; a plug-in is checked against it as it loads.
+    and, where ``Params`` is not the section's fields, implements ``device_params(config, section)
+    -> Params``.
+    :data:`FUNCTIONS` declares the Warp functions as the engine calls them; a plug-in is checked
+    against it as it loads.
     """
 
     #: ``velocity`` and ``top_speed`` as the step and the displacement budgets call them.
@@ -48,9 +53,11 @@ class Strategy:
     top_speed: object
     Section: type | None = None
 
-    @unimplemented
     def device_params(self, config, section):
-        raise NotImplementedError
+        """The device parameters: ``Params`` filled from the section's fields of the same names
+        (:func:`warp_dvm.param_structs.device_struct`); a plug-in whose device values are computed
+        from its section says how."""
+        return device_struct(self.Params, section)
 
     def night_velocity(self, config, params, w_down: float) -> float:
         """w of a swimmer just below the niche H in the dark (no light: I = dI/dt = 0, z_* = H),
