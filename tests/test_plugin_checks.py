@@ -17,6 +17,7 @@ import warp as wp
 from warp_dvm import Config, ConfigError, Simulation
 from warp_dvm.flows import Flow
 from warp_dvm.forces import PairForce
+from warp_dvm.resolve import resolve
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore
 from warp_dvm.strategies import Strategy
@@ -106,13 +107,6 @@ class NoTopSpeed(Strategy):
         return GlideParams()
 
 
-class NoDeviceParams(Strategy):
-    key = "glide"
-    Params = GlideParams
-    velocity = glide_velocity
-    top_speed = glide_top_speed
-
-
 @dataclass
 class NotAStruct:
     speed: float = 1.0
@@ -186,7 +180,6 @@ LINES = [
     ("strategy.kind", "NotAWarpFunction", "velocity must be a @wp.func (z: float, w_down: float, light: LocalLight, "
                                           "params: GlideParams) -> float, got <function plain_velocity at "),
     ("strategy.kind", "NoTopSpeed", "sets no top_speed (a @wp.func (w_down: float, params: GlideParams) -> float)"),
-    ("strategy.kind", "NoDeviceParams", "does not define device_params(config, section)"),
     ("strategy.kind", "ParamsNotAStruct", "Params must be a @wp.struct, got <class "),
     ("strategy.kind", "SectionNotADataclass", "Section must be a dataclass of its config parameters, or None, "
                                               "got <class 'dict'>"),
@@ -221,17 +214,19 @@ def mistake_config(key: str, plugin: str) -> dict:
 def test_each_mistake_is_one_line_naming_the_plugin(mistakes, key, plugin, line):
     name, _ = mistakes
     with pytest.raises(ConfigError) as caught:
-        Config.from_dict(mistake_config(key, f"{name}:{plugin}")).validate()
+        resolve(Config.from_dict(mistake_config(key, f"{name}:{plugin}")))
     text = str(caught.value)
     assert text.startswith(f"{key}: {name}:{plugin}: {line}") and "\n" not in text
 
 
 def test_the_right_plugin_loads(mistakes):
     name, _ = mistakes
-    Config.from_dict({"strategy": {"kind": f"{name}:Glide"}}).validate()
+    resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide"}}))
 
 
-@pytest.mark.parametrize("plugin", ["WrongVelocity", "NoTopSpeed", "NoDeviceParams"])
+# (a missing device_params, the third mistake of issue 42, is none now: the base derives it from
+# the Section, warp_dvm.param_structs)
+@pytest.mark.parametrize("plugin", ["WrongVelocity", "NoTopSpeed"])
 def test_each_mistake_from_the_command_line_is_one_line_with_exit_code_2_and_no_store(tmp_path, mistakes, plugin):
     """The three mistakes of issue 42 through ``python -m warp_dvm``, the module on PYTHONPATH
     as docs/library.md has it: one line, exit status 2, and no run folder (no store, no log)."""
