@@ -320,7 +320,7 @@ def test_gradient_through_the_solve_with_checkpoints():
         frames = solve(co, 4000.0, 100, 400.0, 20.0, checkpoint=checkpoint)
         depth = (frames.density[0] * frames.z).sum(-1).mean()
         (grad,) = torch.autograd.grad(depth, l)
-        return float(depth), float(grad)
+        return float(depth.detach()), float(grad)
 
     plain, blocked = mean_depth(0), mean_depth(3)
     assert blocked[0] == pytest.approx(plain[0], rel=1e-12)
