@@ -3,7 +3,14 @@ run the tests that should catch each.
 
     python scripts/mutants.py                 # every mutation, then the table
     python scripts/mutants.py --only NAME     # one (or several: --only A --only B)
-    python scripts/mutants.py --list          # the mutations, and whether each still applies
+    python scripts/mutants.py --list          # the mutations, their tests, and whether each still applies
+    python scripts/mutants.py --tests tests   # each mutation against the whole suite, not its own tests
+    python scripts/mutants.py --write-docs    # ... and the table into docs/testing.md
+
+Each mutation is run without the golden digests (:data:`GOLDEN`: fingerprints of whole runs,
+recorded once, which fail on any change of any bit and so would "catch" every mutation without
+saying what behaviour broke); ``--exclude`` names other tests to leave out (``--exclude ''``
+leaves out none). The table names what was left out.
 
 Each mutation is a file, an exact text in it, the text that replaces it and the tests (pytest
 node ids) that should fail. The real tree is never written: each mutation gets a fresh copy
@@ -59,6 +66,11 @@ FLOW = "tests/test_flow.py"
 SPECIES = "tests/test_species.py"
 CLUSTER = "tests/test_cluster.py"
 SCORECARD = "tests/test_scorecard.py"
+
+#: The golden digests: each compares a whole run's bits with a fingerprint recorded once, so it
+#: fails on any change at all and names no behaviour. Left out of every mutation's tests (and of
+#: the baseline) unless ``--exclude`` says otherwise.
+GOLDEN = ("test_still_water_changes_no_bit", "test_every_variant_changes_no_bit")
 
 MUTATIONS = [
     # ------------------------------------------------------------------ physics
@@ -380,11 +392,17 @@ def scratch_copy(files: list[str]) -> Path:
     return scratch
 
 
-def run_tests(scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool) -> tuple[int, str, float]:
+def deselection(exclude: tuple[str, ...]) -> list[str]:
+    """pytest's ``-k`` that leaves out the tests of these names (every parametrization of each)."""
+    return ["-k", " and ".join(f"not {name}" for name in exclude)] if exclude else []
+
+
+def run_tests(scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool,
+              exclude: tuple[str, ...] = ()) -> tuple[int, str, float]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(scratch), os.environ.get("PYTHONPATH", "")]).rstrip(
         os.pathsep), "PYTHONDONTWRITEBYTECODE": "1", "PYTHONWARNINGS": "ignore"}
     cmd = [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-p", "no:warnings",
-           *(["-x"] if first_failure else []), *tests]
+           *(["-x"] if first_failure else []), *deselection(exclude), *tests]
     began = time.monotonic()
     try:
         res = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
@@ -403,14 +421,64 @@ def imported_from(scratch: Path) -> str:
                           capture_output=True, text=True, check=True).stdout.strip()
 
 
+#: The page that shows the last whole table, and the lines between which ``--write-docs`` writes it.
+DOCS = ROOT / "docs" / "testing.md"
+TABLE_BEGIN = "<!-- the mutation table: written by python scripts/mutants.py --write-docs -->"
+TABLE_END = "<!-- end of the mutation table -->"
+
+
+def commit_described() -> str:
+    """HEAD's short hash, and whether the files that ran differ from it (the docs page aside)."""
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+
+    changed = [line for line in git("status", "--porcelain").splitlines()
+               if not line.endswith(str(DOCS.relative_to(ROOT))) and not line.endswith(".venv")]
+    return git("rev-parse", "--short", "HEAD") + (" with changes not yet committed" if changed else "")
+
+
+def table(rows, exclude: tuple[str, ...], baseline: tuple[int, float] | None, total: float) -> str:
+    """The run's report in Markdown: what ran and what was left out, the table, the count."""
+    missed = [r[0] for r in rows if r[2] != "yes"]
+    left_out = (", ".join(f"`{name}`" for name in exclude) if exclude else "nothing")
+    ran = (f"the baseline (the {baseline[0]} test selections on the unmutated copy) passed in {baseline[1]:.0f} s, "
+           if baseline else "no baseline, ")
+    lines = [f"Commit {commit_described()}, {os.cpu_count()} CPU cores, one mutation at a time: {ran}then the "
+             f"{len(rows)} mutations took {total:.0f} s. Left out of every selection: {left_out}.", "",
+             "| mutation | file | caught | by | seconds |", "|---|---|---|---|---|"]
+    lines += [f"| {name} | `{file}` | {caught} | `{by}` | {seconds:.0f} |" for name, file, caught, by, seconds in rows]
+    lines += ["", f"{len(rows) - len(missed)} of {len(rows)} caught"
+              + (f"; not caught: {', '.join(missed)}." if missed else ".")]
+    return "\n".join(lines) + "\n"
+
+
+def write_docs(text: str, page: Path = DOCS) -> None:
+    """Put ``text`` between the table's marks in ``page``, in place of what was there."""
+    doc = page.read_text()
+    if doc.count(TABLE_BEGIN) != 1 or doc.count(TABLE_END) != 1:
+        raise SystemExit(f"{page.relative_to(ROOT)} must hold the table's marks once each:\n{TABLE_BEGIN}\n{TABLE_END}")
+    head, rest = doc.split(TABLE_BEGIN)
+    _, tail = rest.split(TABLE_END)
+    page.write_text(f"{head}{TABLE_BEGIN}\n{text}{TABLE_END}{tail}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", action="append", metavar="NAME", help="run only this mutation (repeatable)")
-    parser.add_argument("--list", action="store_true", help="list the mutations and whether each applies")
+    parser.add_argument("--list", action="store_true", help="list the mutations, their tests and whether each applies")
     parser.add_argument("--no-baseline", action="store_true",
                         help="skip the run of the selected tests on the unmutated copy")
+    parser.add_argument("--exclude", default=",".join(GOLDEN), metavar="NAMES",
+                        help="tests to leave out of every selection, by name, comma-separated (default: the golden "
+                             "digests, " + ", ".join(GOLDEN) + "; '' leaves out none)")
+    parser.add_argument("--tests", action="append", metavar="SELECTION",
+                        help="run each mutation against this pytest selection (repeatable; a file, a folder, a node "
+                             "id) instead of its own tests: what else in the suite catches it")
+    parser.add_argument("--write-docs", action="store_true",
+                        help=f"write the table into {DOCS.relative_to(ROOT)} (a run of every mutation, its own tests)")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds allowed to one pytest run")
     args = parser.parse_args(argv)
+    exclude = tuple(name.strip() for name in args.exclude.split(",") if name.strip())
 
     names = [m.name for m in MUTATIONS]
     assert len(set(names)) == len(names), "two mutations share a name"
@@ -420,6 +488,11 @@ def main(argv=None) -> int:
         if unknown:
             parser.error(f"no mutation named {', '.join(unknown)} (see --list)")
         chosen = [m for m in MUTATIONS if m.name in args.only]
+    if args.write_docs and (args.only or args.tests):
+        parser.error("--write-docs writes the table of every mutation against its own tests: not with --only or --tests")
+
+    def selection(m: Mutation) -> tuple[str, ...]:
+        return tuple(args.tests) if args.tests else m.tests
 
     stale = []
     for m in chosen:
@@ -432,8 +505,10 @@ def main(argv=None) -> int:
         for m in chosen:
             mark = "STALE" if any(s.startswith(m.name + ":") for s in stale) else "ok"
             print(f"{m.name:<{width}}  {mark:<5}  {m.file}: {m.bug}")
-            for t in m.tests:
+            for t in selection(m):
                 print(f"{'':<{width}}         {t}")
+        if exclude:
+            print(f"left out of every selection: {', '.join(exclude)}")
         return 2 if stale else 0
     if stale:
         print("mutations that no longer apply (re-target their old text):", file=sys.stderr)
@@ -443,6 +518,9 @@ def main(argv=None) -> int:
 
     files = project_files()
     began = time.monotonic()
+    baseline = None
+    if exclude:
+        print(f"left out of every selection: {', '.join(exclude)}", flush=True)
     if not args.no_baseline:
         scratch = scratch_copy(files)
         try:
@@ -451,9 +529,9 @@ def main(argv=None) -> int:
                 print(f"the scratch copy is not what Python imports ({where}): is warp_dvm installed "
                       f"otherwise than editable?", file=sys.stderr)
                 return 2
-            tests = tuple(dict.fromkeys(t for m in chosen for t in m.tests))
+            tests = tuple(dict.fromkeys(t for m in chosen for t in selection(m)))
             print(f"baseline: {len(tests)} test selections on the unmutated copy ...", flush=True)
-            rc, out, seconds = run_tests(scratch, tests, args.timeout, first_failure=False)
+            rc, out, seconds = run_tests(scratch, tests, args.timeout, first_failure=False, exclude=exclude)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
         if rc != 0:
@@ -461,16 +539,18 @@ def main(argv=None) -> int:
             print(f"the selected tests fail on the unmutated code (pytest exit {rc}): fix them first",
                   file=sys.stderr)
             return 2
+        baseline = (len(tests), seconds)
         print(f"baseline passed in {seconds:.0f} s", flush=True)
 
     rows = []
+    mutations_began = time.monotonic()
     for m in chosen:
         scratch = scratch_copy(files)
         try:
             text = check(m, scratch)
             (scratch / m.file).write_text(text.replace(m.old, m.new))
-            print(f"{m.name}: {m.bug} ...", flush=True)
-            rc, out, seconds = run_tests(scratch, m.tests, args.timeout, first_failure=True)
+            print(f"{m.name}: {m.bug} ...\n    runs {' '.join(selection(m))}", flush=True)
+            rc, out, seconds = run_tests(scratch, selection(m), args.timeout, first_failure=True, exclude=exclude)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
         if rc == 1:
@@ -478,22 +558,19 @@ def main(argv=None) -> int:
             caught, by = "yes", found.group(1) if found else "(a failure)"
         elif rc == 0:
             caught, by = "NO", "-"
-        else:  # collection error, unknown node id, timeout: the selection itself is wrong
+        else:  # collection error, unknown node id, nothing left to run, timeout: the selection itself is wrong
             caught, by = "ERROR", f"pytest exit {rc}"
             print(out[-3000:], file=sys.stderr)
-        rows.append((m.name, caught, by, seconds))
+        rows.append((m.name, m.file, caught, by, seconds))
         print(f"    {caught} {by} ({seconds:.0f} s)", flush=True)
 
-    total = time.monotonic() - began
-    print()
-    print("| mutation | caught | by | seconds |")
-    print("|---|---|---|---|")
-    for name, caught, by, seconds in rows:
-        print(f"| {name} | {caught} | `{by}` | {seconds:.0f} |")
-    missed = [r[0] for r in rows if r[1] != "yes"]
-    print(f"\n{len(rows) - len(missed)} of {len(rows)} caught in {total:.0f} s"
-          + (f"; not caught: {', '.join(missed)}" if missed else ""))
-    return 1 if missed else 0
+    report = table(rows, exclude, baseline, time.monotonic() - mutations_began)
+    print(f"\n{report}")
+    print(f"({time.monotonic() - began:.0f} s in all)")
+    if args.write_docs:
+        write_docs(report)
+        print(f"written into {DOCS.relative_to(ROOT)}")
+    return 1 if any(r[2] != "yes" for r in rows) else 0
 
 
 if __name__ == "__main__":
