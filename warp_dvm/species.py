@@ -155,7 +155,8 @@ def class_of_swimmer(swimmer: int, n_per_replica: int, n_species: int, starts: w
 def summarize_species(store, written: int) -> list:
     """The analysis of a mixed swarm's store, per replica: the whole column's (every species
     pooled, by the replica's config) and, under ``species``, each species' own mu, mu / Lz, alpha
-    and regime (by its own config: its niche H), as plain dicts."""
+    and regime (by its own config: its niche H; under ``analysis.profile=organism_mean``, of its
+    own organisms' time-averaged depths), as plain dicts."""
     from .analysis import summarize
 
     names = store.species
@@ -168,12 +169,20 @@ def summarize_species(store, written: int) -> list:
         c, p, active = c[None], p[None], active[None]
     r = c.shape[0]
     classes = store.class_configs()
-    own = summarize(store.config, time, z, c.reshape(r * s, *c.shape[2:]), p.reshape(r * s, -1),
-                    active.reshape(r * s, -1), classes)
+    organisms = store.organisms()  # (analysis.profile=organism_mean) ([replica,] swimmer), species after species
+    if organisms is None:
+        own = summarize(store.config, time, z, c.reshape(r * s, *c.shape[2:]), p.reshape(r * s, -1),
+                        active.reshape(r * s, -1), classes)
+    else:
+        organisms = {key: np.asarray(value).reshape(r, -1) for key, value in organisms.items()}
+        starts = np.cumsum([0] + [classes[j].swarm.n for j in range(s)])
+        own = [summarize(store.config, time, z, c[k, j][None], p[k, j][None], active[k, j][None], [classes[k * s + j]],
+                         {key: value[k, starts[j]:starts[j + 1]][None] for key, value in organisms.items()})[0]
+               for k in range(r) for j in range(s)]  # each species of its own organisms, of unequal counts
     total = active.sum(1)
     with np.errstate(invalid="ignore", divide="ignore"):
         p_all = np.where(total > 0, (np.nan_to_num(p) * active).sum(1) / np.maximum(total, 1), np.nan)
-    pooled = summarize(store.config, time, z, c.sum(1), p_all, total, store.replica_configs())
+    pooled = summarize(store.config, time, z, c.sum(1), p_all, total, store.replica_configs(), organisms)
     out = []
     for k in range(r):
         entry = pooled[k].to_dict()
