@@ -625,13 +625,13 @@ def commit_described() -> str:
     return git("rev-parse", "--short", "HEAD") + (" with changes not yet committed" if changed else "")
 
 
-def table(rows, exclude: tuple[str, ...], baseline: tuple[int, float] | None, total: float) -> str:
+def table(rows, exclude: tuple[str, ...], baseline: tuple[int, float] | None, total: float, commit: str) -> str:
     """The run's report in Markdown: what ran and what was left out, the table, the count."""
     missed = [r[0] for r in rows if r[2] != "yes"]
     left_out = (", ".join(f"`{name}`" for name in exclude) if exclude else "nothing")
     ran = (f"the baseline (the {baseline[0]} test selections on the unmutated copy) passed in {baseline[1]:.0f} s, "
            if baseline else "no baseline, ")
-    lines = [f"Commit {commit_described()}, {os.cpu_count()} CPU cores, one mutation at a time: {ran}then the "
+    lines = [f"Commit {commit}, {os.cpu_count()} CPU cores, one mutation at a time: {ran}then the "
              f"{len(rows)} mutations took {total:.0f} s. Left out of every selection: {left_out}.", "",
              "| mutation | file | caught | by | seconds |", "|---|---|---|---|---|"]
     lines += [f"| {name} | `{file}` | {caught} | `{by}` | {seconds:.0f} |" for name, file, caught, by, seconds in rows]
@@ -706,6 +706,7 @@ def main(argv=None) -> int:
         return 2
 
     files = project_files()
+    commit = commit_described()  # what the scratch copies are copies of
     began = time.monotonic()
     baseline = None
     if exclude:
@@ -753,7 +754,7 @@ def main(argv=None) -> int:
         rows.append((m.name, m.file, caught, by, seconds))
         print(f"    {caught} {by} ({seconds:.0f} s)", flush=True)
 
-    report = table(rows, exclude, baseline, time.monotonic() - mutations_began)
+    report = table(rows, exclude, baseline, time.monotonic() - mutations_began, commit)
     print(f"\n{report}")
     print(f"({time.monotonic() - began:.0f} s in all)")
     if args.write_docs:

@@ -15,12 +15,13 @@ from warp_dvm import Config, Replica, Simulation
 
 #: Two replicas of their own niche depth H (two parameter sets), each of two species, in a short
 #: column with the light off (z_* = H all day) and a strong downward swim below H (Eq. 3 with
-#: dI/dt = 0 and L >> k_d: w ~ w_up / 2 - w_down ~ -1.25), so that swimmers leave through the
-#: bottom within the frames; the pair force on, so that the slots are sorted by cell and a slot's
-#: index is not its swimmer's; a narrow box, so that swimmers cross its periodic sides; four frames
-#: kept on the device, so that a run's frames come to the host in several blocks of several; the
-#: organisms' depths summed over an analysis window that opens a quarter of a 16 tau_G day in
-#: (t = 4 tau_G, half way through the runs below).
+#: dI/dt = 0: w = w_up (1 + tanh(-k_d / L)) / 2 + w_down (2 tanh(-k_d / L) - 1) / 2 = -1.25 for
+#: w_up = 2, w_down = 4), so that swimmers leave through the bottom within the frames; the pair
+#: force on, so that the slots are sorted by cell and a slot's index is not its swimmer's; a
+#: narrow box, so that swimmers cross its periodic sides; four frames kept on the device, so that
+#: a run's frames come to the host in several blocks of several; the organisms' depths summed
+#: over an analysis window that opens a quarter of a 16 tau_G day in (t = 4 tau_G, half way
+#: through the runs below).
 OBSERVED = {"swarm": {"n": 60, "layer_width": 0.25, "species": [{"name": "a", "n": 36}, {"name": "b", "n": 24}]},
             "domain": {"lx": 6.0, "ly": 6.0, "lz": 16.0},
             "motility": {"pe": 10.0, "w": 2.0, "tau_g": None},
@@ -78,7 +79,7 @@ def expected_frame(sim, cfg):
 
 def test_frames_hold_the_histogram_counts_and_means_of_the_swimmers(device):
     """Every frame of a batch of two parameter sets of two species each, against the state read
-    at its step: per class, C_h's counts are NumPy's histogram of the depths of the swimmers in
+    at its step: per class, C_h's counts are NumPy's count per depth bin of the swimmers in
     the column, n_active their number, p_up_mean their mean -p_z (up is -z), z_* the class's H,
     and track j of a species its swimmer of local id j: the position (x and y unwrapped across
     the periodic sides, NaN once it has left through the bottom), its p, and its Eq. 3 w (0 once
