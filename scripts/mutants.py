@@ -3,7 +3,14 @@ run the tests that should catch each.
 
     python scripts/mutants.py                 # every mutation, then the table
     python scripts/mutants.py --only NAME     # one (or several: --only A --only B)
-    python scripts/mutants.py --list          # the mutations, and whether each still applies
+    python scripts/mutants.py --list          # the mutations, their tests, and whether each still applies
+    python scripts/mutants.py --tests tests   # each mutation against the whole suite, not its own tests
+    python scripts/mutants.py --write-docs    # ... and the table into docs/testing.md
+
+Each mutation is run without the golden digests (:data:`GOLDEN`: fingerprints of whole runs,
+recorded once, which fail on any change of any bit and so would "catch" every mutation without
+saying what behaviour broke); ``--exclude`` names other tests to leave out (``--exclude ''``
+leaves out none). The table names what was left out.
 
 Each mutation is a file, an exact text in it, the text that replaces it and the tests (pytest
 node ids) that should fail. The real tree is never written: each mutation gets a fresh copy
@@ -60,6 +67,13 @@ FLOW = "tests/test_flow.py"
 SPECIES = "tests/test_species.py"
 CLUSTER = "tests/test_cluster.py"
 SCORECARD = "tests/test_scorecard.py"
+STORE_READS = "tests/test_store_reads.py"
+OBSERVERS = "tests/test_observers.py"
+
+#: The golden digests: each compares a whole run's bits with a fingerprint recorded once, so it
+#: fails on any change at all and names no behaviour. Left out of every mutation's tests (and of
+#: the baseline) unless ``--exclude`` says otherwise.
+GOLDEN = ("test_still_water_changes_no_bit", "test_every_variant_changes_no_bit")
 
 MUTATIONS = [
     # ------------------------------------------------------------------ physics
@@ -282,6 +296,124 @@ MUTATIONS = [
       "            inside = p[2] <= params.park_depth",
       [f"{DYNAMICS}::test_surface_is_never_crossed_and_counts_add_up"],
       "the observers count the swimmers that left through the bottom as still in the column"),
+    M("histogram-run-count-not-reset", "warp_dvm/observers.py",
+      "        run_bin = b\n        run_count = 0\n",
+      "        run_bin = b\n",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "a run of equal (class, bin) starts from the count of the run before it"),
+    M("histogram-run-ignores-class", "warp_dvm/observers.py",
+      "    if c != run_class or b != run_bin:",
+      "    if b != run_bin:",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_species_of_different_strategy_kinds_each_swim_by_their_own"],
+      "a swimmer of another class in the same bin is counted in the class of the run before it"),
+    M("histogram-last-run-dropped", "warp_dvm/observers.py",
+      "        if run_count > 0:\n            wp.atomic_add(histogram, frame, run_class, run_bin, run_count)\n"
+      "        if sum_count > 0:",
+      "        if sum_count > 0:",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "each observer thread's last run of equal (class, bin) never reaches the histogram"),
+    M("histogram-not-cleared", "warp_dvm/observers.py",
+      "        self.histogram.zero_()\n",
+      "",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "the device's histograms are not cleared once copied: a block's frames add to the block's before"),
+    M("active-not-cleared", "warp_dvm/observers.py",
+      "        self.active.zero_()\n",
+      "",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "the active counts are not cleared once copied: a block's counts add to the block's before"),
+    M("p-up-sign", "warp_dvm/observers.py",
+      "    return sum_class, sum_count + 1, sum_up + wp.int64(wp.dot(UP, e) * UP_SCALE)",
+      "    return sum_class, sum_count + 1, sum_up - wp.int64(wp.dot(UP, e) * UP_SCALE)",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "<up.p> sums down.p: swimmers pointing up read as pointing down"),
+    M("p-up-last-run-dropped", "warp_dvm/observers.py",
+      "            wp.atomic_add(active, frame, sum_class, sum_count)\n"
+      "            wp.atomic_add(up_sum, frame, sum_class, sum_up)\n\n    _observers",
+      "            wp.atomic_add(active, frame, sum_class, sum_count)\n\n    _observers",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_each_species_moves_by_its_own_parameters"],
+      "each observer thread's last run of one class adds its count but not its up.p"),
+    M("p-up-mean-over-the-first-frame", "warp_dvm/observers.py",
+      "up / np.maximum(active, 1)",
+      "up / np.maximum(active[:1], 1)",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers"],
+      "<up.p> is divided by the swimmers in the column at the block's first frame, not at its own"),
+    M("frames-counts-axes-swapped", "warp_dvm/observers.py",
+      "            counts=np.moveaxis(self.histogram.numpy()[:f], 0, 1).copy(),",
+      "            counts=self.histogram.numpy()[:f].copy(),",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       "tests/test_dataset.py::test_trajectory_view_of_a_batch"],
+      "the histograms are handed on (frame, class, bin), not (class, frame, bin)"),
+    M("z-star-axes-swapped", "warp_dvm/observers.py",
+      "            z_star=self.z_star.numpy()[:f].T.astype(np.float64),",
+      "            z_star=self.z_star.numpy()[:f].astype(np.float64),",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       "tests/test_dataset.py::test_trajectory_view_of_a_batch"],
+      "z_*(t) is handed on (frame, class), not (class, frame)"),
+    M("z-star-of-the-first-set", "warp_dvm/observers.py",
+      "day_state_at(step, params.dt, environments[replicas.classes[c].parameter_set]).z_star",
+      "day_state_at(step, params.dt, environments[0]).z_star",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_replicas_of_several_species_equal_their_solo_runs"],
+      "every replica of a batch records the first parameter set's z_*(t)"),
+    M("tracks-x-not-unwrapped", "warp_dvm/observers.py",
+      "            track_position[frame, c, local] = wp.vec3(p[0] + float(img[0]) * params.lx,",
+      "            track_position[frame, c, local] = wp.vec3(p[0],",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers"],
+      "the tracks' x is the wrapped x, not unwrapped across the periodic sides"),
+    M("tracks-exited-not-nan", "warp_dvm/observers.py",
+      "        if inside:\n            img = swarm.image[i]",
+      "        if True:\n            img = swarm.image[i]",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers"],
+      "a tracked swimmer that left through the bottom keeps its position, not NaN"),
+    M("tracks-w-is-the-phenotype", "warp_dvm/observers.py",
+      "            w = strategy_velocity(p[2], p_w[3], day, env, strategy_of(strategies, s))",
+      "            w = p_w[3]",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_species_of_different_strategy_kinds_each_swim_by_their_own"],
+      "the tracks' w is the swimmer's phenotype w_down, not its strategy velocity"),
+    M("tracks-orientation-of-a-slot", "warp_dvm/observers.py",
+      "        track_orientation[frame, c, local] = e",
+      "        track_orientation[frame, c, local] = swarm.orientation[local]",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{RELIABILITY}::test_resume_after_a_crash_writes_what_the_uninterrupted_run_wrote"],
+      "a track's orientation is that of the slot of its index, not of its swimmer"),
+    M("tracks-day-of-the-first-class", "warp_dvm/observers.py",
+      "        if c != day_class:",
+      "        if day_class < 0:",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       f"{SPECIES}::test_replicas_of_several_species_equal_their_solo_runs"],
+      "an observer thread's tracks take the day of the first class it meets, another parameter set's"),
+    M("organism-depth-counts-exited", "warp_dvm/observers.py",
+      "    if in_window[c] != 0 and z <= params.lz:",
+      "    if in_window[c] != 0:",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       "tests/test_readings.py::test_organism_depths_match_the_positions_frame_by_frame"],
+      "the organisms' depth sums go on adding the park depth of those that left"),
+    M("organism-window-in-days", "warp_dvm/observers.py",
+      "    return (-np.inf if a.window_start is None else a.window_start * tau_day,",
+      "    return (-np.inf if a.window_start is None else a.window_start,",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers"],
+      "the organisms' sums open their window at window_start tau_G, not window_start days"),
+    M("organism-window-frames-off-by-one", "warp_dvm/observers.py",
+      "        t = np.arange(0, step + 1, every) * self.dt",
+      "        t = np.arange(0, step, every) * self.dt",
+      [f"{OBSERVERS}::test_frames_hold_the_histogram_counts_and_means_of_the_swimmers",
+       "tests/test_readings.py::test_organism_depths_match_the_positions_frame_by_frame"],
+      "the window's frames, of which an organism's share in the column is taken, leave out the last"),
+    M("c-h-over-the-column", "warp_dvm/observers.py",
+      "        return self.counts / (lx * ly * lz / self.counts.shape[-1])",
+      "        return self.counts / (lx * ly * lz)",
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "C_h is swimmers per bin over the column's volume, not the bin's"),
     M("analysis-window-open-start", "warp_dvm/analysis.py",
       "    return (time >= start) & (time < end)",
       "    return (time > start) & (time < end)",
@@ -298,6 +430,74 @@ MUTATIONS = [
       "        self._commit()",
       [f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
       "writing frames does not move frames_written"),
+    M("store-time-in-steps", "warp_dvm/store.py",
+      '            "time": frames.step * config.run.dt,',
+      '            "time": frames.step,',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE_READS}::test_each_read_is_the_class_it_names"],
+      "the stored time is the frame's step, not its time in tau_G"),
+    M("store-frames-one-late", "warp_dvm/store.py",
+      "        sl = slice(first, first + n)",
+      "        sl = slice(first + 1, first + n + 1)",
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE}::test_stored_depths_are_the_centres_of_the_histogram_bins"],
+      "frame k is written where frame k + 1 belongs"),
+    M("store-species-replica-order", "warp_dvm/store.py",
+      "value.reshape(value.shape[0] // n_species, n_species, *value.shape[1:])",
+      "value.reshape(n_species, value.shape[0] // n_species, *value.shape[1:])",
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       "tests/test_dataset.py::test_a_swarm_of_species_goes_to_netcdf"],
+      "the class axis of several species is split as (species, replica), not (replica, species): the "
+      "classes' frames go to each other's places, or fail to fit them"),
+    M("store-c-h-units", "warp_dvm/store.py",
+      '"C_h": {"long_name": "horizontally averaged concentration of swimmers", "units": "sigma-3"}',
+      '"C_h": {"long_name": "horizontally averaged concentration of swimmers", "units": "sigma-2"}',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       "tests/test_dataset.py::test_the_store_as_written_carries_cf_attributes"],
+      "C_h says it is per sigma^2"),
+    M("store-track-w-units", "warp_dvm/store.py",
+      '"units": "sigma tau_G-1"}',
+      '"units": "sigma tau_G"}',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       "tests/test_dataset.py::test_open_run_writes_netcdf_and_its_attributes_come_back"],
+      "the tracks' w says it is in sigma tau_G"),
+    M("store-track-axes-named-wrong", "warp_dvm/store.py",
+      'lead_dims + ["time", "track", "xyz"]',
+      'lead_dims + ["time", "xyz", "track"]',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE_READS}::test_each_read_is_the_class_it_names"],
+      "the tracks' position and orientation name their track axis xyz and their xyz axis track"),
+    M("store-depth-positive-up", "warp_dvm/store.py",
+      '"units": "sigma", "positive": "down",\n          "axis": "Z"',
+      '"units": "sigma", "positive": "up",\n          "axis": "Z"',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       "tests/test_dataset.py::test_the_store_as_written_carries_cf_attributes"],
+      "the depth coordinate says it is positive up"),
+    M("reads-tracks-fields-swapped", "warp_dvm/store_reads.py",
+      'for name in ("position", "orientation", "w")',
+      'for name in ("orientation", "position", "w")',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE_READS}::test_each_read_is_the_class_it_names"],
+      "the tracks' read gives the orientation as the position and the position as the orientation"),
+    M("reads-z-are-the-edges", "warp_dvm/store_reads.py",
+      '        return np.asarray(self.group["z"][...])',
+      '        return np.asarray(self.group["z_edges"][...])[:-1]',
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{STORE_READS}::test_each_read_is_the_class_it_names"],
+      "the read of z gives the bins' lower edges, not their centres"),
+    M("writer-last-partial-chunk-dropped", "warp_dvm/writers.py",
+      "            if len(frames):\n                self.store.write_frames(frames, self.config)",
+      "            if len(frames) >= self.store.frames_per_chunk:\n"
+      "                self.store.write_frames(frames, self.config)",
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       "tests/test_readings.py::test_run_records_the_organisms_and_summarises_by_them"],
+      "the frames' writer writes whole chunks only: a run's last, partial chunk of frames is dropped"),
+    M("checkpoint-before-its-frames", "warp_dvm/writers.py",
+      '        self.frames.flush(int(state["step"]))\n',
+      "",
+      [f"{OBSERVERS}::test_a_run_stores_its_frames_as_the_output_page_says",
+       f"{SPECIES}::test_the_store_and_the_analysis_give_each_species_its_own"],
+      "a checkpoint is written without the frames buffered before it (the run's last frames among them)"),
     M("checkpoint-always-slot-a", "warp_dvm/store_checkpoints.py",
       '        slot = "b" if last == "a" else "a"\n',
       '        slot = "a"\n',
@@ -391,11 +591,17 @@ def scratch_copy(files: list[str]) -> Path:
     return scratch
 
 
-def run_tests(scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool) -> tuple[int, str, float]:
+def deselection(exclude: tuple[str, ...]) -> list[str]:
+    """pytest's ``-k`` that leaves out the tests of these names (every parametrization of each)."""
+    return ["-k", " and ".join(f"not {name}" for name in exclude)] if exclude else []
+
+
+def run_tests(scratch: Path, tests: tuple[str, ...], timeout: float, first_failure: bool,
+              exclude: tuple[str, ...] = ()) -> tuple[int, str, float]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(scratch), os.environ.get("PYTHONPATH", "")]).rstrip(
         os.pathsep), "PYTHONDONTWRITEBYTECODE": "1", "PYTHONWARNINGS": "ignore"}
     cmd = [sys.executable, "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", "-p", "no:warnings",
-           *(["-x"] if first_failure else []), *tests]
+           *(["-x"] if first_failure else []), *deselection(exclude), *tests]
     began = time.monotonic()
     try:
         res = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=timeout)
@@ -414,14 +620,64 @@ def imported_from(scratch: Path) -> str:
                           capture_output=True, text=True, check=True).stdout.strip()
 
 
+#: The page that shows the last whole table, and the lines between which ``--write-docs`` writes it.
+DOCS = ROOT / "docs" / "testing.md"
+TABLE_BEGIN = "<!-- the mutation table: written by python scripts/mutants.py --write-docs -->"
+TABLE_END = "<!-- end of the mutation table -->"
+
+
+def commit_described() -> str:
+    """HEAD's short hash, and whether the files that ran differ from it (the docs page aside)."""
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+
+    changed = [line for line in git("status", "--porcelain").splitlines()
+               if not line.endswith(str(DOCS.relative_to(ROOT))) and not line.endswith(".venv")]
+    return git("rev-parse", "--short", "HEAD") + (" with changes not yet committed" if changed else "")
+
+
+def table(rows, exclude: tuple[str, ...], baseline: tuple[int, float] | None, total: float, commit: str) -> str:
+    """The run's report in Markdown: what ran and what was left out, the table, the count."""
+    missed = [r[0] for r in rows if r[2] != "yes"]
+    left_out = (", ".join(f"`{name}`" for name in exclude) if exclude else "nothing")
+    ran = (f"the baseline (the {baseline[0]} test selections on the unmutated copy) passed in {baseline[1]:.0f} s, "
+           if baseline else "no baseline, ")
+    lines = [f"Commit {commit}, {os.cpu_count()} CPU cores, one mutation at a time: {ran}then the "
+             f"{len(rows)} mutations took {total:.0f} s. Left out of every selection: {left_out}.", "",
+             "| mutation | file | caught | by | seconds |", "|---|---|---|---|---|"]
+    lines += [f"| {name} | `{file}` | {caught} | `{by}` | {seconds:.0f} |" for name, file, caught, by, seconds in rows]
+    lines += ["", f"{len(rows) - len(missed)} of {len(rows)} caught"
+              + (f"; not caught: {', '.join(missed)}." if missed else ".")]
+    return "\n".join(lines) + "\n"
+
+
+def write_docs(text: str, page: Path = DOCS) -> None:
+    """Put ``text`` between the table's marks in ``page``, in place of what was there."""
+    doc = page.read_text()
+    if doc.count(TABLE_BEGIN) != 1 or doc.count(TABLE_END) != 1:
+        raise SystemExit(f"{page.relative_to(ROOT)} must hold the table's marks once each:\n{TABLE_BEGIN}\n{TABLE_END}")
+    head, rest = doc.split(TABLE_BEGIN)
+    _, tail = rest.split(TABLE_END)
+    page.write_text(f"{head}{TABLE_BEGIN}\n{text}{TABLE_END}{tail}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", action="append", metavar="NAME", help="run only this mutation (repeatable)")
-    parser.add_argument("--list", action="store_true", help="list the mutations and whether each applies")
+    parser.add_argument("--list", action="store_true", help="list the mutations, their tests and whether each applies")
     parser.add_argument("--no-baseline", action="store_true",
                         help="skip the run of the selected tests on the unmutated copy")
+    parser.add_argument("--exclude", default=",".join(GOLDEN), metavar="NAMES",
+                        help="tests to leave out of every selection, by name, comma-separated (default: the golden "
+                             "digests, " + ", ".join(GOLDEN) + "; '' leaves out none)")
+    parser.add_argument("--tests", action="append", metavar="SELECTION",
+                        help="run each mutation against this pytest selection (repeatable; a file, a folder, a node "
+                             "id) instead of its own tests: what else in the suite catches it")
+    parser.add_argument("--write-docs", action="store_true",
+                        help=f"write the table into {DOCS.relative_to(ROOT)} (a run of every mutation, its own tests)")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds allowed to one pytest run")
     args = parser.parse_args(argv)
+    exclude = tuple(name.strip() for name in args.exclude.split(",") if name.strip())
 
     names = [m.name for m in MUTATIONS]
     assert len(set(names)) == len(names), "two mutations share a name"
@@ -431,6 +687,12 @@ def main(argv=None) -> int:
         if unknown:
             parser.error(f"no mutation named {', '.join(unknown)} (see --list)")
         chosen = [m for m in MUTATIONS if m.name in args.only]
+    if args.write_docs and (args.only or args.tests):
+        parser.error("--write-docs writes the table of every mutation against its own tests: "
+                     "not with --only or --tests")
+
+    def selection(m: Mutation) -> tuple[str, ...]:
+        return tuple(args.tests) if args.tests else m.tests
 
     stale = []
     for m in chosen:
@@ -443,8 +705,10 @@ def main(argv=None) -> int:
         for m in chosen:
             mark = "STALE" if any(s.startswith(m.name + ":") for s in stale) else "ok"
             print(f"{m.name:<{width}}  {mark:<5}  {m.file}: {m.bug}")
-            for t in m.tests:
+            for t in selection(m):
                 print(f"{'':<{width}}         {t}")
+        if exclude:
+            print(f"left out of every selection: {', '.join(exclude)}")
         return 2 if stale else 0
     if stale:
         print("mutations that no longer apply (re-target their old text):", file=sys.stderr)
@@ -453,7 +717,11 @@ def main(argv=None) -> int:
         return 2
 
     files = project_files()
+    commit = commit_described()  # what the scratch copies are copies of
     began = time.monotonic()
+    baseline = None
+    if exclude:
+        print(f"left out of every selection: {', '.join(exclude)}", flush=True)
     if not args.no_baseline:
         scratch = scratch_copy(files)
         try:
@@ -462,9 +730,9 @@ def main(argv=None) -> int:
                 print(f"the scratch copy is not what Python imports ({where}): is warp_dvm installed "
                       f"otherwise than editable?", file=sys.stderr)
                 return 2
-            tests = tuple(dict.fromkeys(t for m in chosen for t in m.tests))
+            tests = tuple(dict.fromkeys(t for m in chosen for t in selection(m)))
             print(f"baseline: {len(tests)} test selections on the unmutated copy ...", flush=True)
-            rc, out, seconds = run_tests(scratch, tests, args.timeout, first_failure=False)
+            rc, out, seconds = run_tests(scratch, tests, args.timeout, first_failure=False, exclude=exclude)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
         if rc != 0:
@@ -472,16 +740,18 @@ def main(argv=None) -> int:
             print(f"the selected tests fail on the unmutated code (pytest exit {rc}): fix them first",
                   file=sys.stderr)
             return 2
+        baseline = (len(tests), seconds)
         print(f"baseline passed in {seconds:.0f} s", flush=True)
 
     rows = []
+    mutations_began = time.monotonic()
     for m in chosen:
         scratch = scratch_copy(files)
         try:
             text = check(m, scratch)
             (scratch / m.file).write_text(text.replace(m.old, m.new))
-            print(f"{m.name}: {m.bug} ...", flush=True)
-            rc, out, seconds = run_tests(scratch, m.tests, args.timeout, first_failure=True)
+            print(f"{m.name}: {m.bug} ...\n    runs {' '.join(selection(m))}", flush=True)
+            rc, out, seconds = run_tests(scratch, selection(m), args.timeout, first_failure=True, exclude=exclude)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
         if rc == 1:
@@ -489,22 +759,19 @@ def main(argv=None) -> int:
             caught, by = "yes", found.group(1) if found else "(a failure)"
         elif rc == 0:
             caught, by = "NO", "-"
-        else:  # collection error, unknown node id, timeout: the selection itself is wrong
+        else:  # collection error, unknown node id, nothing left to run, timeout: the selection itself is wrong
             caught, by = "ERROR", f"pytest exit {rc}"
             print(out[-3000:], file=sys.stderr)
-        rows.append((m.name, caught, by, seconds))
+        rows.append((m.name, m.file, caught, by, seconds))
         print(f"    {caught} {by} ({seconds:.0f} s)", flush=True)
 
-    total = time.monotonic() - began
-    print()
-    print("| mutation | caught | by | seconds |")
-    print("|---|---|---|---|")
-    for name, caught, by, seconds in rows:
-        print(f"| {name} | {caught} | `{by}` | {seconds:.0f} |")
-    missed = [r[0] for r in rows if r[1] != "yes"]
-    print(f"\n{len(rows) - len(missed)} of {len(rows)} caught in {total:.0f} s"
-          + (f"; not caught: {', '.join(missed)}" if missed else ""))
-    return 1 if missed else 0
+    report = table(rows, exclude, baseline, time.monotonic() - mutations_began, commit)
+    print(f"\n{report}")
+    print(f"({time.monotonic() - began:.0f} s in all)")
+    if args.write_docs:
+        write_docs(report)
+        print(f"written into {DOCS.relative_to(ROOT)}")
+    return 1 if any(r[2] != "yes" for r in rows) else 0
 
 
 if __name__ == "__main__":
