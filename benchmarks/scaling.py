@@ -45,8 +45,8 @@ LAYER_SD = 5.0  # sigma
 #: benchmark times the same physics whatever the calibration chooses, and results of different
 #: commits stay comparable.
 CASE_MODEL = {"light": {"tau_day": 1500.0, "k_d": None, "i_star": 0.85},
-              "strategy": {"h": 400.0, "l": 0.00125, "r": 0.0, "target": "niche_floor", "branch": "target",
-                           "surface": "clamp"},
+              "strategy": {"h": 400.0, "target": "niche_floor",
+                           "params": {"l": 0.00125, "r": 0.0, "branch": "target", "surface": "clamp"}},
               "swarm": {"phenotype": "poisson", "phenotype_quantum": 1.0}}
 
 

@@ -1,8 +1,9 @@
 # warp_dvm: the composition of a run. It holds no key of the model: every key and its default
 # (the calibrated shared set) is the structured schema warp_dvm_schema, the dataclasses of
 # warp_dvm/config_sections.py; a plug-in's params default to its own Section (interaction.params
-# of wca in warp_dvm/forces/wca.py, strategy.params of target_depth in
-# warp_dvm/strategies/target_depth.py; the flows' also in conf/flow/KIND.yaml). `python -m warp_dvm --cfg job` prints them all, docs/parameters.md
+# of wca in warp_dvm/forces/wca.py, strategy.params of paper, Eq. 3's L, R and readings, in
+# warp_dvm/strategies/paper.py and of target_depth in warp_dvm/strategies/target_depth.py; the
+# flows' also in conf/flow/KIND.yaml). `python -m warp_dvm --cfg job` prints them all, docs/parameters.md
 # lists them. Units: sigma = 1 (diameter), tau_G = 1. Experiments in conf/experiment/ override a
 # few of them; see README.md for their meaning.
 defaults:

@@ -17,7 +17,8 @@ shortened to its last part, as Sphinx shows it.
 
 Two things the pages do not type but take from the code, so that they cannot go stale:
 
-- ``{{ default.run.dt }}``, ``{{ small.swarm.n }}``, ``{{ paper.domain.lx }}``: a value of the
+- ``{{ default.run.dt }}``, ``{{ small.swarm.n }}``, ``{{ paper.domain.lx }}``,
+  ``{{ default.strategy.params.l }}`` (a plug-in's parameter, its Section's default): a value of the
   config's defaults (the shared set), of the small scale or of the paper scale, as conf/scale
   resolves them; ``{{ small.areal_density }}`` (swimmers per sigma^2), ``{{ small.days }}``,
   ``{{ default.z_star_below_h }}`` (the percentage of a day z_*(t) lies below H) and
@@ -166,10 +167,23 @@ def config_value(name: str) -> str:
     if rest in ("z_star_below_h", "z_star_deepest"):
         below, deepest = _target_depth_over_a_day(config)
         return f"{100 * below:.0f}" if rest == "z_star_below_h" else f"{deepest:.0f}"
-    value = config
-    for part in rest.split("."):
+    section, *parts = rest.split(".")
+    if parts[:1] == ["params"]:  # a plug-in's params: its Section, the defaults filled in
+        value, parts = _plugin_section(config, section), parts[1:]
+    else:
+        value = getattr(config, section)
+    for part in parts:
         value = getattr(value, part)
     return _number(value)
+
+
+def _plugin_section(config, section: str):
+    """The typed params of the plug-in that ``config``'s ``section`` (``strategy``,
+    ``interaction``) names: its ``Section`` with the config's values, as the engine reads them."""
+    from warp_dvm.resolve import resolve
+
+    resolved = resolve(config)
+    return {"strategy": resolved.strategy_section, "interaction": resolved.force_section}[section]
 
 
 def _target_depth_over_a_day(config) -> tuple:

@@ -1,7 +1,7 @@
 """Calibration of the shared parameters (docs/calibration.md): the four presets of the paper
 as four replicas of one batched Simulation, for a given set of the unknowns.
 
-    python scripts/calibrate.py light.tau_day=2000 strategy.l=0.005 run.dt=0.005 [swarm.n=250 ...]
+    python scripts/calibrate.py light.tau_day=2000 strategy.params.l=0.005 run.dt=0.005 [swarm.n=250 ...]
 
 Prints mu/Lz, alpha and the regime of each preset. Any config key may be given.
 """

@@ -11,7 +11,7 @@ for td in ${TAU_DAYS:-700 1000 1500}; do
   for L in ${SENSITIVITIES:-0.001 0.0015 0.002}; do
     name="t${td}_L${L}"
     timeout ${POINT_TIMEOUT:-120} python scripts/calibrate.py --save="$OUT/$name.npz" swarm.n=$N domain.lx=$SIDE \
-      domain.ly=$SIDE interaction.enabled=true light.tau_day=$td strategy.l=$L run.dt=${DT:-0.005} \
+      domain.ly=$SIDE interaction.enabled=true light.tau_day=$td strategy.params.l=$L run.dt=${DT:-0.005} \
       ${EXTRA:-} 2>&1 | grep '^{' | tee -a "$OUT/scan.jsonl"
   done
 done

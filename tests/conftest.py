@@ -21,7 +21,7 @@ def ideal(device):
     def make(**overrides):
         base = {"domain": {"lx": 40.0, "ly": 40.0},
                 "light": {"enabled": False, "i_star": 0.85},
-                "strategy": {"enabled": False, "l": 0.00125, "r": 0.0, "form": "printed"},
+                "strategy": {"enabled": False, "params": {"l": 0.00125, "r": 0.0, "form": "printed"}},
                 "swarm": {"n": 2000, "phenotype_quantum": 0.5},
                 "interaction": {"enabled": False}, "run": {"dt": 0.002, "device": device},
                 "output": {"every": 100, "tracks": 0}}

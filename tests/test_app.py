@@ -8,11 +8,13 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from hydra import compose, initialize_config_dir
 
 import warp_dvm.app as app
 from warp_dvm.config import Config, ConfigError, first_difference
 from warp_dvm.store import RunStore
+from warp_dvm.strategies.paper import paper_section
 
 #: The paper's experiments; those beyond it (two_species, gyrotactic_trapping) have their own
 #: command-line tests in test_species.py and test_flow.py, with their species axis and flow record.
@@ -183,8 +185,8 @@ def test_reproduce_takes_the_main_commands_overrides(capsys):
     any simulation."""
     from warp_dvm import reproduce
 
-    config = reproduce.base_config("cpu", ["strategy.l=0.002", "motility.w_up=null", "swarm.phenotype=none"])
-    assert (config.strategy.l, config.motility.w_up, config.swarm.phenotype) == (0.002, None, "none")
+    config = reproduce.base_config("cpu", ["strategy.params.l=0.002", "motility.w_up=null", "swarm.phenotype=none"])
+    assert (paper_section(config).l, config.motility.w_up, config.swarm.phenotype) == (0.002, None, "none")
     assert reproduce.main(["--scale", "small", "--device", "cpu", "swarm.nn=1"]) == 2
     assert capsys.readouterr().err.strip().splitlines() == ["warp_dvm: error: swarm.nn: unknown key"]
     assert reproduce.main(["--set", "swarm.n=0", "--device", "cpu"]) == 2
@@ -258,6 +260,87 @@ def test_an_output_folder_that_cannot_be_made_or_written_is_one_line(tmp_path, f
     lines = [line for line in res.stderr.strip().splitlines() if not line.startswith("Warp CUDA warning")]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     assert lines[0].startswith(f"warp_dvm: error: hydra.run.dir: the output folder {folder} cannot be")
+
+
+PAPER_OLD_KEYS = {"l": 0.002, "r": 0.0, "form": "printed", "branch": "light", "surface": "dirichlet"}
+
+
+@pytest.mark.parametrize("key", sorted(PAPER_OLD_KEYS))
+def test_the_paper_strategys_old_keys_warn_and_mean_the_new_ones(key):
+    """``strategy.l``, ``.r``, ``.form``, ``.branch`` and ``.surface`` (0.2) are the paper
+    strategy's ``strategy.params.*`` now: a dict, a dotted replace, a replica's overrides and a
+    species' strategy with the old key warn, name the new key and give the same config."""
+    from warp_dvm.parameters import Replica
+
+    value = PAPER_OLD_KEYS[key]
+    new = Config().replace(**{f"strategy.params.{key}": value})
+    assert getattr(paper_section(new), key) == value
+    warning = f"strategy.{key} is deprecated: use strategy.params.{key}"
+    with pytest.warns(FutureWarning, match=warning):
+        assert Config.from_dict({"strategy": {key: value}}) == new
+    with pytest.warns(FutureWarning, match=warning):
+        assert Config().replace(**{f"strategy.{key}": value}) == new
+    with pytest.warns(FutureWarning, match=warning):
+        assert Replica(10.0, 0.8, 0, {f"strategy.{key}": value}).config(Config()) == Replica(
+            10.0, 0.8, 0, {f"strategy.params.{key}": value}).config(Config())
+    with pytest.warns(FutureWarning, match=warning):  # the old key beside the new keeps the new
+        both = Config.from_dict({"strategy": {key: value, "params": {key: getattr(paper_section(Config()), key)}}})
+    assert both == Config().replace(**{f"strategy.params.{key}": getattr(paper_section(Config()), key)})
+    with pytest.warns(FutureWarning, match=warning):  # for another strategy it meant nothing
+        assert Config.from_dict({"strategy": {"kind": "target_depth", key: value}}).strategy.params == {}
+    species = {"swarm": {"n": 20, "species": [{"name": "a", "n": 10}, {"name": "b", "n": 10}]}}
+    with pytest.warns(FutureWarning, match=warning):
+        old = Config.from_dict({**species, "swarm": {**species["swarm"], "species": [
+            {"name": "a", "n": 10}, {"name": "b", "n": 10, "strategy": {key: value}}]}})
+    assert old.swarm.species[1].strategy == {"params": {key: value}}
+
+
+def test_the_paper_strategys_old_keys_on_the_command_line():
+    """The command line's ``strategy.l=0.002`` (and the other renamed keys) reads as
+    ``strategy.params.l=0.002``, with the warning on stderr."""
+    shown = subprocess.run([sys.executable, "-m", "warp_dvm", "--cfg", "job", "strategy.l=0.002",
+                            "strategy.form=printed", "run.device=cpu"], capture_output=True, text=True, timeout=600)
+    assert shown.returncode == 0, shown.stderr
+    assert "use strategy.params.l" in shown.stderr and "use strategy.params.form" in shown.stderr
+    assert yaml.safe_load(shown.stdout)["strategy"]["params"] == {"l": 0.002, "form": "printed"}
+    cfg = app.config_from_hydra(compose_config("strategy.params.l=0.002"), ["strategy.params.l=0.002"])
+    assert paper_section(cfg).l == 0.002 and paper_section(cfg).r == paper_section(Config()).r
+
+
+def test_the_paper_strategys_calibrated_defaults_stay():
+    """The move kept the calibrated defaults (docs/calibration.md) and their checks."""
+    st = paper_section(Config())
+    assert (st.form, st.r, st.l, st.branch, st.surface) == ("richards", 0.0008612730286467723, 7.489330683884977e-05,
+                                                            "target", "clamp")
+    from warp_dvm.resolve import resolve
+
+    assert resolve(Config()).strategy_section == st
+    for key, bad, message in (("l", 0.0, "must be > 0"), ("r", float("nan"), "must be finite"),
+                              ("form", "typeset", "must be one of printed, richards"),
+                              ("branch", "x", "must be one of target, light"),
+                              ("surface", "x", "must be one of clamp, dirichlet")):
+        with pytest.raises(ConfigError, match=f"^strategy.params.{key}: {message}"):
+            resolve(Config().replace(**{f"strategy.params.{key}": bad}))
+
+
+def test_a_stored_config_with_the_paper_strategys_old_keys_reads_silently():
+    """A store's config written by 0.2 holds every old key (at its default or not): it reads as
+    the config it was, without a warning, and a run of the same config resumes it."""
+    import warnings
+
+    stored = Config().to_dict()
+    stored["strategy"].pop("params")
+    stored["strategy"].update(l=7.489330683884977e-05, r=0.0008612730286467723, form="richards", branch="target",
+                              surface="clamp")  # as 0.2 wrote every config
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert Config.from_stored(stored) == Config()
+        assert first_difference(stored, Config().to_dict()) is None
+        stored["strategy"].update(l=0.002, form="printed")
+        changed = Config().replace(**{"strategy.params.l": 0.002, "strategy.params.form": "printed"})
+        assert Config.from_stored(stored) == changed
+        assert first_difference(stored, changed.to_dict()) is None
+        assert first_difference(stored, Config().to_dict())[0] == "strategy.params"
 
 
 def test_renamed_keys_are_read_for_one_version_with_a_warning_naming_the_new_key():

@@ -23,14 +23,15 @@ from warp_dvm.continuum.dispersion import langevin
 from warp_dvm.continuum.model import continuum_form_of, day_at, phenotype_classes, strategy_terms
 from warp_dvm.continuum.runner import MODEL
 from warp_dvm.store import RunStore
+from warp_dvm.strategies.paper import paper_section
 
 #: float32's unit roundoff: the engine evaluates the light and Eq. 3 in float32, the twin in float64.
 EPS32 = 2.0**-24
 #: The set these checks were written for (the calibration's stage-4 shared set: L = k_d / 0.15,
 #: R = 0, I_* = 0.5, q = 0.5, the printed form), so that the numbers they quote hold whatever the
 #: calibrated defaults become.
-PINNED = {"light.i_star": 0.5, "strategy.l": math.log(20.0) / 4000.0 / 0.15, "strategy.r": 0.0,
-          "strategy.form": "printed", "swarm.phenotype_quantum": 0.5}
+PINNED = {"light.i_star": 0.5, "strategy.params.l": math.log(20.0) / 4000.0 / 0.15, "strategy.params.r": 0.0,
+          "strategy.params.form": "printed", "swarm.phenotype_quantum": 0.5}
 
 
 def pinned(**overrides) -> Config:
@@ -70,9 +71,9 @@ def test_eq3_and_light_equal_the_engines_on_a_grid():
     base = pinned(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0, "run.device": "cpu",
                      "run.steps": 0, "swarm.phenotype": "none"})
     k_d = base.k_d
-    sets = [{}, {"strategy.l": k_d / 5, "strategy.r": 2 * k_d}]
-    replicas = [Replica(10.0, 0.8, 0, {"strategy.form": f, "strategy.target": t, "strategy.branch": b,
-                                       "strategy.surface": s, "light.i_star_relative_to": i, **extra})
+    sets = [{}, {"strategy.params.l": k_d / 5, "strategy.params.r": 2 * k_d}]
+    replicas = [Replica(10.0, 0.8, 0, {"strategy.params.form": f, "strategy.target": t, "strategy.params.branch": b,
+                                       "strategy.params.surface": s, "light.i_star_relative_to": i, **extra})
                 for (f, t, b, s, i) in READINGS for extra in sets]
     sim = Simulation(base, replicas)
     day = int(round(base.light.tau_day / base.run.dt))
@@ -92,13 +93,13 @@ def test_eq3_and_light_equal_the_engines_on_a_grid():
         w = (a[:, 0] + torch.tensor(w_down.astype(np.float64)) * b[:, 0]).numpy()
         s = (co.i0 * torch.exp(-co.k_d * zz) * light.tau_rate).numpy()
         rate = s.copy()
-        a1, a2 = (-(s + k_d + sign * cfg.strategy.r) / cfg.strategy.l for sign in (1, -1))
+        a1, a2 = (-(s + k_d + sign * paper_section(cfg).r) / paper_section(cfg).l for sign in (1, -1))
         z_star = light.z_star.numpy()
-        edge = light.z_iso.numpy() if cfg.strategy.branch == "light" else z_star
+        edge = light.z_iso.numpy() if paper_section(cfg).branch == "light" else z_star
         keep = np.abs(depth - edge) >= 0.05
         left_out += int((~keep).sum())
         phase = EPS32 * 32 * np.abs(rate).max()  # dI/dt's error from the day's phase
-        bound = (cfg.w_up + w_down) * (8 * EPS32 * (1 + np.abs(a1) + np.abs(a2)) + phase / cfg.strategy.l)
+        bound = (cfg.w_up + w_down) * (8 * EPS32 * (1 + np.abs(a1) + np.abs(a2)) + phase / paper_section(cfg).l)
         err = np.abs(engine["w"] - w)
         assert np.all(err[keep] <= bound[keep]), (READINGS[r // 2], rep.overrides, float(err[keep].max()))
         tau = np.maximum(light.tau.numpy(), 1e-300)
@@ -424,8 +425,8 @@ def test_a_fitted_u0_scales_the_classes_as_the_config_does():
     configs = [pinned(**{"motility.pe": pe, "motility.w": w}) for pe, w in ((10.0, 0.8), (0.1, 1.2))]
     base = coefficients(configs)
     moved = with_values(base, configs, {"motility.u0": torch.tensor(1.7, dtype=torch.float64),
-                                        "strategy.l": torch.tensor(0.003, dtype=torch.float64)})
-    ref = coefficients([c.replace(**{"motility.u0": 1.7, "strategy.l": 0.003}) for c in configs])
+                                        "strategy.params.l": torch.tensor(0.003, dtype=torch.float64)})
+    ref = coefficients([c.replace(**{"motility.u0": 1.7, "strategy.params.l": 0.003}) for c in configs])
     for name in ("u0", "w_up", "w_down", "share", "mean_up", "d_zz", "l"):
         assert torch.allclose(getattr(moved, name), getattr(ref, name), rtol=1e-9), name
 
@@ -443,4 +444,4 @@ def test_fit_command_takes_a_step_and_writes_its_record(tmp_path):
     assert record["history"][1]["values"] != record["history"][0]["values"]
     assert set(record["twin"]["presets"]) == set(fit.PRESETS)
     line = fit.override_line(record)
-    assert all("=" in word for word in line.split()) and "strategy.l=" in line
+    assert all("=" in word for word in line.split()) and "strategy.params.l=" in line

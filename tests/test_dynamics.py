@@ -61,7 +61,7 @@ def test_surface_is_never_crossed_and_counts_add_up(device):
         "motility": {"pe": 10.0, "w": 1.5},
         # Eq. 3 printed, with a weak bias (L = 6.7 k_d): its wide phenotype spread sends the slow
         # divers to the surface and the fast ones out of the bottom
-        "strategy": {"h": 20.0, "form": "printed", "l": 0.004992886666666667, "r": 0.0},
+        "strategy": {"h": 20.0, "params": {"form": "printed", "l": 0.004992886666666667, "r": 0.0}},
         "light": {"tau_day": 20.0, "i_star": 0.5},
         "run": {"dt": 0.004, "device": device}, "output": {"every": 50, "tracks": 10, "bins": 30}})
     sim = Simulation(cfg)
@@ -97,7 +97,7 @@ def test_crowded_layer_keeps_swimmers_apart(device):
     lx = ly = 12.0
     cfg = Config.from_dict({
         "swarm": {"n": 1200, "layer_width": 0.05, "phenotype": "none"}, "domain": {"lx": lx, "ly": ly, "lz": 200.0},
-        "motility": {"pe": 10.0, "w": 1.0}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
+        "motility": {"pe": 10.0, "w": 1.0}, "strategy": {"h": 100.0, "params": {"l": 1.0}}, "light": {"enabled": False},
         "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg)
     thickness = []
@@ -157,7 +157,7 @@ def test_groups_of_any_length_change_no_bit(device):
         return Config.from_dict({"swarm": {"n": 400, "phenotype_quantum": 1.0},
                                  "domain": {"lx": 10.0, "ly": 10.0, "lz": 60.0},
                                  "light": {"tau_day": 4.0, "i0": 1e-3, "k_d": 1e-4},
-                                 "strategy": {"h": 20.0, "l": 0.0025},
+                                 "strategy": {"h": 20.0, "params": {"l": 0.0025}},
                                  "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
 
     first = Simulation(config()).advance(300)
@@ -182,7 +182,8 @@ def test_prepared_graphs_change_no_bit_and_leave_none_to_capture(device):
     # the lists rebuilding, whatever the calibrated defaults
     cfg = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.05, "phenotype_quantum": 0.5},
                             "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0}, "motility": {"pe": 10.0, "w": 1.2},
-                            "strategy": {"h": 100.0, "form": "printed", "l": 0.004992886666666667, "r": 0.0},
+                            "strategy": {"h": 100.0,
+                                         "params": {"form": "printed", "l": 0.004992886666666667, "r": 0.0}},
                             "light": {"tau_day": 3.0, "i_star": 0.5},
                             "run": {"dt": 0.002, "device": device}, "output": {"every": 60, "tracks": 5},
                             "performance": {"graph_steps": 7}})
@@ -245,7 +246,8 @@ def test_groups_run_back_to_back_with_one_device_read_per_output_frame(device, m
     # the calibrated defaults
     cfg = Config.from_dict({"swarm": {"n": 2000, "initial": "layer", "layer_width": 0.0125, "phenotype_quantum": 1.0},
                             "domain": {"lx": 18.0, "ly": 18.0}, "motility": {"pe": 10.0, "w": 0.8},
-                            "strategy": {"l": 0.0025, "r": 0.0, "form": "printed"}, "light": {"i_star": 0.5},
+                            "strategy": {"params": {"l": 0.0025, "r": 0.0, "form": "printed"}},
+                            "light": {"i_star": 0.5},
                             "run": {"dt": 0.002, "device": device}, "output": {"every": 100, "tracks": 0}})
     sim = Simulation(cfg).advance(300)
     counts, builds = advance_counted(sim, 1000, monkeypatch)

@@ -34,7 +34,8 @@ def digest(sim) -> str:
 
 STILL = {"swarm": {"n": 400, "layer_width": 0.05, "phenotype_quantum": 1.0},
          "domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0},
-         "motility": {"pe": 10.0, "w": 1.2}, "strategy": {"h": 100.0, "l": 0.00125, "r": 0.0, "form": "printed"},
+         "motility": {"pe": 10.0, "w": 1.2},
+         "strategy": {"h": 100.0, "params": {"l": 0.00125, "r": 0.0, "form": "printed"}},
          "light": {"tau_day": 3.0, "i_star": 0.85},
          "output": {"every": 60, "tracks": 5}}
 #: Fingerprints of three runs of STILL (600 steps: one replica; two replicas of two parameter sets;
@@ -45,7 +46,7 @@ STILL_PLATFORM = ("1.20.1", "x86_64")
 
 def still_runs(device, **extra):
     cfg = Config.from_dict({**STILL, "run": {"dt": 0.002, "device": device}, **extra})
-    batches = {"solo": None, "sets": [Replica(10.0, 1.2, 1, {"strategy.l": 0.002}),
+    batches = {"solo": None, "sets": [Replica(10.0, 1.2, 1, {"strategy.params.l": 0.002}),
                                       Replica(1.0, 0.5, 2, {"motility.tau_g": None})],
                "one_set": [Replica(10.0, 1.2, 1), Replica(1.0, 0.5, 2)]}
     return {name: digest(Simulation(cfg, reps).advance(600)) for name, reps in batches.items()}
@@ -519,7 +520,8 @@ def test_every_builtin_flow_has_a_hydra_group():
 
 
 CROWDED = {"swarm": {"n": 400, "layer_width": 0.04}, "domain": {"lx": 8.0, "ly": 8.0, "lz": 200.0},
-           "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
+           "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "params": {"l": 1.0}},
+           "light": {"enabled": False},
            "output": {"every": 1000, "tracks": 0}}
 CROWDED_FLOWS = {"uniform": {"u_x": 20.0, "u_y": -12.0},
                  "shear_layer": {"shear": 8.0, "depth": 100.0, "thickness": 2.0},

@@ -38,7 +38,7 @@ def simulation_at(pos, device, lx, ly, w_down=None, lz=100.0, **perf):
     # (the state is given: ``initial`` only tells the config's density check where swimmers lie;
     # Eq. 3 printed: its top speed, 1.5 w_down, spreads the phenotypes' budgets up to the cap)
     cfg = Config.from_dict({"swarm": {"n": n, "initial": "uniform"}, "domain": {"lx": lx, "ly": ly, "lz": lz},
-                            "strategy": {"h": lz / 2, "form": "printed"},
+                            "strategy": {"h": lz / 2, "params": {"form": "printed"}},
                             "run": {"device": device, "dt": 0.001}, "output": {"tracks": 0}, "performance": perf})
     state = {"step": 0, "position": pos, "image": np.zeros((n, 2), np.int32),
              "orientation": np.tile(np.float32([0, 0, 1]), (n, 1)),
@@ -195,7 +195,7 @@ def test_forces_stay_exact_between_list_builds(device, graph_steps, cap, split):
     cfg = Config.from_dict({
         "swarm": {"n": n, "layer_width": 0.04, "phenotype_quantum": 1.0},  # whole-u0 classes: fast ones
         "domain": {"lx": lx, "ly": lx, "lz": 400.0},
-        "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "l": 1.0}, "light": {"enabled": False},
+        "motility": {"pe": 10.0, "w": 1.5}, "strategy": {"h": 100.0, "params": {"l": 1.0}}, "light": {"enabled": False},
         "run": {"device": device, "dt": 0.002}, "output": {"every": 1000, "tracks": 0},
         "performance": {"graph_steps": graph_steps, "budget_cap": cap, "budget_split": split}})
     sim = Simulation(cfg)

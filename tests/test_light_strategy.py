@@ -231,7 +231,7 @@ def test_richards_form_silent_at_rheobase_20(device):
     0.05 w_up. |S| <= 4e-3 here, so S - R and S + R differ from -+R by 2e-4 relative: w is 0 to
     float32 rounding, far inside the band; the printed form gives -w_down / 2 there, outside it."""
     cfg = Config().replace(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0, "run.device": device,
-                              "run.steps": 0, "strategy.form": "richards", "strategy.r": 20.0,
+                              "run.steps": 0, "strategy.params.form": "richards", "strategy.params.r": 20.0,
                               "swarm.phenotype": "none", "motility.w": 0.8})
     sim = Simulation(cfg)
     day = int(round(cfg.light.tau_day / cfg.run.dt))
@@ -242,6 +242,6 @@ def test_richards_form_silent_at_rheobase_20(device):
     out = sim.sample_strategy(steps, np.maximum(depth, z_star + 1.0), w_down)
     assert np.max(np.abs(out["w"])) <= 0.05 * cfg.w_up
     assert np.abs(out["rate"]).max() > 1e-3  # the day's light changes, so S moves through the samples
-    printed = Simulation(cfg.replace(**{"strategy.form": "printed"})).sample_strategy(
+    printed = Simulation(cfg.replace(**{"strategy.params.form": "printed"})).sample_strategy(
         steps, np.maximum(depth, z_star + 1.0), w_down)
     assert np.max(np.abs(printed["w"])) > 0.3 * cfg.w_up

@@ -16,6 +16,7 @@ import warp_dvm.app as app  # registers the schema
 from warp_dvm import Config, Replica, Simulation
 from warp_dvm.phase_diagram import aggregate, main, sweep_replicas
 from warp_dvm.store import RunStore, StoreError
+from warp_dvm.strategies.paper import paper_section
 
 FIELDS = ("counts", "n_active", "p_up_mean", "track_position", "track_orientation", "track_w", "z_star")
 
@@ -27,7 +28,7 @@ def crowded(device, **extra):
     # speeds, some of them fast enough for the lists' fast pass
     base = {"swarm": {"n": 300, "layer_width": 0.2, "phenotype_quantum": 0.5},
             "domain": {"lx": 10.0, "ly": 10.0, "lz": 120.0},
-            "strategy": {"h": 40.0, "form": "printed", "l": 0.004992886666666667, "r": 0.0},
+            "strategy": {"h": 40.0, "params": {"form": "printed", "l": 0.004992886666666667, "r": 0.0}},
             "light": {"tau_day": 4.0, "i_star": 0.5}, "run": {"device": device, "dt": 0.004},
             "output": {"every": 50, "tracks": 7}}
     cfg = Config.from_dict(base)
@@ -216,15 +217,15 @@ def test_floating_line_zeroes_the_net_night_velocity():
     # the printed form with a weak night bias, where every Pe floats somewhere in W <= 5, and the
     # shared set (Richards' form, a nearly silent night), where only the lowest Pe does: no W up to
     # 5 sinks fast enough against u0 <up.p> above it (NaN)
-    printed = Config().replace(**{"strategy.form": "printed", "strategy.l": 0.004992886666666667,
-                                  "strategy.r": 0.0})
+    printed = Config().replace(**{"strategy.params.form": "printed", "strategy.params.l": 0.004992886666666667,
+                                  "strategy.params.r": 0.0})
     for cfg, floating in ((printed, 4), (Config(), 1)):
         for tau_g in (0.1, 1.0):
             up_p = langevin(pe / (cfg.motility.u0 * tau_g))
             w = floating_w(pe, tau_g, cfg)
             assert np.isfinite(w).sum() >= (floating if tau_g == 1.0 else 1)
-            night = np.array([strategy(500.0, 400.0, 0.0, cfg.k_d, cfg.w_up, wi * cfg.w_up, cfg.strategy.l,
-                                       cfg.strategy.r, form=cfg.strategy.form) for wi in w])
+            night = np.array([strategy(500.0, 400.0, 0.0, cfg.k_d, cfg.w_up, wi * cfg.w_up, paper_section(cfg).l,
+                                       paper_section(cfg).r, form=paper_section(cfg).form) for wi in w])
             ok = np.isfinite(w)
             np.testing.assert_allclose((night + cfg.motility.u0 * up_p)[ok], 0.0, atol=2e-6)
             np.testing.assert_allclose(floating_w(pe, tau_g, cfg, sharp=True), 1.0 + up_p, rtol=2e-6)

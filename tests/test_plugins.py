@@ -175,14 +175,14 @@ def test_plugin_errors_are_one_line_naming_the_key(user_module):
         resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"speed": "fast"}}}))
     with pytest.raises(ConfigError, match="^strategy.params.sped: unknown key"):
         resolve(Config.from_dict({"strategy": {"kind": f"{name}:Glide", "params": {"sped": 1.0}}}))
-    with pytest.raises(ConfigError, match="^strategy.params.l: Paper takes no strategy.params"):
-        resolve(Config.from_dict({"strategy": {"params": {"l": 1.0}}}))
+    with pytest.raises(ConfigError, match="^strategy.params.speed: unknown key"):
+        resolve(Config.from_dict({"strategy": {"params": {"speed": 1.0}}}))
     with pytest.raises(ConfigError, match="^interaction.kind: unknown 'lj'"):
         resolve(Config.from_dict({"interaction": {"kind": "lj"}}))
 
 
-PAPER_READINGS = [dict(zip(("strategy.target", "strategy.branch", "strategy.surface", "light.i_star_relative_to",
-                            "strategy.form"), v))
+PAPER_READINGS = [dict(zip(("strategy.target", "strategy.params.branch", "strategy.params.surface",
+                            "light.i_star_relative_to", "strategy.params.form"), v))
                   for v in itertools.product(("niche_floor", "isolume", "printed"), ("target", "light"),
                                              ("clamp", "dirichlet"), ("i0", "surface_now"), ("printed", "richards"))]
 
@@ -197,7 +197,8 @@ def test_strategies_keep_within_their_top_speed(device, kind):
     readings = PAPER_READINGS if kind == "paper" else [{"strategy.params": {"speed": 1.3, "dead_band": 5.0}}]
     # I_* = 0.5 keeps the isolume in the column (at k_d = 2e-4 it reaches z = 3466 at midday), so that
     # the tanh branch below it sees the morning's brightening
-    extra = {"strategy.l": 2e-4, "strategy.r": 1e-4, "light.k_d": 2e-4, "light.i_star": 0.5} if kind == "paper" else {}
+    extra = ({"strategy.params.l": 2e-4, "strategy.params.r": 1e-4, "light.k_d": 2e-4, "light.i_star": 0.5}
+             if kind == "paper" else {})
     base = Config.from_dict({"strategy": {"kind": kind}, "light": {"tau_day": 1500.0}})
     for reading in readings:
         found = check_top_speed(strategy, base.replace(**reading, **extra), depths=np.linspace(0.0, 4000.0, 201),
@@ -230,7 +231,7 @@ def test_replicas_of_their_own_parameters_equal_their_solo_runs(device, graph_st
                              "strategy": {"h": 60.0}, "light": {"tau_day": 4.0, "k_d": 2e-3},
                              "run": {"device": device, "dt": 0.004}, "output": {"every": 50, "tracks": 6},
                              "performance": {"graph_steps": graph_steps}})
-    replicas = [Replica(10.0, 0.8, 1, {"strategy.l": 0.002, "light.k_d": 1e-3}),
+    replicas = [Replica(10.0, 0.8, 1, {"strategy.params.l": 0.002, "light.k_d": 1e-3}),
                 Replica(1.0, 1.2, 2, {"motility.tau_g": None, "strategy.target": "isolume", "light.tau_day": 3.0}),
                 Replica(10.0, 0.8, 3),
                 Replica(0.5, 0.3, 4, {"swarm.phenotype_quantum": 0.25, "strategy.h": 40.0})]

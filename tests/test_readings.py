@@ -18,7 +18,7 @@ def leaking(device):
     def make(**overrides):
         base = {"swarm": {"n": 60, "phenotype": "none"}, "domain": {"lx": 12.0, "ly": 12.0, "lz": 60.0},
                 "motility": {"pe": 10.0, "w": 2.0, "tau_g": None}, "light": {"enabled": False},
-                "strategy": {"h": 50.0, "l": 1.0}, "interaction": {"enabled": False},
+                "strategy": {"h": 50.0, "params": {"l": 1.0}}, "interaction": {"enabled": False},
                 "run": {"dt": 0.004, "device": device, "steps": 2400},
                 "output": {"every": 40, "tracks": 0, "bins": 30},
                 "analysis": {"profile": "organism_mean", "window_start": 0.1 / 1500}}

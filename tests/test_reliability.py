@@ -281,7 +281,7 @@ KEYS = {
     "light.tau_day": st.floats(-10, 3000),
     "light.i_star": st.floats(-0.5, 2),
     "strategy.h": st.floats(-10, 5000),
-    "strategy.l": st.floats(-0.01, 0.1),
+    "strategy.params.l": st.floats(-0.01, 0.1),
     "interaction.params.epsilon": st.floats(-1, 10),
     "run.dt": st.floats(-0.01, 0.05),
     "run.device": st.sampled_from(["cpu", "tpu", "cuda:x"]),

@@ -4,8 +4,9 @@ CPU in which configs built to break a claim turn that claim's verdict to "fails"
 import numpy as np
 import pytest
 
-from warp_dvm import Config
+from warp_dvm import Config, Replica
 from warp_dvm.scorecard import contexts, evaluate, measures, runs
+from warp_dvm.strategies.paper import paper_section
 
 
 def test_measures_on_known_samples():
@@ -61,7 +62,7 @@ BREAKERS = {"sa_regime": {"motility.tau_g": None}, "isolume_dive_rise": {"strate
 @pytest.fixture(scope="module")
 def cards(tmp_path_factory):
     base = Config().replace(**{"run.device": "cpu", "light.tau_day": 40.0, "domain.lz": 400.0, "strategy.h": 40.0,
-                               "strategy.l": 2e-3, "light.k_d": None, "swarm.n": 400, "domain.lx": 20.0,
+                               "strategy.params.l": 2e-3, "light.k_d": None, "swarm.n": 400, "domain.lx": 20.0,
                                "domain.ly": 20.0, "run.dt": 0.004})
     candidates = [{}] + list(BREAKERS.values())
     results = runs.run_in_memory(runs.plan(base, TINY, candidates), progress=False)
@@ -127,7 +128,7 @@ def test_the_single_swimmer_holds_its_niche_under_the_shared_set():
     cfg = Config()
     w = runs.floating_single_w(cfg)
     assert runs.single_w(cfg) == pytest.approx(w, abs=1e-4)
-    st, w_up = cfg.strategy, cfg.w_up
+    st, w_up = paper_section(cfg), cfg.w_up
     a1, a2 = -(cfg.k_d + st.r) / st.l, -(cfg.k_d - st.r) / st.l
     night = 0.5 * w_up * (1 + np.tanh(a1)) + 0.5 * w * w_up * (np.tanh(a2) - 1)
     lam = runs.single_pe(cfg.motility.u0) / (cfg.motility.u0 * cfg.motility.tau_g)
@@ -161,3 +162,24 @@ def test_a_complete_store_of_another_config_is_refused_not_reused(tmp_path, monk
     assert runs.is_complete(batch, tmp_path)
     store.status = "running"
     assert not runs.is_complete(batch, tmp_path)
+
+
+def test_a_search_space_written_with_the_paper_strategys_old_keys_reads_silently():
+    """benchmarks/calibration's spaces (and a search's log) name ``strategy.l``, ``strategy.r``
+    and ``strategy.form``, as they were written: they read at the new keys without a warning, so
+    that a search resumes past the candidates its log holds."""
+    import json
+    import warnings
+    from pathlib import Path
+
+    from warp_dvm.scorecard import search
+
+    space = json.loads((Path(__file__).parent.parent / "benchmarks" / "calibration" / "space_stage5.json").read_text())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cands = search.candidates(space)
+        logged = search.key_of(search.renamed({"strategy.l": 7.4893e-05, "strategy.r": 0.00067404}))
+    assert {"strategy.params.l", "strategy.params.r", "strategy.params.form"} <= set(cands[0])
+    assert not any(k in c for c in cands for k in ("strategy.l", "strategy.r", "strategy.form"))
+    assert logged == search.key_of({"strategy.params.l": 7.4893e-05, "strategy.params.r": 0.00067404})
+    Replica(1.0, 0.8, 0, cands[0]).config(Config())  # each a replica's overrides of this version

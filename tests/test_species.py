@@ -14,6 +14,7 @@ from warp_dvm import Config, ConfigError, Replica, Simulation
 from warp_dvm.resolve import resolve
 from warp_dvm.runner import run_experiment
 from warp_dvm.store import RunStore
+from warp_dvm.strategies.paper import paper_section
 
 MIXED = {"domain": {"lx": 8.0, "ly": 8.0, "lz": 300.0}, "strategy": {"h": 100.0}, "light": {"tau_day": 3.0},
          "output": {"every": 60, "tracks": 4}}
@@ -141,7 +142,8 @@ def test_a_crowded_mixed_layer_keeps_its_forces_exact_and_its_swimmers_apart(dev
     0.8 sigma_ij."""
     species = [{"name": "small", "n": 300, "phenotype": "none"},
                {"name": "large", "n": 150, "diameter": 1.5, "phenotype": "none", "motility": {"u0": 0.7}}]
-    cfg = mixed(device, species, light={"enabled": False}, strategy={"l": 1.0}, motility={"pe": 10.0, "w": 1.0},
+    cfg = mixed(device, species, light={"enabled": False}, strategy={"params": {"l": 1.0}},
+                motility={"pe": 10.0, "w": 1.0},
                 swarm={"layer_width": 0.1}, output={"every": 1000, "tracks": 0})
     sim = Simulation(cfg)
     sigma = np.repeat([1.0, 1.5], [300, 150])
@@ -168,7 +170,7 @@ def test_replicas_of_several_species_equal_their_solo_runs(device, graph_steps):
     without."""
     species = [{"name": "a", "n": 120, "motility": {"pe": 100.0, "w": 0.1}, "strategy": {"h": 60.0}},
                {"name": "b", "n": 90, "diameter": 1.4, "motility": {"u0": 0.6}, "phenotype_quantum": 0.5},
-               {"name": "c", "n": 60, "phenotype": "none", "strategy": {"l": 0.002}, "layer_width": 0.3}]
+               {"name": "c", "n": 60, "phenotype": "none", "strategy": {"params": {"l": 0.002}}, "layer_width": 0.3}]
     base = mixed(device, species, performance={"graph_steps": graph_steps}, run={"dt": 0.004})
     replicas = [Replica(10.0, 0.8, 1, {"light.k_d": 1e-3}), Replica(1.0, 1.2, 2, {"light.tau_day": 2.0}),
                 Replica(10.0, 0.8, 3)]
@@ -202,7 +204,7 @@ def test_species_of_different_strategy_kinds_each_swim_by_their_own(device):
                                                           "params": {"speed": 0.7, "dead_band": 4.0}}}]
     base = mixed(device, species, light={"tau_day": 3.0, "k_d": 2e-3}, output={"every": 40, "tracks": 10},
                  swarm={"layer_width": 0.2})
-    replicas = [Replica(10.0, 0.8, 1), Replica(1.0, 1.2, 2, {"strategy.l": 0.002})]
+    replicas = [Replica(10.0, 0.8, 1), Replica(1.0, 1.2, 2, {"strategy.params.l": 0.002})]
     batch = Simulation(base, replicas).advance(400)
     assert batch.device_state.kernels.module.startswith("warp_dvm_engine.warp_dvm_strategies_composite_Mixed_")
     frames, state = batch.frames(), batch.state()
@@ -215,8 +217,8 @@ def test_species_of_different_strategy_kinds_each_swim_by_their_own(device):
         own = rep.config(base).replace(**{"swarm.species": [], "swarm.n": 150, "strategy.h": 80.0})
         w_down = batch.w_down()[r][:10]
         rate = ref.light_rate(z[r, 0], t[:, None], 3.0, 2e-3)
-        want = ref.strategy(z[r, 0], z_star[r, 0, :, None], rate, 2e-3, own.w_up, w_down[None], own.strategy.l,
-                            own.strategy.r, form=own.strategy.form)
+        want = ref.strategy(z[r, 0], z_star[r, 0, :, None], rate, 2e-3, own.w_up, w_down[None], paper_section(own).l,
+                            paper_section(own).r, form=paper_section(own).form)
         np.testing.assert_allclose(w[r, 0], want, atol=1e-6)
         solo = Simulation(rep.config(base)).advance(400)
         f = solo.frames()
@@ -323,3 +325,57 @@ def test_two_species_runs_from_the_command_line_as_a_batched_sweep(tmp_path):
     for k, r in enumerate(summary["replicas"]):  # the whole column, as the pooled summary has it
         assert phase.mu[k] / 4000.0 == pytest.approx(r["mu_over_lz"], rel=1e-9)
     assert (run_dir / "concentration_r1.png").exists() and (run_dir / "depth_profile_r0.png").exists()
+
+
+def test_a_species_strategy_params_go_over_the_configs():
+    """A species that keeps the config's strategy kind sets its own ``strategy.params`` key by
+    key over the config's (a species of its own R keeps the config's L and form); a species of
+    another kind takes only its own parameters."""
+    from warp_dvm.species import species_configs
+
+    def two(strategy_b):
+        return Config.from_dict({"strategy": {"params": {"l": 0.002, "form": "printed"}}, "output": {"tracks": 0},
+                                 "swarm": {
+            "n": 20, "species": [{"name": "a", "n": 10}, {"name": "b", "n": 10, "strategy": strategy_b}]}})
+
+    a, b = species_configs(two({"params": {"r": 0.001}}))
+    assert a.strategy.params == {"l": 0.002, "form": "printed"}
+    assert b.strategy.params == {"l": 0.002, "form": "printed", "r": 0.001}
+    assert (paper_section(b).l, paper_section(b).r, paper_section(b).form) == (0.002, 0.001, "printed")
+    _, same = species_configs(two({"kind": "paper", "params": {"r": 0.001}}))
+    assert same == b  # naming the config's own kind is keeping it
+    _, other = species_configs(two({"kind": "target_depth", "params": {"speed": 1.0}}))
+    assert other.strategy.params == {"speed": 1.0}
+    _, bare = species_configs(two({"kind": "target_depth"}))
+    assert bare.strategy.params == {}
+    with pytest.raises(ConfigError, match=r"^swarm.species\[1\].strategy.params.r: must be finite"):
+        resolve(two({"params": {"r": float("nan")}}))
+
+
+def test_a_store_written_with_the_paper_strategys_old_keys_opens_and_resumes(tmp_path, device):
+    """A store whose config and replica overrides hold the paper strategy's old keys
+    (``strategy.l``, ..., as 0.2 wrote them) opens without a warning as the run it was, and the
+    same run, asked with the new keys, resumes it."""
+    import warnings
+
+    cfg = Config.from_dict({**MIXED, "swarm": {"n": 40}, "strategy": {"h": 100.0, "params": {"l": 0.002}},
+                            "run": {"dt": 0.002, "device": device, "steps": 240},
+                            "output": {"every": 60, "tracks": 2, "checkpoint_every": 120, "figures": False}})
+    replicas = [Replica(10.0, 0.8, 0), Replica(1.0, 1.2, 1, {"strategy.params.r": 0.0})]
+    run_dir = tmp_path / "run"
+    run_experiment(cfg, run_dir, replicas=replicas, progress=False)
+    store = RunStore.open(run_dir / "run.zarr", mode="r+")
+    old = store.attrs["config"]
+    params = old["strategy"].pop("params")
+    old["strategy"].update(l=params["l"], r=0.0008612730286467723, form="richards", branch="target",
+                           surface="clamp")
+    store.set_attrs(config=old, replica_overrides=[{}, {"strategy.r": 0.0}], status="interrupted")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        reopened = RunStore.open(run_dir / "run.zarr")
+        assert reopened.config == cfg
+        assert reopened.replicas == replicas
+        assert [paper_section(c).r for c in reopened.replica_configs()] == [0.0008612730286467723, 0.0]
+    result = run_experiment(cfg.replace(**{"run.resume": True}), run_dir, replicas=replicas, progress=False)
+    assert RunStore.open(run_dir / "run.zarr").status == "complete"
+    assert result is not None

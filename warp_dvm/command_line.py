@@ -3,7 +3,7 @@ and help text without reStructuredText markup.
 
 ``python -m warp_dvm.analyze``, ``warp_dvm.export`` and ``warp_dvm.reproduce`` are argparse
 commands (a run folder is their argument, not a config to compose), yet a user who has written
-``strategy.l=0.002`` after ``python -m warp_dvm`` writes it after them too: the values are
+``strategy.params.l=0.002`` after ``python -m warp_dvm`` writes it after them too: the values are
 parsed by Hydra's override grammar, so ``null``, ``true``, ``0.5`` and ``[1,2]`` mean there what
 they mean on the app's command line.
 """
@@ -18,7 +18,7 @@ from .config import ConfigError, renamed_key
 
 def parse_overrides(items: Iterable[str], allowed: tuple[str, ...] | None = None,
                     what: str = "this command") -> dict[str, Any]:
-    """``["strategy.l=0.002", ...]`` as ``{"strategy.l": 0.002}``, the values typed by Hydra's
+    """``["strategy.params.l=0.002", ...]`` as ``{"strategy.params.l": 0.002}``, the values typed by Hydra's
     grammar. ``allowed`` (key prefixes) limits the keys; a key outside them, a sweep (``a=1,2``),
     an addition (``+key=``) or a deletion (``~key``) is a :class:`ConfigError` naming the key."""
     from hydra.core.override_parser.overrides_parser import OverridesParser

@@ -34,7 +34,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,10 +61,13 @@ from .rules import (  # noqa: F401 - re-exported: users import the error and the
     MAX_DISPLACEMENT_STEP,
     MAX_ROTATIONAL_STEP,
     PROFILES,
+    RENAMED_KEYS,
     SIGMA,
     SURFACE_RULES,
     TARGET_RULES,
     ConfigError,
+    Renamed,
+    renamed_key,
 )
 
 
@@ -168,54 +170,47 @@ class Config:
 
 
 # ---------------------------------------------------------------------- renamed keys
-@dataclasses.dataclass(frozen=True)
-class Renamed:
-    """A key that moved into its plug-in's ``params``: read at its old place for one version."""
-
-    new: str  # its dotted key now
-    owner: str  # the plug-in kind it belongs to: for another kind it meant nothing
-    old_default: Any  # its default then (the plug-in's Section holds the same now)
-
-
-#: The keys renamed in 0.3, by their old dotted names (docs/changelog.md).
-RENAMED_KEYS = {
-    "interaction.epsilon": Renamed("interaction.params.epsilon", "wca", 1.0),
-}
 #: The kind a section names when it names none (its default).
 _DEFAULT_KINDS = {"strategy": StrategyConfig().kind, "interaction": InteractionConfig().kind}
 
 
-def renamed_key(key: str, warn: bool = True) -> str:
-    """The dotted key ``key`` names now: itself, or its new name (with a FutureWarning)."""
-    if key not in RENAMED_KEYS:
-        return key
-    new = RENAMED_KEYS[key].new
-    if warn:
-        warnings.warn(f"config key {key} is deprecated: use {new} (the old key is read until the next version)",
-                      FutureWarning, stacklevel=3)
-    return new
-
-
 def upgraded(data, stored: bool = False):
     """Nested config ``data`` with each renamed key moved into its plug-in's params (a key given
-    at both places keeps the new one). For another plug-in kind the old key meant nothing and is
-    dropped; a ``stored`` config (every key written out, silently upgraded) drops it also at its
-    old default, which is the plug-in's default now, so that it reads as a new config does."""
+    at both places keeps the new one), also in each species' own strategy (``swarm.species``). For
+    another plug-in kind the old key meant nothing and is dropped; a ``stored`` config (every key
+    written out, silently upgraded) drops it also at its old default, which is the plug-in's
+    default now, so that it reads as a new config does."""
     if dataclasses.is_dataclass(data) or not hasattr(data, "keys"):
         return data
     out = {k: dict(v) if hasattr(v, "keys") else v for k, v in data.items()}
-    for old, rename in RENAMED_KEYS.items():
-        section, key = old.split(".")
-        if not isinstance(out.get(section), dict) or key not in out[section]:
-            continue
-        value = out[section].pop(key)
-        renamed_key(old, warn=not stored)
-        owned = out[section].get("kind", _DEFAULT_KINDS[section]) == rename.owner
-        if owned and not (stored and value == rename.old_default):
-            params = dict(out[section].get("params") or {})
-            params.setdefault(rename.new.rsplit(".", 1)[1], value)
-            out[section]["params"] = params
+    for section in {old.split(".")[0] for old in RENAMED_KEYS}:
+        if isinstance(out.get(section), dict):
+            out[section] = _upgraded_section(section, out[section], _DEFAULT_KINDS[section], stored)
+    swarm = out.get("swarm")
+    if isinstance(swarm, dict) and isinstance(swarm.get("species"), (list, tuple)):
+        kind = (out.get("strategy") or {}).get("kind", _DEFAULT_KINDS["strategy"])
+        swarm["species"] = [
+            {**sp, "strategy": _upgraded_section("strategy", dict(sp["strategy"]), kind, stored)}
+            if hasattr(sp, "keys") and hasattr(sp.get("strategy"), "keys") else sp
+            for sp in swarm["species"]]
     return out
+
+
+def _upgraded_section(section: str, values: dict, default_kind: str, stored: bool) -> dict:
+    """One section's ``values`` (config key ``section``; its kind ``default_kind`` where it names
+    none) with its renamed keys moved into its ``params`` (:func:`upgraded`)."""
+    for old, rename in RENAMED_KEYS.items():
+        owner_section, key = old.split(".")
+        if owner_section != section or key not in values:
+            continue
+        value = values.pop(key)
+        renamed_key(old, warn=not stored)
+        owned = values.get("kind", default_kind) == rename.owner
+        if owned and not (stored and value == rename.old_default):
+            params = dict(values.get("params") or {})
+            params.setdefault(rename.new.rsplit(".", 1)[1], value)
+            values["params"] = params
+    return values
 
 
 # ---------------------------------------------------------------------- helpers

@@ -32,7 +32,8 @@ class SpeciesConfig:
     diameter: float = 1.0
     #: Its own motility keys (u0, pe, w, w_up, tau_g, shape_factor).
     motility: Dict[str, Any] = field(default_factory=dict)
-    #: Its own strategy keys (enabled, kind, params, h, l, r, form, target, branch, surface).
+    #: Its own strategy keys (enabled, kind, params, h, target); its ``params`` go over the
+    #: config's where it keeps the config's kind.
     strategy: Dict[str, Any] = field(default_factory=dict)
     #: Its phenotype distribution (as ``swarm.phenotype``, ``swarm.phenotype_quantum``) and its
     #: initial layer's width (as ``swarm.layer_width``); null = the config's.
@@ -123,31 +124,15 @@ class LightConfig:
 class StrategyConfig:
     #: ``false`` = no photokinetic velocity (w = 0).
     enabled: bool = True
-    #: The swimming strategy: ``paper`` (Eq. 3, with the keys below), ``target_depth`` (swim toward
+    #: The swimming strategy: ``paper`` (Eq. 3), ``target_depth`` (swim toward
     #: z_*(t) at a fixed speed, with a dead band), or ``package.module:Name``, a
     #: :class:`warp_dvm.strategies.Strategy` of the user's own.
     kind: str = "paper"
-    #: The parameters of a strategy other than ``paper`` (its own typed section).
+    #: The strategy's own typed parameters (its ``Section``: for ``paper``, Eq. 3's ``l``, ``r``,
+    #: ``form``, ``branch`` and ``surface``, warp_dvm/strategies/paper.py).
     params: Dict[str, Any] = field(default_factory=dict)
     #: Nocturnal niche depth H [sigma].
     h: float = 400.0
-    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: L = 0.1 k_d
-    #: with k_d = ln(20) / 4000, a sharp response that saturates within the day's |dI/dt|,
-    #: docs/calibration.md).
-    l: float = 7.489330683884977e-05  # noqa: E741  (the paper's name)
-    #: Rheobase R [1 / tau_G]: the dead band |S| < R of Richards' form, where the strategy does not
-    #: swim (calibrated: R = 1.15 k_d, just above the night-time S = k_d, so that the night is nearly
-    #: silent, docs/calibration.md).
-    r: float = 0.0008612730286467723
-    #: The form of Eq. 3's second term, below the target depth: ``printed``:
-    #: 1/2 w_down,i [2 tanh A2 - 1], as typeset (w spans [-1.5 w_down,i, w_up + w_down,i / 2] and is
-    #: never 0 for R >> |S|); ``richards``: 1/2 w_down,i [tanh A2 - 1], the photokinetic model of
-    #: Richards et al. (1996) that the paper's Methods say it follows: -w_down,i for S >> R (the
-    #: morning dive), +w_up for S << -R (the afternoon ascent) and 0 for |S| < R (a dead band: no
-    #: light-guided swimming at night when R > k_d, and w = 0 for R >= 20), docs/model.md
-    #: (calibrated: ``richards``; no set of the printed form tried put more than three of the four
-    #: presets in their regimes, docs/calibration.md).
-    form: str = "richards"
     #: The target depth z_*(t) (paper Eq. 2), where z_iso(t) = ln(I0 tau(t) / I_*) / k_d:
     #: ``niche_floor``: max(H, z_iso) while the surface is brighter than I_*, else H (the niche is
     #: the shallowest target); ``isolume``: z_iso while the surface is brighter than I_*, else H
@@ -155,13 +140,6 @@ class StrategyConfig:
     #: tau(t) > 0, H when tau(t) = 0 (Eq. 2 as printed: z_* lies above the surface while the
     #: surface is dimmer than I_*).
     target: str = "niche_floor"
-    #: The branch of Eq. 3: ``target``: dive (w = -w_down,i) above z_*(t), Eq. 3's tanh response
-    #: below; ``light``: dive where I(z, t) >= I_*, as Eq. 3 is printed (H then never acts).
-    branch: str = "target"
-    #: The surface: ``clamp``: no penetration, z <- max(z, 0), the strategy velocity unchanged;
-    #: ``dirichlet``: also w = 0 at the surface (the paper's Dirichlet condition w(z = 0) = 0), so
-    #: that a swimmer at z = 0 leaves it only by swimming (u0 p).
-    surface: str = "clamp"
 
 
 @dataclass

@@ -17,14 +17,11 @@ from __future__ import annotations
 import math
 
 from .rules import (
-    BRANCH_RULES,
     DEPTH_AXES,
     EXITS,
-    FORMS,
     I_STAR_REFERENCES,
     MAX_ROTATIONAL_STEP,
     PROFILES,
-    SURFACE_RULES,
     TARGET_RULES,
     ConfigError,
 )
@@ -70,12 +67,7 @@ def validate(config):
     _non_negative("strategy.h", st.h)
     if st.h > d.lz:
         raise ConfigError("strategy.h", f"the niche H = {st.h} lies below the bottom lz = {d.lz}")
-    _positive("strategy.l", st.l)
-    _finite("strategy.r", st.r)
-    _choice("strategy.form", st.form, FORMS)
     _choice("strategy.target", st.target, TARGET_RULES)
-    _choice("strategy.branch", st.branch, BRANCH_RULES)
-    _choice("strategy.surface", st.surface, SURFACE_RULES)
     _positive("interaction.gamma_t", it.gamma_t)
     _positive("run.dt", r.dt)
     rot = 2.0 * config.rotational_diffusion * r.dt

@@ -22,7 +22,7 @@ from .config import Config
 from .light import Environment
 from .neighbour_grid import GridGeometry, grid_geometry
 from .resolve import Resolved, resolve
-from .rules import I_STAR_REFERENCES, SIGMA, TARGET_RULES, ConfigError
+from .rules import I_STAR_REFERENCES, SIGMA, TARGET_RULES, ConfigError, renamed_key
 from .species import diameters, species_starts
 from .strategies.composite import mixed_strategy
 
@@ -31,8 +31,9 @@ from .strategies.composite import mixed_strategy
 #: Everything else (the box, N, dt, the force) is shared.
 REPLICA_KEYS = frozenset({
     "light.enabled", "light.tau_day", "light.i_star", "light.i_star_relative_to", "light.k_d", "light.phase",
-    "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.l", "strategy.r",
-    "strategy.form", "strategy.target", "strategy.branch", "strategy.surface", "strategy.params", "motility.tau_g",
+    "light.i0", "light.tau0", "light.b", "strategy.enabled", "strategy.h", "strategy.target",
+    "strategy.params", "strategy.params.l", "strategy.params.r", "strategy.params.form", "strategy.params.branch",
+    "strategy.params.surface", "motility.tau_g",
     "motility.w_up", "motility.shape_factor", "motility.u0", "swarm.phenotype", "swarm.phenotype_quantum",
     "analysis.profile", "analysis.exits",
 })
@@ -41,12 +42,17 @@ REPLICA_KEYS = frozenset({
 @dataclass(frozen=True)
 class Replica:
     """One member of a batch: its Peclet number, asymmetry W and seed, and optionally its own
-    values of :data:`REPLICA_KEYS` (dotted config keys)."""
+    values of :data:`REPLICA_KEYS` (dotted config keys; a renamed one, ``strategy.l``, is kept at
+    its new name, with a FutureWarning naming it)."""
 
     pe: float
     w: float
     seed: int
     overrides: dict = field(default_factory=dict, hash=False, compare=True)
+
+    def __post_init__(self):
+        if any(renamed_key(key, warn=False) != key for key in self.overrides):  # strategy.l: warned, renamed
+            object.__setattr__(self, "overrides", {renamed_key(k): v for k, v in self.overrides.items()})
 
     def config(self, base: Config) -> Config:
         """The replica's own config: ``base`` with its Pe, W, seed and overrides."""

@@ -20,6 +20,7 @@ from .analysis import REGIMES
 from .config import Config
 from .phase_data import PhaseData
 from .resolve import resolve
+from .strategies.paper import paper_section
 
 
 # ---------------------------------------------------------------------------- theory
@@ -39,7 +40,7 @@ def floating_w(pe, tau_g: float, config: Config, sharp: bool = False) -> np.ndar
     NaN where no W in [0, 5] floats.
     """
     if sharp and config.strategy.kind == "paper":
-        config = config.replace(**{"strategy.l": 1e30, "strategy.r": 0.0})
+        config = config.replace(**{"strategy.params.l": 1e30, "strategy.params.r": 0.0})
     plugins = resolve(config)
     ws = np.linspace(0.0, 5.0, 2001)
     night = np.array([plugins.strategy.night_velocity(config, plugins.strategy_params, w * config.w_up)
@@ -155,7 +156,7 @@ def make_phase_figures(phase: PhaseData, out_dir: str | Path) -> list[Path]:
     bx, by = sinking_boundary(phase)
     if len(bx):
         axes[1].semilogx(bx, by, "o:", color="#e377c2", label="measured Sinking boundary")
-    axes[1].plot([], [], "--", color="k", label=f"Eq. 3 at night, L = {cfg.strategy.l:g}")
+    axes[1].plot([], [], "--", color="k", label=f"Eq. 3 at night, L = {paper_section(cfg).l:g}")
     axes[1].plot([], [], ":", color="k", lw=1, label="L $\\gg$ k$_d$: W = 1 + $\\langle$up$\\cdot$p$\\rangle$ (paper)")
     axes[1].set_xlabel("Pe [dimensionless]")
     axes[1].set_ylabel("W at net w + u$_0$ $\\langle$up$\\cdot$p$\\rangle$ = 0 [dimensionless]")

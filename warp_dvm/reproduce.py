@@ -4,13 +4,13 @@ parameter set.
     python -m warp_dvm.reproduce --scale small                 # two CPU cores, about 9 minutes
     python -m warp_dvm.reproduce --scale paper --device cuda   # one H100, about 10 minutes
     python -m warp_dvm.reproduce --scale small --docs docs     # also update docs/reproduction.md
-    python -m warp_dvm.reproduce strategy.l=0.002              # a reading of the shared set tried
+    python -m warp_dvm.reproduce strategy.params.l=0.002       # a reading of the shared set tried
 
 runs the simulations the claims rest on (three batched Simulations: the presets, the phase
 diagram with 1 or 3 seeds per point, and single swimmers) into ``--out`` (resumable: an unfinished
 run continues from its checkpoint), measures every claim, prints the table, and writes
 ``reproduction.json``, the figures and ``reproduction.md`` there. ``key=value`` changes the
-shared set in the syntax of the main command (``strategy.l=0.002``, ``motility.w_up=null``),
+shared set in the syntax of the main command (``strategy.params.l=0.002``, ``motility.w_up=null``),
 which is how a reading is tried; ``--set KEY=VALUE``, the older spelling, still works and warns.
 """
 
@@ -29,6 +29,7 @@ from pathlib import Path
 from .command_line import parse_overrides, plain_text
 from .config import Config, ConfigError
 from .resolve import resolve
+from .strategies.paper import paper_section
 
 
 def base_config(device: str, settings: list[str]) -> Config:
@@ -46,13 +47,13 @@ def commit() -> str:
 
 
 def parameter_text(config: Config) -> str:
-    li, st, sw = config.light, config.strategy, config.swarm
+    li, st, sw, eq3 = config.light, config.strategy, config.swarm, paper_section(config)
     bottom = 100 * math.exp(-config.k_d * config.domain.lz)
     return ("The shared parameter set (only Pe and W vary between the presets and over the diagram): "
             f"k_d = {config.k_d:.4g} (light at the bottom {bottom:.0f} %), "
             f"I_* = {li.i_star:g} of {li.i_star_relative_to}, H = {st.h:g}, tau_day = {li.tau_day:g}, "
-            f"Eq. 3's form `{st.form}`, L = {st.l:g}, R = {st.r:g}, target `{st.target}`, branch `{st.branch}`, "
-            f"surface `{st.surface}`, n(z) read as `{config.analysis.profile}` with the exits "
+            f"Eq. 3's form `{eq3.form}`, L = {eq3.l:g}, R = {eq3.r:g}, target `{st.target}`, branch `{eq3.branch}`, "
+            f"surface `{eq3.surface}`, n(z) read as `{config.analysis.profile}` with the exits "
             f"`{config.analysis.exits}`, "
             f"phenotype quantum {sw.phenotype_quantum:g} u0, dt = {config.run.dt:g}, "
             f"{config.swarm.n / (config.domain.lx * config.domain.ly):.3g} swimmers per sigma^2 of area, "
@@ -69,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:K")
     parser.add_argument("--out", type=Path, default=None, help="default: outputs/reproduction/SCALE")
     parser.add_argument("--docs", type=Path, default=None, help="also write DOCS/reproduction.md and its figures")
-    parser.add_argument("overrides", nargs="*", metavar="key=value", help="change the shared set (strategy.l=0.002)")
+    parser.add_argument("overrides", nargs="*", metavar="key=value",
+                        help="change the shared set (strategy.params.l=0.002)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="deprecated: write key=value, as after python -m warp_dvm")
     parser.add_argument("--single-w", type=float, default=None,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Any, Callable
 
 #: The readings of the paper's ambiguous formulas (docs/model.md), in the order of their codes
@@ -108,3 +109,35 @@ def check_fields(section, prefix: str) -> None:
             continue
         for check in f.metadata.get("checks", ()):
             check(f"{prefix}{f.name}", value)
+
+
+@dataclasses.dataclass(frozen=True)
+class Renamed:
+    """A key that moved into its plug-in's ``params``: read at its old place for one version."""
+
+    new: str  # its dotted key now
+    owner: str  # the plug-in kind it belongs to: for another kind it meant nothing
+    old_default: Any  # its default then (the plug-in's Section holds the same now)
+
+
+#: The keys renamed in 0.3, by their old dotted names (docs/changelog.md); a config reads them
+#: at their new places (:func:`warp_dvm.config.upgraded`).
+RENAMED_KEYS = {
+    "interaction.epsilon": Renamed("interaction.params.epsilon", "wca", 1.0),
+    "strategy.l": Renamed("strategy.params.l", "paper", 7.489330683884977e-05),
+    "strategy.r": Renamed("strategy.params.r", "paper", 0.0008612730286467723),
+    "strategy.form": Renamed("strategy.params.form", "paper", "richards"),
+    "strategy.branch": Renamed("strategy.params.branch", "paper", "target"),
+    "strategy.surface": Renamed("strategy.params.surface", "paper", "clamp"),
+}
+
+
+def renamed_key(key: str, warn: bool = True) -> str:
+    """The dotted key ``key`` names now: itself, or its new name (with a FutureWarning)."""
+    if key not in RENAMED_KEYS:
+        return key
+    new = RENAMED_KEYS[key].new
+    if warn:
+        warnings.warn(f"config key {key} is deprecated: use {new} (the old key is read until the next version)",
+                      FutureWarning, stacklevel=3)
+    return new

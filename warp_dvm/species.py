@@ -17,31 +17,51 @@ import math
 import numpy as np
 import warp as wp
 
-from .rules import SIGMA, ConfigError
+from .rules import RENAMED_KEYS, SIGMA, ConfigError, renamed_key
 
 #: The motility and strategy keys a species may set for itself; the rest of the config is shared.
 SPECIES_MOTILITY = ("u0", "pe", "w", "w_up", "tau_g", "shape_factor")
-SPECIES_STRATEGY = ("enabled", "kind", "params", "h", "l", "r", "form", "target", "branch", "surface")
+SPECIES_STRATEGY = ("enabled", "kind", "params", "h", "target")
 #: Its other keys, as the config's keys they set.
 SPECIES_SWARM = {"phenotype": "swarm.phenotype", "phenotype_quantum": "swarm.phenotype_quantum",
                  "layer_width": "swarm.layer_width"}
 
 
-def species_overrides(species, prefix: str = "") -> dict:
-    """The dotted config keys species ``species`` (a :class:`~warp_dvm.config.SpeciesConfig`) sets."""
+def species_overrides(species, prefix: str = "", kind: str | None = None) -> dict:
+    """The dotted config keys species ``species`` (a :class:`~warp_dvm.config.SpeciesConfig`) sets,
+    over a config whose strategy is of kind ``kind``. Where the species keeps that kind its
+    ``strategy.params`` go over the config's, key by key (a species that changes L alone keeps the
+    config's R and readings); a species of another kind takes only its own."""
+    strategy = _species_strategy(species)
     out = {}
-    for section, allowed in (("motility", SPECIES_MOTILITY), ("strategy", SPECIES_STRATEGY)):
-        for key, value in getattr(species, section).items():
+    for section, values, allowed in (("motility", species.motility, SPECIES_MOTILITY),
+                                     ("strategy", strategy, SPECIES_STRATEGY)):
+        for key, value in values.items():
             if key not in allowed:
                 raise ConfigError(f"{prefix}{section}.{key}", f"a species may set only {section}."
                                                               f"{{{', '.join(allowed)}}}; the rest is shared")
             out[f"{section}.{key}"] = value
-    if "kind" in species.strategy and "params" not in species.strategy:
+    if strategy.get("kind", kind) == kind:
+        for key, value in (out.pop("strategy.params", None) or {}).items():
+            out[f"strategy.params.{key}"] = value
+    elif "params" not in strategy:
         out["strategy.params"] = {}  # another kind's parameters are not this one's
     for name, key in SPECIES_SWARM.items():
         if getattr(species, name) is not None:
             out[key] = getattr(species, name)
     return out
+
+
+def _species_strategy(species) -> dict:
+    """The species' strategy keys, a renamed one (``strategy.l``, :data:`warp_dvm.rules.RENAMED_KEYS`)
+    read in its ``params`` with a FutureWarning naming the new key (a species built in Python; one
+    read from a dict was upgraded as the config was read)."""
+    strategy = dict(species.strategy)
+    for key in list(strategy):
+        if f"strategy.{key}" in RENAMED_KEYS:
+            new = renamed_key(f"strategy.{key}").rsplit(".", 1)[1]
+            strategy["params"] = {new: strategy.pop(key), **(strategy.get("params") or {})}
+    return strategy
 
 
 def species_config(config, k: int):
@@ -50,7 +70,8 @@ def species_config(config, k: int):
     species = config.swarm.species[k]
     prefix = f"swarm.species[{k}]."
     try:
-        return config.replace(**{**species_overrides(species, prefix), "swarm.n": species.n, "swarm.species": []})
+        own = species_overrides(species, prefix, config.strategy.kind)
+        return config.replace(**{**own, "swarm.n": species.n, "swarm.species": []})
     except ConfigError as err:
         if err.key.startswith(prefix):
             raise

@@ -73,7 +73,7 @@ from pathlib import Path
 import numpy as np
 import zarr
 
-from .config import Config
+from .config import Config, renamed_key
 from .store_checkpoints import CheckpointSlots
 from .store_files import (  # noqa: F401 - PARTIAL_SUFFIX and consolidate re-exported from here
     CHUNK_BYTES,
@@ -327,8 +327,8 @@ class RunStore(StoreReads, CheckpointSlots, StoreVerification):
         from .parameters import Replica
 
         overrides = self.group.attrs.get("replica_overrides") or [{}] * self.group["pe"].shape[0]
-        return [Replica(float(pe), float(w), int(seed), dict(o)) for pe, w, seed, o in
-                zip(self.read("pe"), self.read("w"), self.read("seed"), overrides)]
+        return [Replica(float(pe), float(w), int(seed), {renamed_key(k, warn=False): v for k, v in o.items()})
+                for pe, w, seed, o in zip(self.read("pe"), self.read("w"), self.read("seed"), overrides)]  # as stored
 
     def replica_configs(self) -> list:
         """Each replica's own config (the run's for a solo run)."""

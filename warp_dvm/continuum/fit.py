@@ -14,7 +14,7 @@ every few frames so that four days fit in memory), and scored by smooth penaltie
 
 Each penalty is the square of the shortfall beyond the margin, in units of the band's scale, so
 that a met target weighs nothing. Adam moves the chosen parameters (``--fit``, by default
-strategy.l, strategy.r and light.i_star), in log space for those that are positive by nature.
+strategy.params.l, strategy.params.r and light.i_star), in log space for those that are positive by nature.
 During the fit Eq. 3's switch at z_*(t) is a logistic ramp a few sigma wide
 (``--branch-width``), so that the target depth's parameters get a gradient; every verdict
 printed is the twin's with the sharp switch, Eq. 3 as the swarm runs it. A fitted tau_day keeps
@@ -42,7 +42,9 @@ from pathlib import Path
 
 import torch
 
-from ..config import Config, ConfigError
+from ..command_line import renamed_overrides
+from ..config import Config, ConfigError, renamed_key
+from ..strategies.paper import paper_section
 
 log = logging.getLogger("warp_dvm")
 
@@ -62,8 +64,8 @@ class Fittable:
 
 
 FITTABLE = {
-    "strategy.l": Fittable("l", True),
-    "strategy.r": Fittable("r", False, lower=0.0),
+    "strategy.params.l": Fittable("l", True),
+    "strategy.params.r": Fittable("r", False, lower=0.0),
     "light.i_star": Fittable("i_star", True, upper=1.0),
     "strategy.h": Fittable("h", True),
     "light.tau_day": Fittable("tau_day", True),
@@ -71,7 +73,7 @@ FITTABLE = {
     "motility.u0": Fittable("u0", True),
     "motility.tau_g": Fittable("tau_g", True),
 }
-DEFAULT_FIT = ("strategy.l", "strategy.r", "light.i_star")
+DEFAULT_FIT = ("strategy.params.l", "strategy.params.r", "light.i_star")
 #: Scales of the penalties: mu / Lz, alpha, and the diel range in units of H; and the margins
 #: by which a target is to be met, in the same units.
 MU_SCALE, ALPHA_SCALE, RANGE_SCALE = 0.05, 3.0, 1.0
@@ -81,8 +83,11 @@ MU_MARGIN, ALPHA_MARGIN, RANGE_MARGIN = 0.005, 0.2, 0.05
 def start_value(config: Config, key: str) -> float:
     if key == "light.k_d":
         return config.k_d
-    section, name = key.split(".")
-    value = getattr(getattr(config, section), name)
+    section, name = key.split(".", 1)
+    if section == "strategy" and name.startswith("params."):
+        value = getattr(paper_section(config), name.removeprefix("params."))  # Eq. 3's L and R
+    else:
+        value = getattr(getattr(config, section), name)
     if value is None:
         raise ConfigError(key, "is null (no gyrotactic torque): there is nothing to fit")
     return float(value)
@@ -241,7 +246,8 @@ class Objective:
 def fit(overrides: list[str], keys: list[str], iterations: int = 40, lr: float = 0.15, dtype=torch.float64,
         branch_width: float = 5.0, checkpoint: int = 20, budget_seconds: float = 900.0) -> dict:
     """Fit ``keys`` from the set ``overrides`` (see the module's docstring); returns the record
-    that :func:`main` writes."""
+    that :func:`main` writes. Renamed keys (``strategy.l``) are read at their new names."""
+    overrides, keys = renamed_overrides(overrides), [renamed_key(k) for k in keys]
     unknown = [k for k in keys if k not in FITTABLE]
     if unknown:
         raise ConfigError(unknown[0], f"cannot be fitted (the fittable keys: {', '.join(FITTABLE)})")

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from ..config import BRANCH_RULES, FORMS, I_STAR_REFERENCES, TARGET_RULES, Config, ConfigError
+from ..strategies.paper import paper_section
 from .dispersion import dispersion
 
 #: Probability left beyond the last phenotype class kept (it is lumped into that class).
@@ -139,22 +140,23 @@ def coefficients(configs: list[Config], dtype=torch.float64, device=None) -> Coe
     for i, (w, p) in enumerate(classes):
         w_down[i, :len(w)] = w
         share[i, :len(p)] = p
+    paper = [paper_section(c) for c in configs]  # Eq. 3's L, R and readings (strategy.params)
     return Coefficients(
         i0=col([c.light.i0 for c in configs]), k_d=col([c.k_d for c in configs]),
         tau_day=col([c.light.tau_day for c in configs]), phase=col([c.light.phase for c in configs]),
         tau0=col([c.light.tau0 for c in configs]), b=col([c.light.b for c in configs]),
         i_star=col([c.light.i_star for c in configs]), h=col([c.strategy.h for c in configs]),
-        w_up=col([c.w_up for c in configs]), l=col([c.strategy.l for c in configs]),
-        r=col([c.strategy.r for c in configs]), u0=col([c.motility.u0 for c in configs]),
+        w_up=col([c.w_up for c in configs]), l=col([s.l for s in paper]),
+        r=col([s.r for s in paper]), u0=col([c.motility.u0 for c in configs]),
         mean_up=col([m for m, _ in transport]),
         d_zz=col([d + c.motility.d_t for (_, d), c in zip(transport, configs)]),
         light_on=col([c.light.enabled for c in configs], torch.bool),
         strategy_on=col([c.strategy.enabled for c in configs], torch.bool),
         relative_to_now=col([c.light.i_star_relative_to == I_STAR_REFERENCES[1] for c in configs], torch.bool),
         target_rule=col([TARGET_RULES.index(c.strategy.target) for c in configs], torch.int64),
-        branch_light=col([c.strategy.branch == BRANCH_RULES[1] for c in configs], torch.bool),
-        richards=col([c.strategy.form == FORMS[1] for c in configs], torch.bool),
-        dirichlet=col([c.strategy.surface == "dirichlet" for c in configs], torch.bool),
+        branch_light=col([s.branch == BRANCH_RULES[1] for s in paper], torch.bool),
+        richards=col([s.form == FORMS[1] for s in paper], torch.bool),
+        dirichlet=col([s.surface == "dirichlet" for s in paper], torch.bool),
         w_down=torch.tensor(w_down, dtype=dtype, device=device),
         share=torch.tensor(share, dtype=dtype, device=device))
 

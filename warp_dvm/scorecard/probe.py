@@ -7,6 +7,7 @@ import numpy as np
 
 from ..parameters import Replica
 from ..resolve import resolve
+from ..strategies.paper import paper_section
 from . import measures as M
 
 #: The sensitivity factors of Fig. S1's strategies (L / 2, L, 2 L), and the rheobase the paper
@@ -26,10 +27,10 @@ class StrategyProbe:
         self.config = config
         base = config.replace(**{"swarm.n": 1, "interaction.enabled": False, "output.tracks": 0,
                                  "swarm.phenotype": "none", "run.steps": 0})
-        st = config.strategy
-        self.variants = {"base": {}, "rheobase": {"strategy.r": RHEOBASE_SILENT},
-                         **{f"l{f:g}": {"strategy.l": st.l * f} for f in L_FACTORS}}
-        if st.kind != "paper":
+        st = paper_section(config)
+        self.variants = {"base": {}, "rheobase": {"strategy.params.r": RHEOBASE_SILENT},
+                         **{f"l{f:g}": {"strategy.params.l": st.l * f} for f in L_FACTORS}}
+        if config.strategy.kind != "paper":
             self.variants = {"base": {}}
         self.index = {name: k for k, name in enumerate(self.variants)}
         self.sim = Simulation(base, [Replica(1.0, PROBE_W, 0, o) for o in self.variants.values()])

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config
+from ..strategies.paper import paper_section
 from . import measures as M
 from .ceilings import ceilings
 from .claims import FAILS, HOLDS, PARTLY, TIERS, UNSCORED_REASONS, score
@@ -91,7 +92,7 @@ def _tag(ctx, n: bool = True) -> str:
     """The shared set in a figure's title; ``n``: with the swarms' N (not on the single swimmer's)."""
     cfg = ctx.config
     swarm = f"N = {ctx.presets['deep_dvm'].config.swarm.n}, " if n else ""
-    return (f"{swarm}tau_day = {cfg.light.tau_day:g}, L = {cfg.strategy.l:g}, k_d = {cfg.k_d:.3g}, "
+    return (f"{swarm}tau_day = {cfg.light.tau_day:g}, L = {paper_section(cfg).l:g}, k_d = {cfg.k_d:.3g}, "
             f"H = {cfg.strategy.h:g}")
 
 
@@ -277,7 +278,7 @@ def fig_theory(ctx, out):
     bx = np.array(sorted(b))
     axes[2].semilogx(bx, [b[p] for p in bx], "o-", color="#e377c2", label="measured Sinking boundary")
     axes[2].plot([], [], ":", color="k", label="W = 1 + $\\langle$up$\\cdot$p$\\rangle$ (paper, L >> k$_d$)")
-    axes[2].plot([], [], "--", color="k", lw=0.8, label=f"Eq. 3 at night, L = {cfg.strategy.l:g}")
+    axes[2].plot([], [], "--", color="k", lw=0.8, label=f"Eq. 3 at night, L = {paper_section(cfg).l:g}")
     axes[2].set_ylim(0, 2.5)
     axes[2].set_xlabel("Pe")
     axes[2].set_ylabel("W")
@@ -330,7 +331,7 @@ def fig_sensitivity(ctx, out):
         z_star = ctx.probe.sample(name, steps, np.zeros(len(steps)), wd)["z_star"]
         s = ctx.probe.sample(name, steps, z_star + 1.0, wd)
         order = np.argsort(s["rate"])
-        ax.plot((s["rate"] + cfg.k_d)[order], s["w"][order] / cfg.w_up, label=f"L = {cfg.strategy.l * f:.3g}")
+        ax.plot((s["rate"] + cfg.k_d)[order], s["w"][order] / cfg.w_up, label=f"L = {paper_section(cfg).l * f:.3g}")
     ax.axvline(0, color="k", lw=0.5)
     ax.set_xlabel("S = dI/dt + k$_d$ [1/$\\tau_G$]")
     ax.set_ylabel("w / w$_{up}$ just below z$_*$")
@@ -430,8 +431,8 @@ def _shared(config: dict) -> Config:
 
 def _dead_band_afternoon(config: dict, rows: dict) -> str:
     cfg = _shared(config)
-    st = cfg.strategy
-    if st.kind != "paper" or st.form != "richards":
+    st = paper_section(cfg)
+    if cfg.strategy.kind != "paper" or st.form != "richards":
         return ""
     return (f"Richards' dead band: just below z_*(t) the afternoon's w is 0 until the dimming passes S < -R, "
             f"that is dI/dt < -(R + k_d) = -{(st.r + cfg.k_d) / cfg.k_d:.2f} k_d; until then the swimmer holds still "

@@ -26,7 +26,7 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from ..config import Config, ConfigError
+from ..config import Config, ConfigError, renamed_key
 from ..parameters import REPLICA_KEYS
 from ..resolve import resolve
 from ..simulation import NumericalFault
@@ -40,9 +40,27 @@ from .twin import run_twin
 DERIVED_AXES = {"night_bias", "single_w"}
 
 
+def renamed(keys: dict) -> dict:
+    """``keys`` (dotted config keys) at their names of this version: a space or a search's log
+    written before a rename (``strategy.l``, :data:`warp_dvm.config.RENAMED_KEYS`) reads as it did."""
+    return {renamed_key(k, warn=False): v for k, v in keys.items()}
+
+
+def upgraded_space(space: dict) -> dict:
+    """A search space (its ``fixed``, ``axes`` and ``candidates``) with its keys renamed (:func:`renamed`)."""
+    out = dict(space)
+    for part in ("fixed", "axes"):
+        if part in out:
+            out[part] = renamed(out[part])
+    if "candidates" in out:
+        out["candidates"] = [renamed(c) for c in out["candidates"]]
+    return out
+
+
 def candidates(space: dict) -> list[dict]:
     """Every combination of the space's axes, and its listed candidates, as replica overrides
     (derived axes resolved)."""
+    space = upgraded_space(space)
     fixed_k_d = space.get("fixed", {}).get("light.k_d")
     axes = space.get("axes", {})
     listed = space.get("candidates", [])
@@ -58,7 +76,7 @@ def candidates(space: dict) -> list[dict]:
             k_d = cand.get("light.k_d", fixed_k_d)
             if k_d is None:
                 raise ConfigError("night_bias", "needs light.k_d, on an axis or fixed")
-            cand["strategy.l"] = float(k_d) / c
+            cand["strategy.params.l"] = float(k_d) / c
             cand.setdefault("single_w", night_neutral_w(c))
         out.append(cand)
     # candidates of one day length run together: a batch runs as long as its longest day needs
@@ -102,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..warp_settings import configure_warp
 
     configure_warp()
-    space = json.loads(args.space.read_text())
+    space = upgraded_space(json.loads(args.space.read_text()))
     scale = scale_of(args)
     base = resolve(Config().replace(**{"run.device": args.device, **space.get("fixed", {})})).config
     todo = candidates(space)
@@ -112,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     if log.exists():
         for line in log.read_text().splitlines():
             row = json.loads(line)
-            done[key_of(row["candidate"])] = row
+            done[key_of(renamed(row["candidate"]))] = row
     todo = [c for c in todo if key_of(c) not in done]
     print(f"{len(done)} candidates done, {len(todo)} to go", file=sys.stderr)
     chunks = []

@@ -1,10 +1,13 @@
 """The photokinetic swimming strategy of the paper (Eq. 3), in every reading of its ambiguous
 branch and surface condition (docs/model.md)."""
 
+from dataclasses import dataclass
+
 import warp as wp
 
 from ..light import LocalLight
-from ..rules import BRANCH_RULES, FORMS, SURFACE_RULES
+from ..plugins import plugin_section
+from ..rules import BRANCH_RULES, FORMS, SURFACE_RULES, finite, one_of, param, positive
 from .base import Strategy
 
 #: Device codes of the branch and surface rules and of Eq. 3's forms: their places in the
@@ -12,6 +15,48 @@ from .base import Strategy
 BRANCH_LIGHT = wp.constant(BRANCH_RULES.index("light"))
 SURFACE_DIRICHLET = wp.constant(SURFACE_RULES.index("dirichlet"))
 FORM_RICHARDS = wp.constant(FORMS.index("richards"))
+
+
+@dataclass
+class PaperSection:
+    """``strategy.params`` of ``strategy.kind=paper``, the default: Eq. 3's response below the
+    target depth and the readings of its branch and surface condition (docs/model.md). The target
+    depth's keys (``strategy.h``, ``strategy.target``) stay in ``strategy``: the light field, the
+    initial layer and the analysis read them whatever the strategy."""
+
+    #: Light sensitivity L of the tanh response (paper Eq. 3) [1 / tau_G] (calibrated: L = 0.1 k_d
+    #: with k_d = ln(20) / 4000, a sharp response that saturates within the day's |dI/dt|,
+    #: docs/calibration.md).
+    l: float = param(7.489330683884977e-05, positive)  # noqa: E741  (the paper's name)
+    #: Rheobase R [1 / tau_G]: the dead band |S| < R of Richards' form, where the strategy does not
+    #: swim (calibrated: R = 1.15 k_d, just above the night-time S = k_d, so that the night is nearly
+    #: silent, docs/calibration.md).
+    r: float = param(0.0008612730286467723, finite)
+    #: The form of Eq. 3's second term, below the target depth: ``printed``:
+    #: 1/2 w_down,i [2 tanh A2 - 1], as typeset (w spans [-1.5 w_down,i, w_up + w_down,i / 2] and is
+    #: never 0 for R >> |S|); ``richards``: 1/2 w_down,i [tanh A2 - 1], the photokinetic model of
+    #: Richards et al. (1996) that the paper's Methods say it follows: -w_down,i for S >> R (the
+    #: morning dive), +w_up for S << -R (the afternoon ascent) and 0 for |S| < R (a dead band: no
+    #: light-guided swimming at night when R > k_d, and w = 0 for R >= 20), docs/model.md
+    #: (calibrated: ``richards``; no set of the printed form tried put more than three of the four
+    #: presets in their regimes, docs/calibration.md).
+    form: str = param("richards", one_of(FORMS))
+    #: The branch of Eq. 3: ``target``: dive (w = -w_down,i) above z_*(t), Eq. 3's tanh response
+    #: below; ``light``: dive where I(z, t) >= I_*, as Eq. 3 is printed (H then never acts).
+    branch: str = param("target", one_of(BRANCH_RULES))
+    #: The surface: ``clamp``: no penetration, z <- max(z, 0), the strategy velocity unchanged;
+    #: ``dirichlet``: also w = 0 at the surface (the paper's Dirichlet condition w(z = 0) = 0), so
+    #: that a swimmer at z = 0 leaves it only by swimming (u0 p).
+    surface: str = param("clamp", one_of(SURFACE_RULES))
+
+
+def paper_section(config) -> PaperSection:
+    """The paper strategy's parameters of ``config`` (its ``strategy.params`` over the defaults,
+    checked), for the host's readers of L, R and the readings (the continuum twin, the figures, the
+    scorecard); the defaults where the config's strategy is another kind."""
+    if config.strategy.kind != Paper.key:
+        return PaperSection()
+    return plugin_section(Paper(), config.strategy.params, "strategy.params")
 
 
 @wp.func
@@ -92,20 +137,21 @@ def paper_top_speed(w_down: float, params: PaperParams) -> float:
 class Paper(Strategy):
     """Paper Eq. 3 (``strategy.kind=paper``, the default): dive at w_down,i above the target depth
     (or where I >= I_*), below it the tanh response to S = dI/dt + k_d of sensitivity L and
-    rheobase R in the printed form or Richards' (``strategy.l``, ``strategy.r``, ``strategy.form``,
-    ``strategy.branch``, ``strategy.surface``)."""
+    rheobase R in the printed form or Richards' (:class:`PaperSection`: ``strategy.params.l``,
+    ``strategy.params.r``, ``strategy.params.form``, ``strategy.params.branch``,
+    ``strategy.params.surface``)."""
 
     key = "paper"
     Params = PaperParams
     velocity = paper_velocity
     top_speed = paper_top_speed
+    Section = PaperSection
 
-    def device_params(self, config, section) -> PaperParams:
-        st = config.strategy
+    def device_params(self, config, section: PaperSection) -> PaperParams:
         p = PaperParams()
         p.w_up = config.w_up
-        p.sensitivity, p.rheobase = st.l, st.r
-        p.form = FORMS.index(st.form)
-        p.branch_rule = BRANCH_RULES.index(st.branch)
-        p.surface_rule = SURFACE_RULES.index(st.surface)
+        p.sensitivity, p.rheobase = section.l, section.r
+        p.form = FORMS.index(section.form)
+        p.branch_rule = BRANCH_RULES.index(section.branch)
+        p.surface_rule = SURFACE_RULES.index(section.surface)
         return p
