@@ -12,6 +12,7 @@ import pytest
 import reference as ref
 
 from warp_dvm import Config, Replica, Simulation
+from warp_dvm.strategies.paper import paper_section
 
 #: Two replicas of their own niche depth H (two parameter sets), each of two species, in a short
 #: column with the light off (z_* = H all day) and a strong downward swim below H (Eq. 3 with
@@ -26,7 +27,7 @@ OBSERVED = {"swarm": {"n": 60, "layer_width": 0.25, "species": [{"name": "a", "n
             "domain": {"lx": 6.0, "ly": 6.0, "lz": 16.0},
             "motility": {"pe": 10.0, "w": 2.0, "tau_g": None},
             "light": {"enabled": False, "k_d": 0.05, "tau_day": 16.0},
-            "strategy": {"h": 6.0, "l": 1.0, "r": 0.0, "form": "printed"},
+            "strategy": {"h": 6.0, "params": {"l": 1.0, "r": 0.0, "form": "printed"}},
             "interaction": {"enabled": True},
             "run": {"dt": 0.004},
             "output": {"every": 100, "tracks": 8, "bins": 8},
@@ -44,6 +45,7 @@ def expected_frame(sim, cfg):
     """What the frame of the swarm as it is now must hold, per class (replica x species), from
     the state by swimmer and the docs' definitions alone."""
     state = sim.state()
+    paper = paper_section(cfg)
     n, bins, lz = cfg.swarm.n, cfg.output.bins, cfg.domain.lz
     position = np.asarray(state["position"], np.float32).reshape(-1, n, 3)
     image = np.asarray(state["image"]).reshape(-1, n, 2)
@@ -70,7 +72,7 @@ def expected_frame(sim, cfg):
             out["position"].append(np.where(inside[r, tracked, None], unwrapped[r, tracked], np.nan))
             out["orientation"].append(orientation[r, tracked])
             w = ref.strategy(z[r, tracked], np.float32(h), 0.0, cfg.light.k_d, cfg.w_up, w_down[r, tracked],
-                             cfg.strategy.l, cfg.strategy.r, form="printed")
+                             paper.l, paper.r, form=paper.form)
             out["w"].append(np.where(inside[r, tracked], w, 0.0))
     out = {k: np.array(v) for k, v in out.items()}
     out["depth"], out["inside"] = z.astype(np.float64), inside  # (replica, n), for the organisms' sums
