@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -53,10 +52,10 @@ def base_config(n: int, device: str, overrides: list[str]) -> Config:
 
 def run_swarm(cfg: Config) -> dict:
     """Every point as a replica: WCA on and off are two batches (the force is a batch's)."""
+    import torch
+
     from warp_dvm.analysis import profile_of, summarize, window_mask
     from warp_dvm.simulation import Simulation
-
-    import torch
 
     results = {}
     for wca in (False, True):
@@ -85,7 +84,8 @@ def run_swarm(cfg: Config) -> dict:
             n_z = profile_of(own, torch.as_tensor(c_h[k], dtype=torch.float64), mask,
                              torch.as_tensor(f.n_active[k])).numpy()
             results[(name, wca)] = {"name": name, "pe": pe, "w": w, "wca": wca, "mu_over_lz": s.mu_over_lz,
-                                    "alpha": s.alpha, "regime": s.regime, "lost": 1.0 - f.n_active[k, -1] / base.swarm.n,
+                                    "alpha": s.alpha, "regime": s.regime,
+                                    "lost": 1.0 - f.n_active[k, -1] / base.swarm.n,
                                     "n_z": n_z.tolist(), "c_h": c_h[k] if name in dict((p[0], 1) for p in PRESETS)
                                     else None, "seconds": seconds}
         results[("_time", wca)] = t
@@ -97,8 +97,7 @@ def run_twin(cfg: Config) -> dict:
     with WCA on or off)."""
     import torch
 
-    from warp_dvm.analysis import profile_moments, profile_of, window_mask
-    from warp_dvm.analysis import REGIMES, classify
+    from warp_dvm.analysis import REGIMES, classify, profile_moments, profile_of, window_mask
     from warp_dvm.continuum.runner import solve_configs
 
     mine = points()
@@ -147,13 +146,14 @@ def compare(swarm_dir: Path, twin_dir: Path, out: Path) -> dict:
     for key, s in sw.items():
         t = tw[key]
         a, b = np.asarray(s["n_z"]) / np.sum(s["n_z"]), np.asarray(t["n_z"]) / np.sum(t["n_z"])
-        near_h = np.abs((np.arange(a.size) + 0.5) * cfg.domain.lz / a.size - cfg.strategy.h) < 2 * cfg.domain.lz / a.size
-        table.append({"name": s["name"], "pe": s["pe"], "w": s["w"], "wca": s["wca"],
-                      "l1": float(np.abs(a - b).sum()),
+        dz, h = cfg.domain.lz / a.size, cfg.strategy.h
+        near_h = np.abs((np.arange(a.size) + 0.5) * dz - h) < 2 * dz
+        just_below = near_h & (np.arange(a.size) * dz >= h)
+        diff = np.abs(a - b)
+        table.append({"name": s["name"], "pe": s["pe"], "w": s["w"], "wca": s["wca"], "l1": float(diff.sum()),
                       # the layer at H: the swarm's straddles the jump of w there, the twin's sits on it
-                      "l1_near_h": float(np.abs(a - b)[near_h].sum()), "l1_away_from_h": float(np.abs(a - b)[~near_h].sum()),
-                      "below_h_swarm": float(a[near_h & (np.arange(a.size) * cfg.domain.lz / a.size >= cfg.strategy.h)].sum()),
-                      "below_h_twin": float(b[near_h & (np.arange(a.size) * cfg.domain.lz / a.size >= cfg.strategy.h)].sum()),
+                      "l1_near_h": float(diff[near_h].sum()), "l1_away_from_h": float(diff[~near_h].sum()),
+                      "below_h_swarm": float(a[just_below].sum()), "below_h_twin": float(b[just_below].sum()),
                       "mu_swarm": s["mu_over_lz"], "mu_twin": t["mu_over_lz"], "alpha_swarm": s["alpha"],
                       "alpha_twin": t["alpha"], "regime_swarm": s["regime"], "regime_twin": t["regime"],
                       "lost_swarm": s["lost"], "lost_twin": t["lost"]})

@@ -30,9 +30,11 @@ Two things the pages do not type but take from the code, so that they cannot go 
   of a measurement in benchmarks/results/ that has those values (numbers compared as numbers),
   formatted (``e+10`` written ``e10``); ``{{ results.NAME.card }}`` (or ``.commit``, ``.date``,
   ``.file``, any key of its meta, or of the file's top level where it has no meta) without the
-  brackets; a dotted FIELD walks a nested record (``printed.deep_dvm.alpha``). The page names each file once, where it is used, in a line
+  brackets; a dotted FIELD walks a nested record (``printed.deep_dvm.alpha``). The page names
+  each file once, where it is used, in a line
   ``<!-- results NAME: FILE -->``. A measurement is a JSON file of ``meta`` and ``results``
-  (benchmarks/scaling.py's; a scorecard's card, whose records are its ``claims``), or a text of ``## SECTION`` headings and JSON lines, each section's
+  (benchmarks/scaling.py's; a scorecard's card, whose records are its ``claims``), or a text of
+  ``## SECTION`` headings and JSON lines, each section's
   first line its meta (benchmarks/gpu_calibration.sh's ``check``). A record that is not there, or
   is there twice, fails the build.
 - ``<!-- example: NAME -->`` on an example's page runs ``examples/NAME.py --quick`` while the

@@ -81,7 +81,8 @@ def test_the_reproduction_times_quoted_are_the_cards():
         assert quoted and int(quoted.group(1)) == minutes, (scale, minutes)
     from warp_dvm.scorecard.report import readme_summary
 
-    cards = {scale: json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text()) for scale in ("small", "paper")}
+    cards = {scale: json.loads((ROOT / "docs" / f"reproduction_{scale}.json").read_text())
+             for scale in ("small", "paper")}
     readme = " ".join((ROOT / "README.md").read_text().split())
     assert readme_summary(cards) in readme, readme_summary(cards)
 

@@ -237,7 +237,8 @@ def test_numerical_fault_names_step_and_swimmer_and_checkpoints(tmp_path, device
     np.testing.assert_array_equal(good["position"], state["position"])
     # through the runner: a dense layer with a huge epsilon faults, and the store keeps a checkpoint
     bad = Config.from_dict({"swarm": {"n": 400, "layer_width": 0.02}, "domain": {"lx": 8.0, "ly": 8.0},
-                            "interaction": {"params": {"epsilon": 3000.0}}, "run": {"dt": 0.002, "device": device, "steps": 1000},
+                            "interaction": {"params": {"epsilon": 3000.0}},
+                            "run": {"dt": 0.002, "device": device, "steps": 1000},
                             "output": {"every": 10, "figures": False}})
     with pytest.raises(NumericalFault):
         run_experiment(bad, tmp_path / "fault", progress=False)

@@ -227,7 +227,8 @@ class Simulation:
         if not self.recorder.organisms:
             return {}
         with wp.ScopedDevice(self.device):
-            return {"depth_sum": self.recorder.depth_sum.numpy(), "frames_in_column": self.recorder.frames_in_column.numpy()}
+            return {"depth_sum": self.recorder.depth_sum.numpy(),
+                    "frames_in_column": self.recorder.frames_in_column.numpy()}
 
     # ------------------------------------------------------------------ engine views
     @property

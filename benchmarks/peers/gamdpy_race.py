@@ -16,7 +16,8 @@ pair force of sigma = epsilon = 1 cut at 2^(1/6) sigma, with mobility 1, in floa
 
 The density is the paper-scale layer's one sd from its centre, rho = 0.3125 / sigma^3 (6.25
 swimmers per sigma^2 in a layer of sd 5 sigma peak at 0.5; the engine's uniform start cannot place
-0.5 without overlaps in its 200 rounds of redraws). gamdpy runs a periodic cube; warp_dvm runs its water column with a depth of
+0.5 without overlaps in its 200 rounds of redraws). gamdpy runs a periodic cube; warp_dvm runs its
+water column with a depth of
 200 sigma, uniformly filled, light and strategy off (gyrotaxis stays on, a few flops a swimmer),
 and its on-device histograms every 100 steps. The timed window is short (``--steps``, 4 tau_G at
 dt = 0.002), so that the column stays uniform while it is timed. Each side: a warm-up that

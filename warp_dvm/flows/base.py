@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from ..plugin_checks import PARAMS, PluginFunction, unimplemented
 from ..param_structs import device_struct
+from ..plugin_checks import PARAMS, PluginFunction, unimplemented
 
 
 @wp.struct

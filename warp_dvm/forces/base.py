@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import warp as wp
 
-from ..plugin_checks import PARAMS, PluginFunction, unimplemented
 from ..param_structs import device_struct
+from ..plugin_checks import PARAMS, PluginFunction, unimplemented
 
 #: Fixed-point scale of the force sums: 2^32 units per unit force (resolution 2.3e-10,
 #: range +-2.1e9, far beyond any force a resolved step can have: a swimmer that moved

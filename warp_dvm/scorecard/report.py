@@ -419,7 +419,8 @@ def scale_section(data: dict, figure_dir: str) -> str:
         for r in misses:
             note = NOTES.get(r["id"])
             note = note(meta["config"], by_id) if note else ""
-            lines.append(f"- **`{r['id']}`** (tier {r.get('tier', 2)}, {r['verdict']}). The paper: \"{r['quote']}\" ({r['where']}). "
+            lines.append(f"- **`{r['id']}`** (tier {r.get('tier', 2)}, {r['verdict']}). "
+                         f"The paper: \"{r['quote']}\" ({r['where']}). "
                          f"Measured: {r['ours']}; the tolerance is {r['tolerance']}." + (f" {note}" if note else ""))
         lines.append("")
     return "\n".join(lines)

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 from ..light import LocalLight
-from ..plugin_checks import PARAMS, PluginFunction, unimplemented
 from ..param_structs import device_struct
+from ..plugin_checks import PARAMS, PluginFunction
 
 
 class Strategy:
