@@ -3,7 +3,7 @@
     python benchmarks/presets_cli.py --out DIR [--results FILE] [--figures DIR] [--jobs 2]
                                      [--experiments deep_dvm,sinking,...] [key=value ...]
 
-Runs ``python -m warp_dvm +experiment=NAME run.device=cpu hydra.run.dir=DIR/NAME`` for each
+Runs ``python -m warp_dvm +experiment=NAME run.device=DEVICE hydra.run.dir=DIR/NAME`` for each
 experiment (``--jobs`` at a time), then reads what each run wrote: summary.json (mu / Lz, alpha,
 the regime, the share in the column at the end, the scale resolved: N, the box, dt) and, for the
 single swimmers, the depth range of the tracked swimmer over the run from run.zarr. Writes one
@@ -30,11 +30,11 @@ EXPERIMENTS = ("surface_accumulation", "shallow_dvm", "deep_dvm", "sinking", "si
 FIGURES = ("concentration", "depth_profile", "trajectory")
 
 
-def run_one(name: str, out: Path, overrides: list[str]) -> dict:
+def run_one(name: str, out: Path, overrides: list[str], device: str = "cpu") -> dict:
     run_dir = out / name
     if run_dir.exists():
         shutil.rmtree(run_dir)
-    command = [sys.executable, "-m", "warp_dvm", f"+experiment={name}", "run.device=cpu",
+    command = [sys.executable, "-m", "warp_dvm", f"+experiment={name}", f"run.device={device}",
                f"hydra.run.dir={run_dir}", *overrides]
     start = time.perf_counter()
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
@@ -45,7 +45,8 @@ def run_one(name: str, out: Path, overrides: list[str]) -> dict:
     summary = json.loads((run_dir / "summary.json").read_text())
     row = {"experiment": name, "wall_seconds": wall, "last_line": done.stdout.strip().splitlines()[-1],
            **{k: summary[k] for k in ("pe", "w", "mu_over_lz", "alpha", "regime", "final_active_fraction",
-                                      "n", "lx", "ly", "lz", "dt", "steps", "scale")}}
+                                      "n", "lx", "ly", "lz", "dt", "steps", "scale")},
+           "devices": summary.get("devices"), "stepping_seconds": summary.get("timing", {}).get("stepping_seconds")}
     if name.startswith("single_swimmer"):
         row.update(track_range(run_dir / "run.zarr"))
     return row
@@ -80,15 +81,17 @@ def main(argv=None) -> int:
     ap.add_argument("--results", type=Path)
     ap.add_argument("--figures", type=Path)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--device", default="cpu", help="cpu (the small scale) or cuda (the paper scale)")
     ap.add_argument("--experiments", default=",".join(EXPERIMENTS))
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     names = args.experiments.split(",")
     with ThreadPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(lambda n: run_one(n, args.out, args.overrides), names))
+        rows = list(pool.map(lambda n: run_one(n, args.out, args.overrides, args.device), names))
     meta = {"date": date.today().isoformat(), "commit": git_commit(), "machine": platform.processor() or
-            platform.machine(), "jobs": args.jobs, "command": "python benchmarks/presets_cli.py " + " ".join(
-                ["--jobs", str(args.jobs), *args.overrides])}
+            platform.machine(), "device": (rows[0].get("devices") or [args.device])[0], "jobs": args.jobs,
+            "command": "python benchmarks/presets_cli.py " + " ".join(
+                ["--jobs", str(args.jobs), "--device", args.device, *args.overrides])}
     result = {"meta": meta, "results": rows}
     text = json.dumps(result, indent=1) + "\n"
     (args.out / "presets_cli.json").write_text(text)
