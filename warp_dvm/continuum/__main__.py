@@ -33,10 +33,9 @@ from ..app import (  # noqa: E402
     _save_hydra_files,
     _take_lock,
     config_from_hydra,
-    exit_code,
-    one_line,
 )
 from ..config import ConfigError  # noqa: E402
+from ..exits import end_command, end_job  # noqa: E402
 
 log = logging.getLogger("warp_dvm")
 
@@ -51,7 +50,6 @@ def _refuse_sweep(cfg: DictConfig) -> None:
 def twin_main(cfg: DictConfig):
     """One Hydra job of the twin: validate (a refusal leaves no store and none of the job's
     files), take the run folder's lock, solve, write, analyse."""
-    from ..store import StoreError
     from .model import continuum_form_of
     from .runner import run_twin
 
@@ -79,14 +77,8 @@ def twin_main(cfg: DictConfig):
         log.info("twin: mu/Lz = %.4f, alpha = %.3f: %s; store %s", s["mu_over_lz"], s["alpha"], s["regime"],
                  result.store_path)
         return s
-    except KNOWN_ERRORS + (StoreError,) as err:
-        message = one_line(err)
-        if multirun:
-            log.error(message)
-            return {"error": message}
-        logging.shutdown()
-        print(f"warp_dvm: error: {message}", file=sys.stderr)
-        sys.exit(exit_code(err))
+    except KNOWN_ERRORS as err:  # the swarm's job ends the same way: one line, its status
+        return end_job(err, multirun)
     finally:
         if lock is not None:
             lock.release()
@@ -99,10 +91,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         twin_main()
     except Exception as err:
-        if type(err).__module__.startswith(("hydra", "omegaconf")):
-            print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-            return 2
-        raise
+        code = end_command(err)
+        if code is None:
+            raise
+        return code
     return 0
 
 

@@ -340,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..warp_settings import configure_warp
 
     configure_warp()
-    from ..app import one_line
+    from ..exits import end_command
 
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
     torch.set_num_threads(1)  # four presets' columns: too small a tensor to share out
@@ -348,14 +348,11 @@ def main(argv: list[str] | None = None) -> int:
         record = fit(args.overrides, [k.strip() for k in args.fit.split(",") if k.strip()],
                      iterations=args.iterations, lr=args.lr, branch_width=args.branch_width,
                      budget_seconds=60 * args.minutes)
-    except ConfigError as err:
-        print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-        return 2
     except Exception as err:
-        if type(err).__module__.startswith(("hydra", "omegaconf")):
-            print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-            return 2
-        raise
+        code = end_command(err)
+        if code is None:
+            raise
+        return code
     args.out.write_text(json.dumps(record, indent=1) + "\n")
     twin = record["twin"]
     for name, p in twin["presets"].items():

@@ -81,9 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     from ..warp_settings import configure_warp
 
     configure_warp()
-    from ..app import one_line
-    from ..config import ConfigError
-    from ..store import StoreError
+    from ..exits import end_command
 
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
     try:
@@ -91,14 +89,11 @@ def main(argv: list[str] | None = None) -> int:
         run_phase_diagram(args.out_dir, args.overrides, device=args.device, compile=args.compile,
                           scheme=args.scheme, max_dt=args.max_dt,
                           dtype=torch.float64 if args.float64 else torch.float32)
-    except (ConfigError, StoreError) as err:
-        print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-        return 2
     except Exception as err:
-        if type(err).__module__.startswith(("hydra", "omegaconf")):
-            print(f"warp_dvm: error: {one_line(err)}", file=sys.stderr)
-            return 2
-        raise
+        code = end_command(err)
+        if code is None:
+            raise
+        return code
     return 0
 
 
