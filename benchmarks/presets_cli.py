@@ -66,14 +66,6 @@ def track_range(store_path: Path) -> dict:
     return {"track_range": float(z.max() - z.min()), "track_range_day1": float(first_day.max() - first_day.min())}
 
 
-def git_commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True).stdout.strip()
-    except OSError:
-        return "unknown"
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("overrides", nargs="*")
@@ -88,6 +80,8 @@ def main(argv=None) -> int:
     names = args.experiments.split(",")
     with ThreadPoolExecutor(args.jobs) as pool:
         rows = list(pool.map(lambda n: run_one(n, args.out, args.overrides, args.device), names))
+    from scaling import git_commit  # the benchmarks' one reader of the commit
+
     meta = {"date": date.today().isoformat(), "commit": git_commit(), "machine": platform.processor() or
             platform.machine(), "device": (rows[0].get("devices") or [args.device])[0], "jobs": args.jobs,
             "command": "python benchmarks/presets_cli.py " + " ".join(

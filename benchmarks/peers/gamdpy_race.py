@@ -141,14 +141,17 @@ def peer_msd(n: int = 10_000, seed: int = 1) -> dict:
 
 
 def table(out: Path) -> str:
+    """The medians of the alternating rounds, each code at each N, and their ratio."""
+    import statistics
+
     rows = [json.loads(line) for line in (out / "race.jsonl").read_text().splitlines() if line.strip()]
-    best = {}
+    rates = {}
     for r in rows:
-        key = (r["code"], r["n_asked"])
-        best[key] = max(best.get(key, 0.0), r["particle_steps_per_s"])
+        rates.setdefault((r["code"], r["n_asked"]), []).append(r["particle_steps_per_s"])
+    median = {key: statistics.median(v) for key, v in rates.items()}
     lines = ["| N | warp_dvm particle-steps/s | gamdpy particle-steps/s | ratio |", "| --- | --- | --- | --- |"]
-    for n in sorted({k[1] for k in best}):
-        ours, peer = best.get(("warp_dvm", n)), best.get(("gamdpy", n))
+    for n in sorted({k[1] for k in median}):
+        ours, peer = median.get(("warp_dvm", n)), median.get(("gamdpy", n))
         ratio = f"{ours / peer:.2f}" if ours and peer else "-"
         lines.append(f"| {n:.0e} | {ours or 0:.3g} | {peer or 0:.3g} | {ratio} |")
     return "\n".join(lines)
